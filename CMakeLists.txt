@@ -36,7 +36,9 @@ endif()
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres 2 REQUIRED)
-find_package(PCL 1.12 REQUIRED COMPONENTS common)
+find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus search)
+# PCL's segmentation component drags in VTK (through features); only its library is needed.
+find_library(PCL_SEGMENTATION_LIBRARY NAMES pcl_segmentation HINTS ${PCL_LIBRARY_DIRS} REQUIRED)
 # FLANN comes with PCL (its k-d trees); found here so a missing package fails at configure time.
 find_package(flann 1.9 REQUIRED CONFIG)
 find_package(yaml-cpp REQUIRED)
@@ -54,7 +56,7 @@ target_include_directories(pallet PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(pallet
   PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
-  PRIVATE opencv_imgcodecs opencv_calib3d Ceres::ceres ${PCL_LIBRARIES} yaml-cpp Threads::Threads)
+  PRIVATE opencv_imgcodecs opencv_calib3d Ceres::ceres ${PCL_SEGMENTATION_LIBRARY} ${PCL_LIBRARIES} yaml-cpp Threads::Threads)
 target_include_directories(pallet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 set_target_properties(pallet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 

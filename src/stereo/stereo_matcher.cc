@@ -100,7 +100,10 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
 
   start = Clock::now();
   result.cloud = MakeOrganizedCloud(result.disparity, rectification_);
-  result.left_rectified_roi = left_grey(result.window.roi_px).clone();
+  result.left_rectified = left_grey;
+  result.right_rectified = right_grey;
+  result.rows_read = rows;
+  result.left_rectified_roi = left_grey(result.window.roi_px);
   result.timings.Add("cloud", MsSince(start));
   result.status = Status::kOk;
   return result;

@@ -1,5 +1,6 @@
-// Speed of the depth stage (rectification + matching + refinement + cloud) on the search window,
-// against OpenCV's SGBM (3-way) on the full frame with 128 disparities, measured in the same run.
+// Speed of the depth stage (rectification + matching + refinement + cloud) on the search window
+// and of the whole Localize call (depth stage, face plane, pockets, Ceres refinement), against
+// OpenCV's SGBM (3-way) on the full frame with 128 disparities, measured in the same run.
 // Scenes are rendered once at start-up. Run with --benchmark_repetitions=N for median and spread;
 // peak_rss_mb is the process's peak resident memory.
 #include <sys/resource.h>
@@ -10,6 +11,7 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/calib3d.hpp>
 
+#include "pallet/locate/localizer.h"
 #include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
 
@@ -54,6 +56,23 @@ void DepthStage(benchmark::State& state, const std::string& scene_file, pallet::
   state.counters["peak_rss_mb"] = PeakRssMb();
 }
 
+void Localize(benchmark::State& state, const std::string& scene_file, pallet::PalletSide side) {
+  const pallet::RenderedFrame& frame = Frame(scene_file);
+  const pallet::Localizer localizer(frame.rig);
+  pallet::LocalizeResult result;
+  std::map<std::string, double> stage_ms;
+  for (auto _ : state) {
+    result = localizer.Localize(frame.left, frame.right, side);
+    benchmark::DoNotOptimize(result.pallets.data());
+    for (const auto& [stage, ms] : result.timings.stages_ms) stage_ms[stage] += ms;
+  }
+  if (result.status != pallet::Status::kFound) state.SkipWithError(result.message.c_str());
+  for (const auto& [stage, ms] : stage_ms) {
+    state.counters[stage + "_ms"] = ms / static_cast<double>(state.iterations());
+  }
+  state.counters["peak_rss_mb"] = PeakRssMb();
+}
+
 void FullFrameSgbm(benchmark::State& state, const std::string& scene_file) {
   const pallet::RenderedFrame& frame = Frame(scene_file);
   cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 128, 5, 8 * 25, 32 * 25, 1, 63, 10, 100,
@@ -72,12 +91,20 @@ void BM_DepthStageShortHD720(benchmark::State& s) {
 void BM_DepthStageLongHD1080(benchmark::State& s) {
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong);
 }
+void BM_LocalizeShortHD720(benchmark::State& s) {
+  Localize(s, "short_nominal.yaml", pallet::PalletSide::kShort);
+}
+void BM_LocalizeLongHD1080(benchmark::State& s) {
+  Localize(s, "long_nominal.yaml", pallet::PalletSide::kLong);
+}
 void BM_SgbmFullFrame128HD720(benchmark::State& s) { FullFrameSgbm(s, "short_nominal.yaml"); }
 void BM_SgbmFullFrame128HD1080(benchmark::State& s) { FullFrameSgbm(s, "long_nominal.yaml"); }
 
 BENCHMARK(BM_DepthStageShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_SgbmFullFrame128HD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_DepthStageLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_LocalizeShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_LocalizeLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_SgbmFullFrame128HD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 
 }  // namespace

@@ -27,7 +27,12 @@ struct StereoResult {
   SearchWindow window;
   DisparityMap disparity;
   OrganizedCloud cloud;
-  cv::Mat left_rectified_roi;  // CV_32F grey of the window, for the stages after
+  // The rectified grey images (CV_32F, full size, in the input's grey units); only the rows in
+  // rows_read are filled. left_rectified_roi is the window of the left one.
+  cv::Mat left_rectified;
+  cv::Mat right_rectified;
+  cv::Range rows_read;
+  cv::Mat left_rectified_roi;
   StageTimings timings;
 };
 

@@ -1,0 +1,185 @@
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pallet/core/pose.h"
+#include "pallet/core/status.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/model/eur_pallet.h"
+#include "pallet/stereo/stereo_matcher.h"
+
+namespace pallet {
+
+// The front face's plane: RANSAC (PCL) over a subsample of the window's points, for planes whose
+// normal is within max_tilt_deg of the optical axis (a vertical face turned towards the camera),
+// then a least-squares refit on every pixel within on_plane_mm of it.
+struct FacePlaneOptions {
+  int sample_step_px = 3;  // every n-th pixel along rows and columns goes into RANSAC
+  double ransac_distance_mm = 6.0;
+  double max_tilt_deg = 20.0;
+  int ransac_max_iterations = 200;
+  // A point this near the plane (along the plane's normal) is on the face plane.
+  double on_plane_mm = 8.0;
+  // Fewer points on the plane than this share of the face's expected area (in pixels) means
+  // nothing there is a face.
+  double min_face_share = 0.25;
+  void Check() const;
+};
+
+// The pockets: the window's pixels are cast onto the face plane, and the plane's occupancy (on
+// the plane, behind it, unknown) is correlated with the face of the EPAL model, so both pockets,
+// the blocks between and beside them and the boards above and below must be where the model has
+// them.
+struct PocketDetectionOptions {
+  double cell_mm = 5.0;
+  // A point this far behind the face plane counts as seen through a void.
+  double void_depth_mm = 30.0;
+  // The template may be found this far beyond the envelope (so a pallet beyond it is reported,
+  // not missed), within the window.
+  double search_beyond_envelope_mm = 40.0;
+  // Normalised correlation with the face's template (1 = every cell as the model has it).
+  double min_match_score = 0.45;
+  // Each solid part of the face must have at least this share of its cells on the plane...
+  double min_part_fill = 0.5;
+  // ... and a pocket at most this share, or the face has no pocket there (a fake face).
+  double max_pocket_fill = 0.35;
+  // The pocket's core, inset from its edges, is what the fills and the probe look at.
+  double pocket_inset_mm = 12.0;
+  // Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, in at
+  // least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks, at half
+  // resolution, of at least probe_min_zncc at a disparity of that depth range).
+  double blocked_depth_mm = 350.0;
+  double min_blocked_share = 0.4;
+  int probe_block_px = 7;
+  double probe_min_zncc = 0.8;
+  void Check() const;
+};
+
+// Ceres refinement of the full camera_from_pallet: the face's disparities, averaged in cells,
+// against the plane's predicted disparity, and sub-pixel intensity edges along the model's
+// solid/void boundaries against their projection, with robust losses; the covariance of the
+// solution (ceres::Covariance) gives the reported 1-sigma.
+struct PoseRefinementOptions {
+  bool enabled = true;
+  int plane_cell_px = 12;
+  // Edge points: one every edge_spacing_px along each model edge, searched up to
+  // edge_search_px across it on a profile averaged over 2 * edge_half_length_px + 1 pixels
+  // along it; none nearer a corner than edge_corner_px.
+  double edge_spacing_px = 4.0;
+  double edge_search_px = 4.0;
+  int edge_half_length_px = 3;
+  double edge_corner_px = 4.0;
+  // The edge's step (grey levels, 8-bit scale) must be at least this.
+  double min_edge_step = 6.0;
+  // Robust losses (Huber) in units of the residual's sigma.
+  double plane_loss_sigmas = 3.0;
+  double edge_loss_sigmas = 3.0;
+  // Noise of one observation before the a-posteriori scaling: a cell's mean disparity, an edge
+  // point's position.
+  double plane_sigma_px = 0.05;
+  double edge_sigma_px = 0.2;
+  int rounds = 2;  // edge search and solve, repeated from the refined pose
+  int max_iterations = 15;
+  // Errors that do not average out over the observations (the disparity's residual bias, edge
+  // profiles): added in quadrature to the covariance's 1-sigma.
+  double sigma_floor_lateral_mm = 0.2;
+  double sigma_floor_vertical_mm = 0.2;
+  double sigma_floor_depth_mm = 0.3;
+  double sigma_floor_yaw_deg = 0.02;
+  // Observations within a tile of the stereo stage share its plane, so their errors are
+  // correlated: the covariance is multiplied by this (about the observations per tile).
+  double correlation_inflation = 4.0;
+  void Check() const;
+};
+
+struct LocalizerOptions {
+  StereoOptions stereo;
+  FacePlaneOptions plane;
+  PocketDetectionOptions pockets;
+  PoseRefinementOptions refinement;
+  // A pallet whose offset from the expected pose exceeds the envelope (StereoOptions' window
+  // envelope) by more than this is outside_envelope.
+  double envelope_tolerance_mm = 3.0;
+  double envelope_tolerance_deg = 0.5;
+  // found needs a score of at least min_found_score and 1-sigma position errors of at most
+  // max_sigma_mm; otherwise low_confidence.
+  double min_found_score = 0.5;
+  double max_sigma_mm = 2.0;
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct PocketEstimate {
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();  // camera frame, on the face plane
+  double width_m = 0.0;
+  double height_m = 0.0;
+  // Share of the pocket's core seen on the face plane, and seen as a surface less than
+  // blocked_depth_mm behind it.
+  double face_fill = 0.0;
+  double blocked_share = 0.0;
+  bool blocked = false;
+};
+
+struct PalletEstimate {
+  Pose camera_from_pallet = Pose::Identity();
+  Pose coarse_camera_from_pallet = Pose::Identity();  // before the Ceres refinement
+  YawPitchRoll angles;
+  // From the expected pose (the expected face centre, rotation identity), camera frame.
+  Eigen::Vector3d offset_from_expected_m = Eigen::Vector3d::Zero();
+  // Covariance of (x, y, z of the pallet origin in the camera frame [m], rotation vector of a
+  // small rotation in the pallet frame [rad]: about its x (pitch), y (yaw), z (roll)).
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Vector3d sigma_position_m = Eigen::Vector3d::Zero();
+  double sigma_yaw_deg = 0.0;
+  double sigma_pitch_deg = 0.0;
+  double sigma_roll_deg = 0.0;
+  double score = 0.0;                     // in [0, 1]
+  std::array<PocketEstimate, 2> pockets;  // left, right
+  // Diagnostics: observations used by the refinement.
+  int plane_observations = 0;
+  int edge_observations = 0;
+  double template_score = 0.0;
+};
+
+struct LocalizeResult {
+  Status status = Status::kBadInput;
+  std::string message;
+  PalletSide side = PalletSide::kShort;
+  Eigen::Vector3d expected_face_center_m = Eigen::Vector3d::Zero();
+  // pallets[0] is the pallet at the expected position (empty unless one was measured: found,
+  // pocket_blocked, outside_envelope, low_confidence).
+  std::vector<PalletEstimate> pallets;
+  SearchWindow window;
+  cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
+  std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
+  StageTimings timings;
+};
+
+// The whole localizer: depth stage, face plane, pockets and coarse pose, Ceres refinement.
+// Built once per rig (the rectification maps are computed here); Localize may be called from
+// several threads at once.
+class Localizer {
+ public:
+  explicit Localizer(const StereoRig& rig, const LocalizerOptions& options = LocalizerOptions());
+
+  const LocalizerOptions& options() const { return options_; }
+  const Rectification& rectification() const { return stereo_.rectification(); }
+  const StereoRig& rig() const { return stereo_.rig(); }
+
+  // `left` and `right` are the rig's images (raw for a raw rig). Never throws for a bad frame:
+  // the status says bad_input and the message why.
+  LocalizeResult Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                          const Eigen::Vector3d& expected_face_center_m) const;
+  // The same at the side's nominal distance straight ahead.
+  LocalizeResult Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side) const;
+
+ private:
+  LocalizerOptions options_;
+  StereoMatcher stereo_;
+};
+
+}  // namespace pallet

@@ -1,0 +1,329 @@
+// The pockets and the coarse pose: the window's pixels cast onto the face plane, their occupancy
+// correlated with the face of the EPAL model; and the probe that tells a blocked pocket from an
+// open one.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "locate_internal.h"
+
+namespace pallet::locate {
+namespace {
+
+// The plane's own 2D frame: origin where the ray through the expected centre meets the plane,
+// ex along the camera's x projected onto the plane, ey = normal x ex (down).
+struct PlaneFrame {
+  Eigen::Vector3d origin, ex, ey, normal;
+};
+
+PlaneFrame MakePlaneFrame(const Plane& plane, const Eigen::Vector3d& expected) {
+  PlaneFrame frame;
+  frame.normal = plane.normal;
+  const Eigen::Vector3d ray = expected / expected.z();
+  frame.origin = ray * (plane.distance_m / plane.normal.dot(ray));
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  frame.ex = (x - x.dot(plane.normal) * plane.normal).normalized();
+  frame.ey = plane.normal.cross(frame.ex);
+  return frame;
+}
+
+// Per cell of the plane's grid: pixels on the plane, and all pixels (on, seen through, unknown).
+struct Occupancy {
+  double cell_m = 0.0;
+  double half_width_m = 0.0, half_height_m = 0.0;  // the grid spans +-half around the origin
+  cv::Mat on, total;                               // CV_32F
+  cv::Point2d CellCenter(int i, int j) const {
+    return {-half_width_m + (i + 0.5) * cell_m, -half_height_m + (j + 0.5) * cell_m};
+  }
+};
+
+Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, const Camera& camera,
+                        const OrganizedCloud& cloud, const Plane& plane, const PlaneFrame& frame,
+                        double half_width_m, double half_height_m) {
+  Occupancy occ;
+  occ.cell_m = o.cell_mm / 1000.0;
+  const int nx = static_cast<int>(std::ceil(2 * half_width_m / occ.cell_m));
+  const int ny = static_cast<int>(std::ceil(2 * half_height_m / occ.cell_m));
+  occ.half_width_m = nx * occ.cell_m / 2;
+  occ.half_height_m = ny * occ.cell_m / 2;
+  occ.on = cv::Mat::zeros(ny, nx, CV_32F);
+  occ.total = cv::Mat::zeros(ny, nx, CV_32F);
+  // About two samples per cell along each axis.
+  const double cell_px = occ.cell_m * camera.f / frame.origin.z();
+  const int step = std::max(1, static_cast<int>(cell_px / 2));
+  const double void_m = o.void_depth_mm / 1000.0;
+  const cv::Rect roi = cloud.roi_px;
+  for (int y = 0; y < roi.height; y += step) {
+    const cv::Vec3f* p = cloud.points_m.ptr<cv::Vec3f>(y);
+    const uint8_t* valid = cloud.valid.ptr<uint8_t>(y);
+    for (int x = 0; x < roi.width; x += step) {
+      const Eigen::Vector3d ray = camera.Ray(roi.x + x, roi.y + y);
+      const double along = plane.normal.dot(ray);
+      if (along <= 1e-6) continue;
+      const Eigen::Vector3d rel = ray * (plane.distance_m / along) - frame.origin;
+      const int i =
+          static_cast<int>(std::floor((rel.dot(frame.ex) + occ.half_width_m) / occ.cell_m));
+      const int j =
+          static_cast<int>(std::floor((rel.dot(frame.ey) + occ.half_height_m) / occ.cell_m));
+      if (i < 0 || j < 0 || i >= nx || j >= ny) continue;
+      if (valid[x]) {
+        const double h = plane.SignedDistance({p[x][0], p[x][1], p[x][2]});
+        if (std::abs(h) <= on_plane_m) {
+          occ.on.at<float>(j, i) += 1.0f;
+        } else if (h < void_m) {
+          continue;  // just behind or in front of the plane: neither face nor void
+        }
+      }
+      occ.total.at<float>(j, i) += 1.0f;  // on the plane, seen through it, or unknown
+    }
+  }
+  return occ;
+}
+
+// The face's template on cells of `cell_m` centred on the face's origin: +1 solid, -1 void inside
+// the face's bounds, 0 outside, by the share of each cell (4 x 4 samples).
+cv::Mat FaceTemplate(const PalletFace& face, double cell_m, int* kx, int* ky) {
+  *kx = static_cast<int>(std::ceil(face.width_m / 2 / cell_m));
+  *ky = static_cast<int>(std::ceil(face.height_m / 2 / cell_m));
+  cv::Mat t(2 * *ky + 1, 2 * *kx + 1, CV_32F);
+  const int n = 4;
+  for (int j = 0; j < t.rows; ++j) {
+    for (int i = 0; i < t.cols; ++i) {
+      double sum = 0.0;
+      for (int sj = 0; sj < n; ++sj) {
+        for (int si = 0; si < n; ++si) {
+          const double x = (i - *kx + (si + 0.5) / n - 0.5) * cell_m;
+          const double y = (j - *ky + (sj + 0.5) / n - 0.5) * cell_m;
+          if (!face.bounds.Contains(x, y)) continue;
+          sum += face.IsSolidAt(x, y) ? 1.0 : -1.0;
+        }
+      }
+      t.at<float>(j, i) = static_cast<float>(sum / (n * n));
+    }
+  }
+  return t;
+}
+
+// The share of on-plane pixels over the cells whose centres lie in `rect` (face coordinates
+// relative to the face centre at grid position `center`).
+double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
+  double on = 0.0, total = 0.0;
+  for (int j = 0; j < occ.on.rows; ++j) {
+    for (int i = 0; i < occ.on.cols; ++i) {
+      const cv::Point2d c = occ.CellCenter(i, j) - center;
+      if (!rect.Contains(c.x, c.y)) continue;
+      on += occ.on.at<float>(j, i);
+      total += occ.total.at<float>(j, i);
+    }
+  }
+  return total > 0 ? on / total : 0.0;
+}
+
+FaceRect Inset(const FaceRect& r, double d) {
+  FaceRect out = r;
+  out.x_min += d;
+  out.x_max -= d;
+  out.y_min += d;
+  out.y_max -= d;
+  return out;
+}
+
+// Sub-cell offset of a peak from its neighbours (parabola through three values).
+double PeakOffset(double left, double centre, double right) {
+  const double denominator = left - 2 * centre + right;
+  if (!(denominator < 0)) return 0.0;
+  return std::clamp(0.5 * (left - right) / denominator, -0.5, 0.5);
+}
+
+}  // namespace
+
+FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
+                            const EnvelopeOptions& envelope, const PalletFace& face,
+                            const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
+                            const Eigen::Vector3d& expected) {
+  FaceMatch match;
+  const PlaneFrame frame = MakePlaneFrame(plane, expected);
+  const double beyond = o.search_beyond_envelope_mm / 1000.0;
+  const double range_x = envelope.MaxLateralMm() / 1000.0 + beyond;
+  const double range_y = envelope.MaxVerticalMm() / 1000.0 + beyond;
+  const double cell = o.cell_mm / 1000.0;
+  const Occupancy occ =
+      CastOntoPlane(o, plane_o.on_plane_mm / 1000.0, camera, cloud, plane, frame,
+                    face.width_m / 2 + range_x + 2 * cell, face.height_m / 2 + range_y + 2 * cell);
+
+  // Occupancy in [-1, 1]: +1 all on the plane, -1 all seen through or unknown, 0 no pixel.
+  cv::Mat signed_occ(occ.on.size(), CV_32F);
+  for (int j = 0; j < occ.on.rows; ++j) {
+    for (int i = 0; i < occ.on.cols; ++i) {
+      const float total = occ.total.at<float>(j, i);
+      signed_occ.at<float>(j, i) = total > 0 ? 2.0f * occ.on.at<float>(j, i) / total - 1.0f : 0.0f;
+    }
+  }
+  int kx = 0, ky = 0;
+  const cv::Mat templ = FaceTemplate(face, cell, &kx, &ky);
+  if (templ.cols > signed_occ.cols || templ.rows > signed_occ.rows) {
+    match.why = "the face's template does not fit the search window";
+    return match;
+  }
+  cv::Mat correlation;
+  cv::matchTemplate(signed_occ, templ, correlation, cv::TM_CCORR);
+  // Only centres within the search range.
+  const int i_lo =
+      std::max(0, static_cast<int>(std::ceil((occ.half_width_m - range_x) / cell - 0.5)) - kx);
+  const int i_hi =
+      std::min(correlation.cols - 1,
+               static_cast<int>(std::floor((occ.half_width_m + range_x) / cell - 0.5)) - kx);
+  const int j_lo =
+      std::max(0, static_cast<int>(std::ceil((occ.half_height_m - range_y) / cell - 0.5)) - ky);
+  const int j_hi =
+      std::min(correlation.rows - 1,
+               static_cast<int>(std::floor((occ.half_height_m + range_y) / cell - 0.5)) - ky);
+  if (i_hi < i_lo || j_hi < j_lo) {
+    match.why = "the face's template does not fit the search window";
+    return match;
+  }
+  const cv::Rect range(i_lo, j_lo, i_hi - i_lo + 1, j_hi - j_lo + 1);
+  double best = 0.0;
+  cv::Point peak;
+  cv::minMaxLoc(correlation(range), nullptr, &best, nullptr, &peak);
+  peak += range.tl();
+  auto at = [&correlation](int j, int i) {
+    i = std::clamp(i, 0, correlation.cols - 1);
+    j = std::clamp(j, 0, correlation.rows - 1);
+    return static_cast<double>(correlation.at<float>(j, i));
+  };
+  const double di = PeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
+  const double dj = PeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
+  const cv::Point2d center((peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
+                           (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m);
+  match.score = best / std::max(1e-9, cv::sum(cv::abs(templ))[0]);
+
+  Eigen::Matrix3d rotation;
+  rotation.col(0) = frame.ex;
+  rotation.col(1) = frame.ey;
+  rotation.col(2) = frame.normal;
+  match.camera_from_pallet = Pose::Identity();
+  match.camera_from_pallet.linear() = rotation;
+  match.camera_from_pallet.translation() = frame.origin + center.x * frame.ex + center.y * frame.ey;
+
+  // The checks: every block and the face as a whole on the plane, the pockets not.
+  const double inset = cell / 2;
+  double on = 0.0, total = 0.0;
+  match.block_fill = 1.0;
+  for (size_t k = 0; k < face.solid_rects.size(); ++k) {
+    const FaceRect rect = Inset(face.solid_rects[k], inset);
+    if (rect.Width() <= 0 || rect.Height() <= 0) continue;
+    const double fill = Fill(occ, center, rect);
+    on += fill * rect.Width() * rect.Height();
+    total += rect.Width() * rect.Height();
+    if (face.parts[face.solid_part_indices[k]].kind == PartKind::kBlock) {
+      match.block_fill = std::min(match.block_fill, fill);
+    }
+  }
+  match.solid_fill = total > 0 ? on / total : 0.0;
+  for (int p = 0; p < 2; ++p) {
+    match.pocket_fill[p] = Fill(occ, center, Inset(face.pockets[p], o.pocket_inset_mm / 1000.0));
+  }
+  match.matched = true;
+  return match;
+}
+
+double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
+                          const cv::Mat& left, const cv::Mat& right, cv::Range rows,
+                          const Pose& camera_from_pallet, const FaceRect& pocket) {
+  const FaceRect core = Inset(pocket, o.pocket_inset_mm / 1000.0);
+  double u_min = 1e18, u_max = -1e18, v_min = 1e18, v_max = -1e18;
+  for (double x : {core.x_min, core.x_max}) {
+    for (double y : {core.y_min, core.y_max}) {
+      const Eigen::Vector3d p = camera_from_pallet * Eigen::Vector3d(x, y, 0.0);
+      if (p.z() <= 0) return 0.0;
+      const Eigen::Vector2d uv = camera.Project(p);
+      u_min = std::min(u_min, uv.x());
+      u_max = std::max(u_max, uv.x());
+      v_min = std::min(v_min, uv.y());
+      v_max = std::max(v_max, uv.y());
+    }
+  }
+  const double z =
+      (camera_from_pallet * Eigen::Vector3d(core.Center().x(), core.Center().y(), 0)).z();
+  const double d_near = camera.fb / (z + o.void_depth_mm / 1000.0);
+  const double d_far = camera.fb / (z + o.blocked_depth_mm / 1000.0);
+  // Even coordinates and sizes, so the half-resolution grids line up.
+  int x0 = 2 * static_cast<int>(std::ceil(u_min / 2)),
+      x1 = 2 * static_cast<int>(std::floor(u_max / 2));
+  int y0 = 2 * static_cast<int>(std::ceil(v_min / 2)),
+      y1 = 2 * static_cast<int>(std::floor(v_max / 2));
+  y0 = std::max(y0, 2 * ((rows.start + 1) / 2));
+  y1 = std::min(y1, 2 * (rows.end / 2));
+  x1 = std::min(x1, 2 * (left.cols / 2));
+  const int d_hi = 2 * static_cast<int>(std::ceil(d_near / 2));
+  const int d_lo = std::max(0, 2 * static_cast<int>(std::floor(d_far / 2)));
+  x0 = std::max(x0, d_hi);  // every shift stays inside the right image
+  const int block = o.probe_block_px | 1;
+  if (x1 - x0 < 2 * block + 4 || y1 - y0 < 2 * block + 4 || d_hi <= d_lo) return 0.0;
+
+  const cv::Rect core_px(x0, y0, x1 - x0, y1 - y0);
+  const cv::Rect strip_px(x0 - d_hi, y0, x1 - x0 + d_hi - d_lo, y1 - y0);
+  cv::Mat l, r;
+  cv::resize(left(core_px), l, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  cv::resize(right(strip_px), r, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  double max_grey = 0.0;
+  cv::minMaxLoc(l, nullptr, &max_grey);
+  const double scale = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
+  l *= scale;
+  r *= scale;
+  const cv::Size box(block, block);
+  cv::Mat mean_l, mean_ll, var_l;
+  cv::boxFilter(l, mean_l, CV_32F, box);
+  cv::boxFilter(l.mul(l), mean_ll, CV_32F, box);
+  var_l = mean_ll - mean_l.mul(mean_l);
+  cv::Mat best(l.size(), CV_32F, cv::Scalar(-1.0f));
+  cv::Mat best_k(l.size(), CV_32S, cv::Scalar(-1));
+  const float min_var = 1.0f;  // grey levels squared: below this nothing can be matched
+  for (int k = 0; k <= (d_hi - d_lo) / 2; ++k) {
+    const cv::Mat rk = r(cv::Rect(k, 0, l.cols, l.rows));
+    cv::Mat mean_r, mean_rr, mean_lr;
+    cv::boxFilter(rk, mean_r, CV_32F, box);
+    cv::boxFilter(rk.mul(rk), mean_rr, CV_32F, box);
+    cv::boxFilter(l.mul(rk), mean_lr, CV_32F, box);
+    for (int y = 0; y < l.rows; ++y) {
+      const float* ml = mean_l.ptr<float>(y);
+      const float* vl = var_l.ptr<float>(y);
+      const float* mr = mean_r.ptr<float>(y);
+      const float* mrr = mean_rr.ptr<float>(y);
+      const float* mlr = mean_lr.ptr<float>(y);
+      float* b = best.ptr<float>(y);
+      int* bk = best_k.ptr<int>(y);
+      for (int x = 0; x < l.cols; ++x) {
+        const float vr = mrr[x] - mr[x] * mr[x];
+        if (vl[x] < min_var || vr < min_var) continue;
+        const float zncc = (mlr[x] - ml[x] * mr[x]) / std::sqrt(vl[x] * vr);
+        if (zncc > b[x]) {
+          b[x] = zncc;
+          bk[x] = k;
+        }
+      }
+    }
+  }
+  // A blocking surface stands across the pocket: most of the matches at one depth (+-1 step at
+  // half resolution), unlike the pallet's own inner walls, floor and deck, which the pocket
+  // shows at grazing angles over a spread of depths.
+  const int margin = block / 2;
+  std::vector<int> histogram((d_hi - d_lo) / 2 + 3, 0);
+  int inner = 0;
+  for (int y = margin; y < l.rows - margin; ++y) {
+    for (int x = margin; x < l.cols - margin; ++x) {
+      ++inner;
+      if (best.at<float>(y, x) >= o.probe_min_zncc) ++histogram[best_k.at<int>(y, x) + 1];
+    }
+  }
+  int peak = 0;
+  for (size_t k = 1; k + 1 < histogram.size(); ++k) {
+    peak = std::max(peak, histogram[k - 1] + histogram[k] + histogram[k + 1]);
+  }
+  return inner > 0 ? static_cast<double>(peak) / inner : 0.0;
+}
+
+}  // namespace pallet::locate

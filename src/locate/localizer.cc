@@ -1,0 +1,297 @@
+// The localizer: depth stage, face plane, pockets and coarse pose, Ceres refinement, status.
+#include "pallet/locate/localizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "locate_internal.h"
+
+namespace pallet {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void Require(bool ok, const char* what) {
+  if (!ok) throw std::invalid_argument(what);
+}
+
+bool Positive(double v) { return std::isfinite(v) && v > 0; }
+bool Share(double v) { return std::isfinite(v) && v >= 0 && v <= 1; }
+
+const char* PocketName(int index) { return index == 0 ? "left" : "right"; }
+
+std::string Mm(double metres) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(1);
+  s << metres * 1000.0 << " mm";
+  return s.str();
+}
+
+}  // namespace
+
+void FacePlaneOptions::Check() const {
+  Require(sample_step_px >= 1, "face plane: sample_step_px must be at least 1");
+  Require(Positive(ransac_distance_mm) && Positive(on_plane_mm),
+          "face plane: ransac_distance_mm and on_plane_mm must be positive");
+  Require(Positive(max_tilt_deg) && max_tilt_deg < 90,
+          "face plane: max_tilt_deg must be in (0, 90)");
+  Require(ransac_max_iterations >= 1, "face plane: ransac_max_iterations must be at least 1");
+  Require(Share(min_face_share), "face plane: min_face_share must be in [0, 1]");
+}
+
+void PocketDetectionOptions::Check() const {
+  Require(Positive(cell_mm) && cell_mm <= 50, "pockets: cell_mm must be in (0, 50]");
+  Require(Positive(void_depth_mm) && Positive(blocked_depth_mm) && blocked_depth_mm > void_depth_mm,
+          "pockets: void_depth_mm and blocked_depth_mm must be positive, blocked the larger");
+  Require(std::isfinite(search_beyond_envelope_mm) && search_beyond_envelope_mm >= 0,
+          "pockets: search_beyond_envelope_mm must be finite and not negative");
+  Require(Share(min_match_score) && Share(min_part_fill) && Share(max_pocket_fill) &&
+              Share(min_blocked_share),
+          "pockets: scores and shares must be in [0, 1]");
+  Require(std::isfinite(pocket_inset_mm) && pocket_inset_mm >= 0 && pocket_inset_mm < 40,
+          "pockets: pocket_inset_mm must be in [0, 40)");
+  Require(probe_block_px >= 3 && probe_block_px <= 31,
+          "pockets: probe_block_px must be in [3, 31]");
+  Require(std::isfinite(probe_min_zncc) && probe_min_zncc > 0 && probe_min_zncc <= 1,
+          "pockets: probe_min_zncc must be in (0, 1]");
+}
+
+void PoseRefinementOptions::Check() const {
+  Require(plane_cell_px >= 2 && plane_cell_px <= 64,
+          "refinement: plane_cell_px must be in [2, 64]");
+  Require(Positive(edge_spacing_px) && Positive(edge_search_px) && edge_search_px <= 20,
+          "refinement: edge_spacing_px and edge_search_px must be positive (search at most 20)");
+  Require(edge_half_length_px >= 0 && edge_half_length_px <= 20,
+          "refinement: edge_half_length_px must be in [0, 20]");
+  Require(std::isfinite(edge_corner_px) && edge_corner_px >= 0,
+          "refinement: edge_corner_px must not be negative");
+  Require(std::isfinite(min_edge_step) && min_edge_step >= 0,
+          "refinement: min_edge_step must not be negative");
+  Require(Positive(plane_loss_sigmas) && Positive(edge_loss_sigmas) && Positive(plane_sigma_px) &&
+              Positive(edge_sigma_px),
+          "refinement: losses and sigmas must be positive");
+  Require(rounds >= 1 && rounds <= 10 && max_iterations >= 1,
+          "refinement: rounds must be in [1, 10] and max_iterations at least 1");
+  for (double floor : {sigma_floor_lateral_mm, sigma_floor_vertical_mm, sigma_floor_depth_mm,
+                       sigma_floor_yaw_deg}) {
+    Require(std::isfinite(floor) && floor >= 0, "refinement: sigma floors must not be negative");
+  }
+  Require(std::isfinite(correlation_inflation) && correlation_inflation >= 1,
+          "refinement: correlation_inflation must be at least 1");
+}
+
+void LocalizerOptions::Check() const {
+  stereo.Check();
+  plane.Check();
+  pockets.Check();
+  refinement.Check();
+  Require(std::isfinite(envelope_tolerance_mm) && envelope_tolerance_mm >= 0 &&
+              std::isfinite(envelope_tolerance_deg) && envelope_tolerance_deg >= 0,
+          "localizer: envelope tolerances must not be negative");
+  Require(Share(min_found_score), "localizer: min_found_score must be in [0, 1]");
+  Require(Positive(max_sigma_mm), "localizer: max_sigma_mm must be positive");
+}
+
+Localizer::Localizer(const StereoRig& rig, const LocalizerOptions& options)
+    : options_(options), stereo_(rig, options.stereo) {
+  options_.Check();
+}
+
+LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right,
+                                   PalletSide side) const {
+  return Localize(left, right, side,
+                  DefaultExpectedFaceCenter(options_.stereo.window.envelope, side));
+}
+
+LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                                   const Eigen::Vector3d& expected) const {
+  LocalizeResult result;
+  result.side = side;
+  result.expected_face_center_m = expected;
+  auto finish = [&result](Status status, const std::string& message) {
+    result.status = status;
+    result.message = message;
+    return result;
+  };
+  try {
+    const StereoResult stereo = stereo_.Run(left, right, side, expected);
+    result.timings = stereo.timings;
+    result.window = stereo.window;
+    if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
+    result.disparity_px = stereo.disparity.disparity_px;
+
+    const LocalizerOptions& o = options_;
+    const PalletFace& face = StandardEurPallet().Face(side);
+    const locate::Camera camera(stereo_.rectification());
+    double solid_area = 0.0;
+    for (const FaceRect& r : face.solid_rects) solid_area += r.Width() * r.Height();
+    const double px_per_m = camera.f / expected.z();
+    const double face_pixels = solid_area * px_per_m * px_per_m;
+
+    auto start = Clock::now();
+    locate::Plane plane;
+    std::string why;
+    const bool has_plane =
+        locate::FitFacePlane(o.plane, stereo.cloud, stereo.window, face_pixels, &plane, &why);
+    result.timings.Add("plane", MsSince(start));
+    if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
+
+    start = Clock::now();
+    const locate::FaceMatch match = locate::MatchFaceTemplate(
+        o.pockets, o.plane, o.stereo.window.envelope, face, camera, stereo.cloud, plane, expected);
+    result.timings.Add("pockets", MsSince(start));
+    std::ostringstream message;
+    message.precision(2);
+    message.setf(std::ios::fixed);
+    const char* side_name = ToString(side);
+    if (!match.matched) return finish(Status::kNoPallet, "no pallet face: " + match.why);
+    if (match.score < o.pockets.min_match_score) {
+      message << "no pallet: the plane at " << Mm(plane.distance_m / plane.normal.z())
+              << " does not look like the " << side_name << " side of a EUR pallet (template score "
+              << match.score << ", needs " << o.pockets.min_match_score << ")";
+      return finish(Status::kNoPallet, message.str());
+    }
+    if (match.pocket_fill[0] > o.pockets.max_pocket_fill &&
+        match.pocket_fill[1] > o.pockets.max_pocket_fill) {
+      message << "no pallet: a face without pockets (" << match.pocket_fill[0] * 100 << "% and "
+              << match.pocket_fill[1] * 100 << "% of the pockets lie in the face plane)";
+      return finish(Status::kNoPallet, message.str());
+    }
+    if (match.block_fill < o.pockets.min_part_fill || match.solid_fill < o.pockets.min_part_fill) {
+      message << "no pallet: the blocks of the " << side_name
+              << " side are not where the model has "
+              << "them (weakest block " << match.block_fill * 100
+              << "% on the face plane, the face " << match.solid_fill * 100 << "%)";
+      return finish(Status::kNoPallet, message.str());
+    }
+
+    start = Clock::now();
+    const locate::Refinement refined =
+        o.refinement.enabled
+            ? locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
+                                 o.plane.on_plane_mm, match.camera_from_pallet)
+            : locate::Refinement();
+    result.timings.Add("pose_refine", MsSince(start));
+
+    PalletEstimate estimate;
+    estimate.coarse_camera_from_pallet = match.camera_from_pallet;
+    estimate.template_score = match.score;
+    const PoseRefinementOptions& ro = o.refinement;
+    if (refined.ok) {
+      estimate.camera_from_pallet = refined.camera_from_pallet;
+      estimate.covariance = refined.covariance * ro.correlation_inflation;
+      estimate.plane_observations = refined.plane_observations;
+      estimate.edge_observations = refined.edge_observations;
+      result.edge_points_px = refined.edge_points_px;
+    } else {
+      // The coarse pose: as good as the template's cells.
+      estimate.camera_from_pallet = match.camera_from_pallet;
+      const double cell = o.pockets.cell_mm / 1000.0;
+      estimate.covariance.diagonal() << cell * cell, cell * cell, 0.004 * 0.004, 1e-4, 1e-4, 1e-4;
+    }
+    const double floors[6] = {
+        ro.sigma_floor_lateral_mm / 1000.0,    ro.sigma_floor_vertical_mm / 1000.0,
+        ro.sigma_floor_depth_mm / 1000.0,      0.0,
+        ro.sigma_floor_yaw_deg * M_PI / 180.0, 0.0};
+    for (int i = 0; i < 6; ++i) estimate.covariance(i, i) += floors[i] * floors[i];
+    const Eigen::Matrix<double, 6, 1> variances = estimate.covariance.diagonal();
+    estimate.sigma_position_m = variances.head<3>().cwiseSqrt();
+    estimate.sigma_pitch_deg = std::sqrt(variances(3)) * 180.0 / M_PI;
+    estimate.sigma_yaw_deg = std::sqrt(variances(4)) * 180.0 / M_PI;
+    estimate.sigma_roll_deg = std::sqrt(variances(5)) * 180.0 / M_PI;
+    estimate.angles = YawPitchRollFromRotation(estimate.camera_from_pallet.linear());
+    estimate.offset_from_expected_m = estimate.camera_from_pallet.translation() - expected;
+
+    // The pockets: closed at the face, or a surface close behind it.
+    start = Clock::now();
+    std::vector<std::string> blocked;
+    for (int p = 0; p < 2; ++p) {
+      PocketEstimate& pocket = estimate.pockets[p];
+      const FaceRect& rect = face.pockets[p];
+      pocket.center_m =
+          estimate.camera_from_pallet * Eigen::Vector3d(rect.Center().x(), rect.Center().y(), 0.0);
+      pocket.width_m = rect.Width();
+      pocket.height_m = rect.Height();
+      pocket.face_fill = match.pocket_fill[p];
+      pocket.blocked_share = locate::BlockedPocketShare(o.pockets, camera, stereo.left_rectified,
+                                                        stereo.right_rectified, stereo.rows_read,
+                                                        estimate.camera_from_pallet, rect);
+      pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill ||
+                       pocket.blocked_share >= o.pockets.min_blocked_share;
+      if (pocket.blocked) {
+        std::ostringstream text;
+        text.precision(0);
+        text.setf(std::ios::fixed);
+        text << "the " << PocketName(p) << " pocket is blocked (";
+        if (pocket.face_fill > o.pockets.max_pocket_fill) {
+          text << pocket.face_fill * 100 << "% of it closed at the face";
+        } else {
+          text << pocket.blocked_share * 100 << "% of it shows a surface within "
+               << o.pockets.blocked_depth_mm << " mm behind the face";
+        }
+        text << ")";
+        blocked.push_back(text.str());
+      }
+    }
+    result.timings.Add("pocket_probe", MsSince(start));
+
+    // The score: how well the face matched the model, and how much of the edges was found.
+    const double edge_share =
+        refined.edge_candidates > 0
+            ? static_cast<double>(refined.edge_observations) / refined.edge_candidates
+            : 0.0;
+    estimate.score = std::clamp(
+        std::sqrt(std::max(0.0, match.score) * std::min(1.0, 1.5 * edge_share)), 0.0, 1.0);
+    result.pallets.push_back(estimate);
+
+    const EnvelopeOptions& e = o.stereo.window.envelope;
+    const Eigen::Vector3d off = estimate.offset_from_expected_m * 1000.0;
+    const double tol = o.envelope_tolerance_mm;
+    std::ostringstream outside;
+    outside.precision(1);
+    outside.setf(std::ios::fixed);
+    if (std::abs(off.x()) > e.MaxLateralMm() + tol) {
+      outside << "lateral offset " << off.x() << " mm (envelope +-" << e.MaxLateralMm() << ")";
+    } else if (std::abs(off.y()) > e.MaxVerticalMm() + tol) {
+      outside << "vertical offset " << off.y() << " mm (envelope +-" << e.MaxVerticalMm() << ")";
+    } else if (std::abs(off.z()) > e.MaxDepthMm() + tol) {
+      outside << "depth offset " << off.z() << " mm (envelope +-" << e.MaxDepthMm() << ")";
+    } else if (std::abs(estimate.angles.yaw_deg) > e.pallet_yaw_deg + o.envelope_tolerance_deg) {
+      outside << "yaw " << estimate.angles.yaw_deg << " deg (envelope +-" << e.pallet_yaw_deg
+              << ")";
+    }
+    if (!outside.str().empty()) {
+      return finish(Status::kOutsideEnvelope, "a pallet outside the envelope: " + outside.str());
+    }
+    if (!blocked.empty()) {
+      std::string text = blocked[0];
+      if (blocked.size() > 1) text += "; " + blocked[1];
+      return finish(Status::kPocketBlocked, text);
+    }
+    if (!refined.ok && o.refinement.enabled) {
+      return finish(Status::kLowConfidence, "coarse pose only: " + refined.why);
+    }
+    const double sigma_mm = estimate.sigma_position_m.maxCoeff() * 1000.0;
+    if (estimate.score < o.min_found_score || sigma_mm > o.max_sigma_mm) {
+      message << "a pallet, but the estimate is too uncertain (score " << estimate.score
+              << ", 1-sigma " << sigma_mm << " mm)";
+      return finish(Status::kLowConfidence, message.str());
+    }
+    message << "the " << side_name << " side of a EUR pallet at "
+            << Mm(off.z() / 1000.0 + expected.z());
+    return finish(Status::kFound, message.str());
+  } catch (const std::exception& e) {
+    result.pallets.clear();
+    return finish(Status::kBadInput, e.what());
+  }
+}
+
+}  // namespace pallet

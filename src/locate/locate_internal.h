@@ -1,0 +1,94 @@
+#pragma once
+
+// The localizer's stages, internal to the library: the face plane (the only translation unit
+// with PCL), the pockets and the coarse pose, the Ceres refinement.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pallet/core/pose.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/locate/localizer.h"
+#include "pallet/model/eur_pallet.h"
+#include "pallet/stereo/point_cloud.h"
+#include "pallet/stereo/search_window.h"
+
+namespace pallet::locate {
+
+// A plane n . p = distance in the camera frame, n a unit vector pointing away from the camera.
+struct Plane {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double distance_m = 0.0;
+  int inliers = 0;
+  double SignedDistance(const Eigen::Vector3d& p) const { return normal.dot(p) - distance_m; }
+};
+
+// The front face's plane from the organised cloud. Returns false with a sentence when there is
+// no plane facing the camera with enough points inside the window's depth range.
+bool FitFacePlane(const FacePlaneOptions& options, const OrganizedCloud& cloud,
+                  const SearchWindow& window, double expected_face_pixels, Plane* plane,
+                  std::string* why);
+
+// Rays of the rectified left camera.
+struct Camera {
+  double f = 0, fy = 0, cx = 0, cy = 0, fb = 0;  // pixels; fb = f * baseline in px * m
+  explicit Camera(const Rectification& r)
+      : f(r.FocalPx()),
+        fy(r.P1(1, 1)),
+        cx(r.CxPx()),
+        cy(r.CyPx()),
+        fb(r.FocalPx() * r.BaselineM()) {}
+  Eigen::Vector3d Ray(double u, double v) const { return {(u - cx) / f, (v - cy) / fy, 1.0}; }
+  Eigen::Vector2d Project(const Eigen::Vector3d& p) const {
+    return {cx + f * p.x() / p.z(), cy + fy * p.y() / p.z()};
+  }
+};
+
+// What the template match found: the coarse pose and the checks behind it.
+struct FaceMatch {
+  bool matched = false;
+  std::string why;  // when not matched
+  Pose camera_from_pallet = Pose::Identity();
+  double score = 0.0;  // normalised correlation with the template
+  double solid_fill = 0.0;
+  double block_fill = 0.0;  // the weakest block (pillar) part
+  std::array<double, 2> pocket_fill{0.0, 0.0};
+};
+
+// Casts the window's pixels onto the plane and matches the face's template. The template's
+// centre is searched over the envelope plus options.search_beyond_envelope_mm around the
+// expected centre.
+FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePlaneOptions& plane_o,
+                            const EnvelopeOptions& envelope, const PalletFace& face,
+                            const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
+                            const Eigen::Vector3d& expected_center_m);
+
+// The share of the pocket's core (its rectangle on the face inset by options.pocket_inset_mm)
+// that shows a textured surface between void_depth_mm and blocked_depth_mm behind the face.
+double BlockedPocketShare(const PocketDetectionOptions& options, const Camera& camera,
+                          const cv::Mat& left, const cv::Mat& right, cv::Range rows,
+                          const Pose& camera_from_pallet, const FaceRect& pocket);
+
+// The Ceres refinement and its covariance.
+struct Refinement {
+  bool ok = false;
+  std::string why;
+  Pose camera_from_pallet = Pose::Identity();
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (t, rotation)
+  int plane_observations = 0;
+  int edge_observations = 0;
+  int edge_candidates = 0;
+  double plane_rms_px = 0.0;
+  double edge_rms_px = 0.0;
+  std::vector<cv::Point2f> edge_points_px;
+};
+
+Refinement RefinePose(const PoseRefinementOptions& options, const PalletFace& face,
+                      const Camera& camera, const cv::Mat& left, const OrganizedCloud& cloud,
+                      double on_plane_mm, const Pose& coarse);
+
+}  // namespace pallet::locate

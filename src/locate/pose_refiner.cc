@@ -1,0 +1,413 @@
+// The Ceres refinement of camera_from_pallet from the coarse pose: the face's disparities
+// (averaged in cells) against the disparity the face plane predicts, and sub-pixel intensity
+// edges along the model's solid/void boundaries against their projection, each with a robust
+// loss; then its covariance.
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <vector>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <opencv2/imgproc.hpp>
+
+#include "locate_internal.h"
+
+namespace pallet::locate {
+namespace {
+
+// camera_from_pallet = (R0 * Exp(w), t): w a small rotation in the pallet frame.
+template <typename T>
+void PalletToCamera(const Eigen::Matrix3d& r0, const T* w, const T* t, const double* q, T* p) {
+  const T qt[3] = {T(q[0]), T(q[1]), T(q[2])};
+  T rotated[3];
+  ceres::AngleAxisRotatePoint(w, qt, rotated);
+  for (int i = 0; i < 3; ++i) {
+    p[i] = T(r0(i, 0)) * rotated[0] + T(r0(i, 1)) * rotated[1] + T(r0(i, 2)) * rotated[2] + t[i];
+  }
+}
+
+// A cell of face pixels: its mean disparity against the face plane's disparity at its mean pixel
+// (a plane's disparity is affine in the pixel, so the mean of one is the other at the mean).
+struct PlaneCellCost {
+  Eigen::Matrix3d r0;
+  double ray[3];  // normalised ray of the cell's mean pixel
+  double disparity_px;
+  double fb;
+  double inv_sigma;
+
+  template <typename T>
+  bool operator()(const T* w, const T* t, T* residual) const {
+    const double z_axis[3] = {0.0, 0.0, 1.0};
+    const double origin[3] = {0.0, 0.0, 0.0};
+    T axis_end[3], origin_c[3];
+    PalletToCamera(r0, w, t, z_axis, axis_end);
+    PalletToCamera(r0, w, t, origin, origin_c);
+    T normal_dot_ray = T(0.0), distance = T(0.0);
+    for (int i = 0; i < 3; ++i) {
+      const T n = axis_end[i] - origin_c[i];
+      normal_dot_ray += n * T(ray[i]);
+      distance += n * origin_c[i];
+    }
+    residual[0] = (T(fb) * normal_dot_ray / distance - T(disparity_px)) * T(inv_sigma);
+    return true;
+  }
+};
+
+// A point on a model edge (pallet frame) against the image edge found across it: the distance
+// along the image normal g between its projection and the edge point e.
+struct EdgeCost {
+  Eigen::Matrix3d r0;
+  double q[3];
+  double e[2];
+  double g[2];
+  double f, fy, cx, cy;
+  double inv_sigma;
+
+  template <typename T>
+  bool operator()(const T* w, const T* t, T* residual) const {
+    T p[3];
+    PalletToCamera(r0, w, t, q, p);
+    const T u = T(cx) + T(f) * p[0] / p[2];
+    const T v = T(cy) + T(fy) * p[1] / p[2];
+    residual[0] = (T(g[0]) * (u - T(e[0])) + T(g[1]) * (v - T(e[1]))) * T(inv_sigma);
+    return true;
+  }
+};
+
+struct PlaneCell {
+  double u, v, d;
+};
+
+struct EdgePoint {
+  Eigen::Vector3d q;
+  Eigen::Vector2d e, g;
+};
+
+float Bilinear(const cv::Mat& image, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const float ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
+  const float* r0 = image.ptr<float>(y0);
+  const float* r1 = image.ptr<float>(y0 + 1);
+  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
+         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
+}
+
+FaceRect Inset(const FaceRect& r, double d) {
+  FaceRect out = r;
+  out.x_min += d;
+  out.x_max -= d;
+  out.y_min += d;
+  out.y_max -= d;
+  return out;
+}
+
+// Disparity the face plane of `pose` predicts at pixel (u, v).
+double PlaneDisparity(const Camera& camera, const Pose& pose, double u, double v) {
+  const Eigen::Vector3d n = pose.linear().col(2);
+  return camera.fb * n.dot(camera.Ray(u, v)) / n.dot(pose.translation());
+}
+
+class Refiner {
+ public:
+  Refiner(const PoseRefinementOptions& o, const PalletFace& face, const Camera& camera,
+          const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm)
+      : o_(o),
+        face_(face),
+        camera_(camera),
+        left_(left),
+        cloud_(cloud),
+        on_plane_m_(on_plane_mm / 1000.0) {
+    double max_grey = 0.0;
+    cv::minMaxLoc(left_(cloud_.roi_px), nullptr, &max_grey);
+    scale_ = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
+  }
+
+  // Face pixels, averaged in cells: inside the solid parts (inset by a few pixels' footprint)
+  // and on the plane of `pose`.
+  std::vector<PlaneCell> PlaneCells(const Pose& pose) const {
+    const cv::Rect roi = cloud_.roi_px;
+    const double z = pose.translation().z();
+    const double mm_per_px = z / camera_.f;
+    cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
+    for (const FaceRect& rect : face_.solid_rects) {
+      const FaceRect r = Inset(rect, 3 * mm_per_px + 0.003);
+      if (r.Width() <= 0 || r.Height() <= 0) continue;
+      std::vector<cv::Point> polygon;
+      for (const auto& corner :
+           {Eigen::Vector2d(r.x_min, r.y_min), Eigen::Vector2d(r.x_max, r.y_min),
+            Eigen::Vector2d(r.x_max, r.y_max), Eigen::Vector2d(r.x_min, r.y_max)}) {
+        const Eigen::Vector2d uv =
+            camera_.Project(pose * Eigen::Vector3d(corner.x(), corner.y(), 0));
+        polygon.emplace_back(static_cast<int>(std::lround(uv.x())) - roi.x,
+                             static_cast<int>(std::lround(uv.y())) - roi.y);
+      }
+      cv::fillConvexPoly(mask, polygon, cv::Scalar(255));
+    }
+    const double tol_px = camera_.fb * on_plane_m_ / (z * z);
+    const int k = std::max(2, o_.plane_cell_px);
+    std::vector<PlaneCell> cells;
+    for (int y0 = 0; y0 + k <= roi.height; y0 += k) {
+      for (int x0 = 0; x0 + k <= roi.width; x0 += k) {
+        double su = 0, sv = 0, sd = 0;
+        int n = 0;
+        for (int y = y0; y < y0 + k; ++y) {
+          const uint8_t* m = mask.ptr<uint8_t>(y);
+          const float* d = cloud_.disparity_px.ptr<float>(y);
+          const uint8_t* valid = cloud_.valid.ptr<uint8_t>(y);
+          for (int x = x0; x < x0 + k; ++x) {
+            if (!m[x] || !valid[x]) continue;
+            const double u = roi.x + x, v = roi.y + y;
+            if (std::abs(d[x] - PlaneDisparity(camera_, pose, u, v)) > tol_px) continue;
+            su += u;
+            sv += v;
+            sd += d[x];
+            ++n;
+          }
+        }
+        if (n * 2 < k * k) continue;
+        cells.push_back({su / n, sv / n, sd / n});
+      }
+    }
+    return cells;
+  }
+
+  // Disparity at a pixel of the window (NaN outside it or where invalid).
+  float DisparityAt(const Eigen::Vector2d& uv) const {
+    const int x = static_cast<int>(std::lround(uv.x())) - cloud_.roi_px.x;
+    const int y = static_cast<int>(std::lround(uv.y())) - cloud_.roi_px.y;
+    if (x < 0 || y < 0 || x >= cloud_.roi_px.width || y >= cloud_.roi_px.height) return NAN;
+    return cloud_.disparity_px.at<float>(y, x);
+  }
+
+  // Sub-pixel edge points along every model edge, searched across the projection of `pose`.
+  std::vector<EdgePoint> EdgePoints(const Pose& pose, int* candidates) const {
+    std::vector<EdgePoint> points;
+    *candidates = 0;
+    const double z = pose.translation().z();
+    const double m_per_px = z / camera_.f;
+    const double step = 0.25;
+    const int n_steps = static_cast<int>(std::ceil((o_.edge_search_px + 1.0) / step));
+    const cv::Rect inner(cloud_.roi_px.x + 2, cloud_.roi_px.y + 2, cloud_.roi_px.width - 4,
+                         cloud_.roi_px.height - 4);
+    const double tol_px = camera_.fb * on_plane_m_ / (z * z);
+    const double reach = o_.edge_search_px + o_.edge_half_length_px + 3.0;
+    for (const FaceEdge& edge : face_.edges) {
+      const double length = (edge.b - edge.a).norm();
+      const double corner = o_.edge_corner_px * m_per_px;
+      const int n =
+          static_cast<int>(std::floor((length - 2 * corner) / (o_.edge_spacing_px * m_per_px)));
+      if (n < 1) continue;
+      std::vector<EdgePoint> found;
+      std::vector<int> signs;
+      for (int s = 0; s < n; ++s) {
+        const double alpha = (corner + (s + 0.5) * (length - 2 * corner) / n) / length;
+        const Eigen::Vector2d q2 = edge.a + alpha * (edge.b - edge.a);
+        const Eigen::Vector3d q(q2.x(), q2.y(), 0.0);
+        const Eigen::Vector3d p = pose * q;
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d u0 = camera_.Project(p);
+        const Eigen::Vector3d q_solid(q2.x() + 0.001 * edge.solid_side.x(),
+                                      q2.y() + 0.001 * edge.solid_side.y(), 0.0);
+        const Eigen::Vector2d g = (camera_.Project(pose * q_solid) - u0).normalized();
+        const Eigen::Vector2d tangent(-g.y(), g.x());
+        if (!inner.contains(
+                cv::Point(static_cast<int>(u0.x() - reach), static_cast<int>(u0.y() - reach))) ||
+            !inner.contains(
+                cv::Point(static_cast<int>(u0.x() + reach), static_cast<int>(u0.y() + reach)))) {
+          continue;
+        }
+        ++*candidates;
+        // The profile across the edge, averaged along it.
+        std::vector<double> profile(2 * n_steps + 1, 0.0);
+        for (int i = -n_steps; i <= n_steps; ++i) {
+          double sum = 0.0;
+          for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
+            const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
+            sum += Bilinear(left_, at.x(), at.y());
+          }
+          profile[i + n_steps] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
+        }
+        // Its derivative over one pixel, within the search range.
+        const int half = static_cast<int>(std::lround(0.5 / step));
+        const int lo = half, hi = 2 * n_steps - half;
+        std::vector<double> derivative(profile.size(), 0.0);
+        int best = -1;
+        for (int i = lo; i <= hi; ++i) {
+          derivative[i] = profile[i + half] - profile[i - half];
+          if (best < 0 || std::abs(derivative[i]) > std::abs(derivative[best])) best = i;
+        }
+        if (best <= lo || best >= hi) continue;  // the strongest step is at the search's end
+        if (std::abs(derivative[best]) < 0.5 * o_.min_edge_step) continue;
+        const double a = std::abs(derivative[best - 1]), b = std::abs(derivative[best]),
+                     c = std::abs(derivative[best + 1]);
+        const double denominator = a - 2 * b + c;
+        const double offset =
+            denominator < 0 ? std::clamp(0.5 * (a - c) / denominator, -0.5, 0.5) : 0.0;
+        const double s_edge = (best - n_steps + offset) * step;
+        const Eigen::Vector2d e = u0 + s_edge * g;
+        // The disparity agrees: the face plane on the solid side, not on the other.
+        const Eigen::Vector2d solid_px = e + 3.0 * g, void_px = e - 3.0 * g;
+        const float d_solid = DisparityAt(solid_px), d_void = DisparityAt(void_px);
+        if (!std::isfinite(d_solid) ||
+            std::abs(d_solid - PlaneDisparity(camera_, pose, solid_px.x(), solid_px.y())) >
+                tol_px) {
+          continue;
+        }
+        if (std::isfinite(d_void) &&
+            std::abs(d_void - PlaneDisparity(camera_, pose, void_px.x(), void_px.y())) <= tol_px) {
+          continue;
+        }
+        found.push_back({q, e, g});
+        signs.push_back(derivative[best] > 0 ? 1 : -1);
+      }
+      // Along one edge the step has one sign (the wood brighter or darker than the void).
+      const int sum = std::accumulate(signs.begin(), signs.end(), 0);
+      const int majority = sum >= 0 ? 1 : -1;
+      for (size_t i = 0; i < found.size(); ++i) {
+        if (signs[i] == majority) points.push_back(found[i]);
+      }
+    }
+    return points;
+  }
+
+  const PoseRefinementOptions& o_;
+  const PalletFace& face_;
+  const Camera& camera_;
+  const cv::Mat& left_;
+  const OrganizedCloud& cloud_;
+  double on_plane_m_;
+  double scale_ = 1.0;
+};
+
+double RobustSigma(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  for (double& v : values) v = std::abs(v);
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return 1.4826 * values[values.size() / 2];
+}
+
+}  // namespace
+
+Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, const Camera& camera,
+                      const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm,
+                      const Pose& coarse) {
+  Refinement out;
+  out.camera_from_pallet = coarse;
+  const Refiner refiner(o, face, camera, left, cloud, on_plane_mm);
+  double plane_sigma = o.plane_sigma_px, edge_sigma = o.edge_sigma_px;
+  Pose pose = coarse;
+  for (int round = 0; round < std::max(1, o.rounds); ++round) {
+    const std::vector<PlaneCell> cells = refiner.PlaneCells(pose);
+    int candidates = 0;
+    const std::vector<EdgePoint> edges = refiner.EdgePoints(pose, &candidates);
+    int across_x = 0, across_y = 0;  // edge points that fix x (vertical edges) and y
+    for (const EdgePoint& e : edges)
+      (std::abs(e.g.x()) > std::abs(e.g.y()) ? across_x : across_y)++;
+    if (cells.size() < 10 || across_x < 4 || across_y < 4) {
+      out.why = "too little evidence for the refinement (" + std::to_string(cells.size()) +
+                " face cells, " + std::to_string(across_x) + " points on vertical edges, " +
+                std::to_string(across_y) + " on horizontal ones)";
+      return out;
+    }
+
+    const Eigen::Matrix3d r0 = pose.linear();
+    double w[3] = {0.0, 0.0, 0.0};
+    double t[3] = {pose.translation().x(), pose.translation().y(), pose.translation().z()};
+    ceres::Problem problem;
+    std::vector<ceres::ResidualBlockId> plane_ids, edge_ids;
+    for (const PlaneCell& cell : cells) {
+      const Eigen::Vector3d ray = camera.Ray(cell.u, cell.v);
+      auto* cost = new ceres::AutoDiffCostFunction<PlaneCellCost, 1, 3, 3>(
+          new PlaneCellCost{r0, {ray.x(), ray.y(), ray.z()}, cell.d, camera.fb, 1.0 / plane_sigma});
+      plane_ids.push_back(
+          problem.AddResidualBlock(cost, new ceres::HuberLoss(o.plane_loss_sigmas), w, t));
+    }
+    for (const EdgePoint& e : edges) {
+      auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 1, 3, 3>(
+          new EdgeCost{r0,
+                       {e.q.x(), e.q.y(), e.q.z()},
+                       {e.e.x(), e.e.y()},
+                       {e.g.x(), e.g.y()},
+                       camera.f,
+                       camera.fy,
+                       camera.cx,
+                       camera.cy,
+                       1.0 / edge_sigma});
+      edge_ids.push_back(
+          problem.AddResidualBlock(cost, new ceres::HuberLoss(o.edge_loss_sigmas), w, t));
+    }
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_QR;
+    solver.max_num_iterations = o.max_iterations;
+    solver.num_threads = 1;
+    solver.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver, &problem, &summary);
+    if (!summary.IsSolutionUsable()) {
+      out.why = "the pose refinement did not converge";
+      return out;
+    }
+    double rotated[3][3];
+    ceres::AngleAxisToRotationMatrix(w, &rotated[0][0]);  // column-major
+    Eigen::Matrix3d exp_w;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) exp_w(r, c) = rotated[c][r];
+    pose.linear() = r0 * exp_w;
+    pose.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
+
+    // The residuals' spread in pixels: the weights of the next round, and the covariance's.
+    auto spread = [&problem](const std::vector<ceres::ResidualBlockId>& ids, double sigma) {
+      ceres::Problem::EvaluateOptions eval;
+      eval.residual_blocks = ids;
+      eval.apply_loss_function = false;
+      std::vector<double> residuals;
+      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
+      for (double& r : residuals) r *= sigma;
+      return RobustSigma(residuals);
+    };
+    out.plane_rms_px = spread(plane_ids, plane_sigma);
+    out.edge_rms_px = spread(edge_ids, edge_sigma);
+    out.plane_observations = static_cast<int>(cells.size());
+    out.edge_observations = static_cast<int>(edges.size());
+    out.edge_candidates = candidates;
+    out.edge_points_px.clear();
+    for (const EdgePoint& e : edges) out.edge_points_px.emplace_back(e.e.x(), e.e.y());
+
+    const bool last = round + 1 >= std::max(1, o.rounds);
+    if (!last) {
+      plane_sigma = std::max(out.plane_rms_px, 0.2 * o.plane_sigma_px);
+      edge_sigma = std::max(out.edge_rms_px, 0.2 * o.edge_sigma_px);
+      continue;
+    }
+    // Covariance at the solution, re-linearised at w = 0 is the same to first order.
+    ceres::Covariance::Options cov_options;
+    cov_options.algorithm_type = ceres::DENSE_SVD;
+    cov_options.null_space_rank = -1;
+    ceres::Covariance covariance(cov_options);
+    const std::vector<std::pair<const double*, const double*>> blocks = {{t, t}, {t, w}, {w, w}};
+    if (!covariance.Compute(blocks, &problem)) {
+      out.why = "the pose's covariance could not be computed";
+      return out;
+    }
+    double tt[9], tw[9], ww[9];
+    covariance.GetCovarianceBlock(t, t, tt);
+    covariance.GetCovarianceBlock(t, w, tw);
+    covariance.GetCovarianceBlock(w, w, ww);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        out.covariance(r, c) = tt[3 * r + c];
+        out.covariance(r, 3 + c) = tw[3 * r + c];
+        out.covariance(3 + c, r) = tw[3 * r + c];
+        out.covariance(3 + r, 3 + c) = ww[3 * r + c];
+      }
+    }
+  }
+  out.camera_from_pallet = pose;
+  out.ok = out.covariance.allFinite();
+  if (!out.ok) out.why = "the pose's covariance is not finite";
+  return out;
+}
+
+}  // namespace pallet::locate

@@ -1,0 +1,177 @@
+// Accuracy of the whole localizer against ground truth on rendered frames spread over the
+// operating envelope (SPEC §4): lateral +-30 mm, vertical +-20 mm, depth +-30 mm around the
+// nominal distance, yaw +-3 deg, each drawn uniformly per frame (fixed seeds), with fresh
+// textures and sensor noise. Prints the detection rate, the error RMS and worst frame per axis,
+// the share of errors within 2 sigma, and the median time of Localize.
+// Usage: locate_accuracy_table [--side short|long|both] [--frames N] [--no-refinement] [--verbose]
+//        locate_accuracy_table --scene FILE [--frames N] [--verbose]   (one scene, N noise seeds)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pallet/locate/localizer.h"
+#include "pallet/synth/renderer.h"
+
+namespace {
+
+using namespace pallet;
+
+struct Errors {
+  std::vector<double> x, y, z, yaw;      // mm, deg
+  std::vector<double> sx, sy, sz, syaw;  // 1 sigma
+  std::vector<double> ms;
+  int frames = 0, found = 0;
+  std::vector<std::string> failures;
+};
+
+double Rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double e : v) s += e * e;
+  return v.empty() ? 0.0 : std::sqrt(s / v.size());
+}
+double MaxAbs(const std::vector<double>& v) {
+  double m = 0;
+  for (double e : v) m = std::max(m, std::abs(e));
+  return m;
+}
+double Within2Sigma(const std::vector<double>& e, const std::vector<double>& s) {
+  int n = 0;
+  for (size_t i = 0; i < e.size(); ++i) n += std::abs(e[i]) <= 2 * s[i];
+  return e.empty() ? 0.0 : 100.0 * n / e.size();
+}
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+void Run(const Scene& scene, uint64_t seed, const LocalizerOptions& options, bool verbose,
+         Errors* errors) {
+  const RenderedFrame frame = RenderStereoFrame(scene, seed);
+  const Localizer localizer(frame.rig, options);
+  const auto start = std::chrono::steady_clock::now();
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, frame.side);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  ++errors->frames;
+  errors->ms.push_back(ms);
+  const Eigen::Vector3d truth = frame.camera_from_pallet.translation() * 1000.0;
+  const double truth_yaw = YawPitchRollFromRotation(frame.camera_from_pallet.linear()).yaw_deg;
+  if (r.status != Status::kFound) {
+    char text[512];
+    std::snprintf(text, sizeof(text), "%s seed %llu at (%.1f, %.1f, %.1f) yaw %.2f: %s: %s",
+                  scene.name.c_str(), static_cast<unsigned long long>(seed), truth.x(), truth.y(),
+                  truth.z(), truth_yaw, ToString(r.status), r.message.c_str());
+    errors->failures.push_back(text);
+    if (verbose) std::printf("  %s\n", text);
+    return;
+  }
+  ++errors->found;
+  const PalletEstimate& p = r.pallets[0];
+  const Eigen::Vector3d e = p.camera_from_pallet.translation() * 1000.0 - truth;
+  const double e_yaw = p.angles.yaw_deg - truth_yaw;
+  errors->x.push_back(e.x());
+  errors->y.push_back(e.y());
+  errors->z.push_back(e.z());
+  errors->yaw.push_back(e_yaw);
+  errors->sx.push_back(p.sigma_position_m.x() * 1000);
+  errors->sy.push_back(p.sigma_position_m.y() * 1000);
+  errors->sz.push_back(p.sigma_position_m.z() * 1000);
+  errors->syaw.push_back(p.sigma_yaw_deg);
+  if (verbose) {
+    std::printf(
+        "  truth (%7.2f %6.2f %7.2f) yaw %+5.2f  err x %+6.2f y %+6.2f z %+6.2f mm yaw %+6.3f  "
+        "sigma %.2f %.2f %.2f %.3f  score %.2f  obs %d/%d  %.1f ms\n",
+        truth.x(), truth.y(), truth.z(), truth_yaw, e.x(), e.y(), e.z(), e_yaw,
+        p.sigma_position_m.x() * 1000, p.sigma_position_m.y() * 1000, p.sigma_position_m.z() * 1000,
+        p.sigma_yaw_deg, p.score, p.plane_observations, p.edge_observations, ms);
+    std::printf("   ");
+    for (const auto& stage : r.timings.stages_ms)
+      std::printf(" %s %.2f", stage.first.c_str(), stage.second);
+    std::printf("  pockets blocked_share %.2f %.2f\n", p.pockets[0].blocked_share,
+                p.pockets[1].blocked_share);
+  }
+}
+
+void Report(const char* title, const Errors& e) {
+  std::printf("%s: %d frames, found %d (%.2f%%), median Localize %.1f ms\n", title, e.frames,
+              e.found, 100.0 * e.found / std::max(1, e.frames), Median(e.ms));
+  std::printf("  axis       rms      worst    within 2 sigma\n");
+  std::printf("  x (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.x), MaxAbs(e.x),
+              Within2Sigma(e.x, e.sx));
+  std::printf("  y (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.y), MaxAbs(e.y),
+              Within2Sigma(e.y, e.sy));
+  std::printf("  z (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.z), MaxAbs(e.z),
+              Within2Sigma(e.z, e.sz));
+  std::printf("  yaw (deg)%6.4f   %7.4f   %6.1f%%\n", Rms(e.yaw), MaxAbs(e.yaw),
+              Within2Sigma(e.yaw, e.syaw));
+  for (const std::string& f : e.failures) std::printf("  not found: %s\n", f.c_str());
+  std::printf("\n");
+}
+
+void Sweep(PalletSide side, int frames, const LocalizerOptions& options, bool verbose) {
+  const char* base = side == PalletSide::kShort ? "short_nominal.yaml" : "long_nominal.yaml";
+  const double z0 = side == PalletSide::kShort ? 950.0 : 1350.0;
+  std::mt19937_64 rng(side == PalletSide::kShort ? 2024 : 4048);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  Errors errors;
+  for (int i = 0; i < frames; ++i) {
+    const double x = 30 * unit(rng), y = 20 * unit(rng), z = z0 + 30 * unit(rng);
+    const double yaw = 3 * unit(rng), pitch = 0.05 * unit(rng), roll = 0.05 * unit(rng);
+    char text[512];
+    std::snprintf(text, sizeof(text),
+                  "base: %s\nname: sweep_%d\ntexture_seed: %d\n"
+                  "pallet: {position_mm: [%.3f, %.3f, %.3f], yaw_deg: %.4f, pitch_deg: %.4f, "
+                  "roll_deg: %.4f}\n",
+                  base, i, 1000 + i, x, y, z, yaw, pitch, roll);
+    const Scene scene = ParseScene(text, "sweep.yaml", std::string(PALLET_SOURCE_DIR) + "/scenes");
+    Run(scene, 7000 + i, options, verbose, &errors);
+  }
+  Report(side == PalletSide::kShort ? "short side, HD720" : "long side, HD1080", errors);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  LocalizerOptions options;
+  std::string side = "both", scene_path;
+  int frames = -1;
+  bool verbose = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--no-refinement")) {
+      options.refinement.enabled = false;
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
+    } else if (!std::strcmp(argv[i], "--side") && i + 1 < argc) {
+      side = argv[++i];
+    } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
+      frames = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
+      scene_path = argv[++i];
+    } else {
+      std::fprintf(stderr,
+                   "usage: locate_accuracy_table [--side short|long|both] [--frames N] "
+                   "[--no-refinement] [--verbose]\n"
+                   "       locate_accuracy_table --scene FILE [--frames N] [--verbose]\n");
+      return 2;
+    }
+  }
+  if (!scene_path.empty()) {
+    const Scene scene = LoadScene(scene_path);
+    Errors errors;
+    for (int i = 0; i < (frames > 0 ? frames : 1); ++i)
+      Run(scene, 1 + i, options, verbose, &errors);
+    Report(scene.name.c_str(), errors);
+    return 0;
+  }
+  if (side == "short" || side == "both")
+    Sweep(PalletSide::kShort, frames > 0 ? frames : 200, options, verbose);
+  if (side == "long" || side == "both")
+    Sweep(PalletSide::kLong, frames > 0 ? frames : 200, options, verbose);
+  return 0;
+}
