@@ -18,15 +18,16 @@
 namespace pallet::locate {
 namespace {
 
-// The least-squares plane of the points within `band_m` of `plane`; false when too few.
+// The least-squares plane of the points within `band_m` of `plane`, on every other row and
+// column; false when too few. plane->inliers counts them as if every pixel had been used.
 bool RefitPlane(const OrganizedCloud& cloud, double band_m, Plane* plane) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
   int n = 0;
-  for (int y = 0; y < cloud.points_m.rows; ++y) {
+  for (int y = 0; y < cloud.points_m.rows; y += 2) {
     const cv::Vec3f* p = cloud.points_m.ptr<cv::Vec3f>(y);
     const uint8_t* valid = cloud.valid.ptr<uint8_t>(y);
-    for (int x = 0; x < cloud.points_m.cols; ++x) {
+    for (int x = (y / 2) % 2; x < cloud.points_m.cols; x += 2) {
       if (!valid[x]) continue;
       const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
       if (std::abs(plane->SignedDistance(q)) > band_m) continue;
@@ -43,7 +44,7 @@ bool RefitPlane(const OrganizedCloud& cloud, double band_m, Plane* plane) {
   if (normal.z() < 0) normal = -normal;
   plane->normal = normal;
   plane->distance_m = normal.dot(mean);
-  plane->inliers = n;
+  plane->inliers = 4 * n;
   return true;
 }
 

@@ -50,9 +50,9 @@ Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, cons
   occ.half_height_m = ny * occ.cell_m / 2;
   occ.on = cv::Mat::zeros(ny, nx, CV_32F);
   occ.total = cv::Mat::zeros(ny, nx, CV_32F);
-  // About two samples per cell along each axis.
+  // About two samples per cell along each axis (every other pixel at least).
   const double cell_px = occ.cell_m * camera.f / frame.origin.z();
-  const int step = std::max(1, static_cast<int>(cell_px / 2));
+  const int step = std::max(2, static_cast<int>(cell_px / 2));
   const double void_m = o.void_depth_mm / 1000.0;
   const cv::Rect roi = cloud.roi_px;
   for (int y = 0; y < roi.height; y += step) {
@@ -250,25 +250,26 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
       (camera_from_pallet * Eigen::Vector3d(core.Center().x(), core.Center().y(), 0)).z();
   const double d_near = camera.fb / (z + o.void_depth_mm / 1000.0);
   const double d_far = camera.fb / (z + o.blocked_depth_mm / 1000.0);
-  // Even coordinates and sizes, so the half-resolution grids line up.
-  int x0 = 2 * static_cast<int>(std::ceil(u_min / 2)),
-      x1 = 2 * static_cast<int>(std::floor(u_max / 2));
-  int y0 = 2 * static_cast<int>(std::ceil(v_min / 2)),
-      y1 = 2 * static_cast<int>(std::floor(v_max / 2));
-  y0 = std::max(y0, 2 * ((rows.start + 1) / 2));
-  y1 = std::min(y1, 2 * (rows.end / 2));
-  x1 = std::min(x1, 2 * (left.cols / 2));
-  const int d_hi = 2 * static_cast<int>(std::ceil(d_near / 2));
-  const int d_lo = std::max(0, 2 * static_cast<int>(std::floor(d_far / 2)));
+  // Pixels of s x s: coordinates and sizes multiples of s, so the reduced grids line up.
+  const int s = std::max(1, static_cast<int>(std::lround(o.probe_cell_mm / 1000.0 * camera.f / z)));
+  auto up = [s](double v) { return s * static_cast<int>(std::ceil(v / s)); };
+  auto down = [s](double v) { return s * static_cast<int>(std::floor(v / s)); };
+  int x0 = up(u_min);
+  const int x1 = std::min(down(u_max), down(left.cols));
+  const int y0 = std::max(up(v_min), up(rows.start)), y1 = std::min(down(v_max), down(rows.end));
+  const int d_hi = up(d_near);
+  const int d_lo = std::max(0, down(d_far));
   x0 = std::max(x0, d_hi);  // every shift stays inside the right image
   const int block = o.probe_block_px | 1;
-  if (x1 - x0 < 2 * block + 4 || y1 - y0 < 2 * block + 4 || d_hi <= d_lo) return 0.0;
+  if (x1 - x0 < s * (2 * block + 4) || y1 - y0 < s * (2 * block + 4) || d_hi <= d_lo) return 0.0;
 
   const cv::Rect core_px(x0, y0, x1 - x0, y1 - y0);
   const cv::Rect strip_px(x0 - d_hi, y0, x1 - x0 + d_hi - d_lo, y1 - y0);
   cv::Mat l, r;
-  cv::resize(left(core_px), l, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
-  cv::resize(right(strip_px), r, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  cv::resize(left(core_px), l, cv::Size(core_px.width / s, core_px.height / s), 0, 0,
+             cv::INTER_AREA);
+  cv::resize(right(strip_px), r, cv::Size(strip_px.width / s, strip_px.height / s), 0, 0,
+             cv::INTER_AREA);
   double max_grey = 0.0;
   cv::minMaxLoc(l, nullptr, &max_grey);
   const double scale = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
@@ -282,7 +283,7 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
   cv::Mat best(l.size(), CV_32F, cv::Scalar(-1.0f));
   cv::Mat best_k(l.size(), CV_32S, cv::Scalar(-1));
   const float min_var = 1.0f;  // grey levels squared: below this nothing can be matched
-  for (int k = 0; k <= (d_hi - d_lo) / 2; ++k) {
+  for (int k = 0; k <= (d_hi - d_lo) / s; ++k) {
     const cv::Mat rk = r(cv::Rect(k, 0, l.cols, l.rows));
     cv::Mat mean_r, mean_rr, mean_lr;
     cv::boxFilter(rk, mean_r, CV_32F, box);
@@ -307,11 +308,11 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
       }
     }
   }
-  // A blocking surface stands across the pocket: most of the matches at one depth (+-1 step at
-  // half resolution), unlike the pallet's own inner walls, floor and deck, which the pocket
+  // A blocking surface stands across the pocket: most of the matches at one depth (+-1 step of
+  // s pixels), unlike the pallet's own inner walls, floor and deck, which the pocket
   // shows at grazing angles over a spread of depths.
   const int margin = block / 2;
-  std::vector<int> histogram((d_hi - d_lo) / 2 + 3, 0);
+  std::vector<int> histogram((d_hi - d_lo) / s + 3, 0);
   int inner = 0;
   for (int y = margin; y < l.rows - margin; ++y) {
     for (int x = margin; x < l.cols - margin; ++x) {

@@ -58,6 +58,8 @@ void PocketDetectionOptions::Check() const {
           "pockets: scores and shares must be in [0, 1]");
   Require(std::isfinite(pocket_inset_mm) && pocket_inset_mm >= 0 && pocket_inset_mm < 40,
           "pockets: pocket_inset_mm must be in [0, 40)");
+  Require(Positive(probe_cell_mm) && probe_cell_mm <= 20,
+          "pockets: probe_cell_mm must be in (0, 20]");
   Require(probe_block_px >= 3 && probe_block_px <= 31,
           "pockets: probe_block_px must be in [3, 31]");
   Require(std::isfinite(probe_min_zncc) && probe_min_zncc > 0 && probe_min_zncc <= 1,
@@ -65,10 +67,10 @@ void PocketDetectionOptions::Check() const {
 }
 
 void PoseRefinementOptions::Check() const {
-  Require(plane_cell_px >= 2 && plane_cell_px <= 64,
-          "refinement: plane_cell_px must be in [2, 64]");
-  Require(Positive(edge_spacing_px) && Positive(edge_search_px) && edge_search_px <= 20,
-          "refinement: edge_spacing_px and edge_search_px must be positive (search at most 20)");
+  Require(Positive(plane_cell_mm) && plane_cell_mm <= 100,
+          "refinement: plane_cell_mm must be in (0, 100]");
+  Require(Positive(edge_spacing_mm) && Positive(edge_search_px) && edge_search_px <= 20,
+          "refinement: edge_spacing_mm and edge_search_px must be positive (search at most 20)");
   Require(edge_half_length_px >= 0 && edge_half_length_px <= 20,
           "refinement: edge_half_length_px must be in [0, 20]");
   Require(std::isfinite(edge_corner_px) && edge_corner_px >= 0,

@@ -129,10 +129,10 @@ class Refiner {
   std::vector<PlaneCell> PlaneCells(const Pose& pose) const {
     const cv::Rect roi = cloud_.roi_px;
     const double z = pose.translation().z();
-    const double mm_per_px = z / camera_.f;
+    const double m_per_px = z / camera_.f;
     cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
     for (const FaceRect& rect : face_.solid_rects) {
-      const FaceRect r = Inset(rect, 3 * mm_per_px + 0.003);
+      const FaceRect r = Inset(rect, 3 * m_per_px + 0.003);
       if (r.Width() <= 0 || r.Height() <= 0) continue;
       std::vector<cv::Point> polygon;
       for (const auto& corner :
@@ -146,7 +146,7 @@ class Refiner {
       cv::fillConvexPoly(mask, polygon, cv::Scalar(255));
     }
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
-    const int k = std::max(2, o_.plane_cell_px);
+    const int k = std::max(2, static_cast<int>(std::lround(o_.plane_cell_mm / 1000.0 / m_per_px)));
     std::vector<PlaneCell> cells;
     for (int y0 = 0; y0 + k <= roi.height; y0 += k) {
       for (int x0 = 0; x0 + k <= roi.width; x0 += k) {
@@ -182,22 +182,22 @@ class Refiner {
   }
 
   // Sub-pixel edge points along every model edge, searched across the projection of `pose`.
-  std::vector<EdgePoint> EdgePoints(const Pose& pose, int* candidates) const {
+  std::vector<EdgePoint> EdgePoints(const Pose& pose, double search_px, int* candidates) const {
     std::vector<EdgePoint> points;
     *candidates = 0;
     const double z = pose.translation().z();
     const double m_per_px = z / camera_.f;
-    const double step = 0.25;
-    const int n_steps = static_cast<int>(std::ceil((o_.edge_search_px + 1.0) / step));
+    const double step = 0.5;
+    const int n_steps = static_cast<int>(std::ceil((search_px + 1.0) / step));
     const cv::Rect inner(cloud_.roi_px.x + 2, cloud_.roi_px.y + 2, cloud_.roi_px.width - 4,
                          cloud_.roi_px.height - 4);
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
-    const double reach = o_.edge_search_px + o_.edge_half_length_px + 3.0;
+    const double reach = search_px + o_.edge_half_length_px + 3.0;
     for (const FaceEdge& edge : face_.edges) {
       const double length = (edge.b - edge.a).norm();
       const double corner = o_.edge_corner_px * m_per_px;
       const int n =
-          static_cast<int>(std::floor((length - 2 * corner) / (o_.edge_spacing_px * m_per_px)));
+          static_cast<int>(std::floor((length - 2 * corner) / (o_.edge_spacing_mm / 1000.0)));
       if (n < 1) continue;
       std::vector<EdgePoint> found;
       std::vector<int> signs;
@@ -301,7 +301,9 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
   for (int round = 0; round < std::max(1, o.rounds); ++round) {
     const std::vector<PlaneCell> cells = refiner.PlaneCells(pose);
     int candidates = 0;
-    const std::vector<EdgePoint> edges = refiner.EdgePoints(pose, &candidates);
+    // The first round searches from the coarse pose, the later ones near the refined edges.
+    const double search_px = round == 0 ? o.edge_search_px : std::min(o.edge_search_px, 2.0);
+    const std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
     int across_x = 0, across_y = 0;  // edge points that fix x (vertical edges) and y
     for (const EdgePoint& e : edges)
       (std::abs(e.g.x()) > std::abs(e.g.y()) ? across_x : across_y)++;

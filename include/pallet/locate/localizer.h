@@ -55,6 +55,8 @@ struct PocketDetectionOptions {
   // resolution, of at least probe_min_zncc at a disparity of that depth range).
   double blocked_depth_mm = 350.0;
   double min_blocked_share = 0.4;
+  // The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).
+  double probe_cell_mm = 2.7;
   int probe_block_px = 7;
   double probe_min_zncc = 0.8;
   void Check() const;
@@ -66,11 +68,13 @@ struct PocketDetectionOptions {
 // solution (ceres::Covariance) gives the reported 1-sigma.
 struct PoseRefinementOptions {
   bool enabled = true;
-  int plane_cell_px = 12;
-  // Edge points: one every edge_spacing_px along each model edge, searched up to
-  // edge_search_px across it on a profile averaged over 2 * edge_half_length_px + 1 pixels
-  // along it; none nearer a corner than edge_corner_px.
-  double edge_spacing_px = 4.0;
+  // Face cells of about this size on the face (so the long side at HD1080 has as many as the
+  // short side at HD720).
+  double plane_cell_mm = 16.0;
+  // Edge points: one every edge_spacing_mm along each model edge, searched up to
+  // edge_search_px across it (2 px from the second round on) on a profile averaged over
+  // 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.
+  double edge_spacing_mm = 7.0;
   double edge_search_px = 4.0;
   int edge_half_length_px = 3;
   double edge_corner_px = 4.0;
