@@ -33,7 +33,7 @@ if(PALLET_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres 2 REQUIRED)
 find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus search)
@@ -64,7 +64,7 @@ set_target_properties(pallet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${P
 file(GLOB PALLET_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/apps/*.cc)
 add_executable(pallet_cli ${PALLET_APP_SOURCES})
 set_target_properties(pallet_cli PROPERTIES OUTPUT_NAME pallet)
-target_link_libraries(pallet_cli PRIVATE pallet opencv_imgcodecs)
+target_link_libraries(pallet_cli PRIVATE pallet opencv_imgcodecs opencv_videoio)
 
 # --- Install and export as a CMake package ----------------------------------------------------
 include(CMakePackageConfigHelpers)

@@ -3,7 +3,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake pkg-config ccache clang-format
+  build-essential cmake pkg-config ccache clang-format python3
   libopencv-dev libpcl-dev libceres-dev libeigen3-dev libflann-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )

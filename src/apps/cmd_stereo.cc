@@ -20,6 +20,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "frame_input.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
@@ -43,12 +44,6 @@ const char kUsage[] =
     "               (default 0,0,<nominal distance of the side>)\n"
     "  writes disparity.tiff, disparity.png, cloud.ply, cloud.pcd and stereo.json into DIR\n";
 
-// A usage error: the message goes out with the usage text and exit code 2.
-class UsageError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
-
 struct StereoArgs {
   std::string rig_path;
   std::string left_path;
@@ -59,28 +54,6 @@ struct StereoArgs {
   bool has_expected = false;
   Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
 };
-
-// "X,Y,Z" in millimetres to metres; three finite numbers or a UsageError.
-Eigen::Vector3d ParseExpectMm(const std::string& text) {
-  const std::string what =
-      "--expect-mm needs three finite numbers X,Y,Z in millimetres, got '" + text + "'";
-  std::vector<double> values;
-  std::stringstream stream(text);
-  for (std::string item; std::getline(stream, item, ',');) {
-    size_t used = 0;
-    double value = 0.0;
-    try {
-      value = std::stod(item, &used);
-    } catch (const std::exception&) {
-      throw UsageError(what);
-    }
-    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used != item.size() || !std::isfinite(value)) throw UsageError(what);
-    values.push_back(value);
-  }
-  if (values.size() != 3 || (!text.empty() && text.back() == ',')) throw UsageError(what);
-  return Eigen::Vector3d(values[0], values[1], values[2]) * 1e-3;
-}
 
 StereoArgs ParseArgs(const Args& args) {
   const ArgParser parser(args, {"rig", "left", "right", "sbs", "side", "expect-mm", "out"});
@@ -113,54 +86,6 @@ StereoArgs ParseArgs(const Args& args) {
     parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
   }
   return parsed;
-}
-
-std::string SizeText(cv::Size size) {
-  return std::to_string(size.width) + "x" + std::to_string(size.height) + " px";
-}
-
-std::string TypeText(const cv::Mat& image) {
-  const char* depth = image.depth() == CV_8U ? "8-bit" : image.depth() == CV_16U ? "16-bit" : "";
-  const std::string channels = image.channels() == 1   ? "grey"
-                               : image.channels() == 3 ? "colour"
-                               : image.channels() == 4
-                                   ? "colour with alpha"
-                                   : std::to_string(image.channels()) + "-channel";
-  return std::string(*depth ? depth : "unusual-depth") + " " + channels;
-}
-
-// The images of the pair, checked against each other and against the rig, so the messages can
-// name the files.
-void ReadPair(const StereoArgs& args, const StereoRig& rig, cv::Mat* left, cv::Mat* right) {
-  if (args.sbs_path.empty()) {
-    *left = ReadImage(args.left_path);
-    *right = ReadImage(args.right_path);
-    if (left->size() != right->size()) {
-      throw InputError(args.left_path + " is " + SizeText(left->size()) + " but " +
-                       args.right_path + " is " + SizeText(right->size()) +
-                       ": the two views must have the same size");
-    }
-    if (left->type() != right->type()) {
-      throw InputError(args.left_path + " is " + TypeText(*left) + " but " + args.right_path +
-                       " is " + TypeText(*right) + ": the two views must be of the same kind");
-    }
-    if (left->size() != rig.image_size) {
-      throw InputError(args.left_path + " is " + SizeText(left->size()) + " but " + args.rig_path +
-                       " is calibrated for " + SizeText(rig.image_size) + " images");
-    }
-    return;
-  }
-  const cv::Mat frame = ReadImage(args.sbs_path);
-  try {
-    SplitSideBySide(frame, left, right);
-  } catch (const InputError& e) {
-    throw InputError(args.sbs_path + ": " + e.what());
-  }
-  if (left->size() != rig.image_size) {
-    throw InputError(args.sbs_path + " is " + SizeText(frame.size()) + ", two views of " +
-                     SizeText(left->size()) + ", but " + args.rig_path + " is calibrated for " +
-                     SizeText(rig.image_size) + " images");
-  }
 }
 
 // The disparity map on the full rectified left image, NaN where invalid or outside the window.
@@ -222,16 +147,6 @@ cv::Mat DisparityPicture(const StereoResult& result, const cv::Mat& full_dispari
                   cv::Scalar(255, 255, 255), 1);
   }
   return picture;
-}
-
-void WriteImage(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) throw InputError(path + ": cannot write the image");
 }
 
 std::string StereoJson(const StereoResult& result, PalletSide side,
@@ -296,7 +211,8 @@ void PrintSummary(const StereoResult& result, const Eigen::Vector3d& expected_m,
 int Run(const StereoArgs& args) {
   const StereoRig rig = ReadStereoRig(args.rig_path);
   cv::Mat left, right;
-  ReadPair(args, rig, &left, &right);
+  ReadStereoInput({args.left_path, args.right_path, args.sbs_path, args.rig_path}, rig, &left,
+                  &right);
 
   const StereoOptions options;
   const Eigen::Vector3d expected_m =

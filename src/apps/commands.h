@@ -13,5 +13,6 @@ int RunRender(const Args& args);
 int RunRig(const Args& args);
 int RunStereo(const Args& args);
 int RunCalibrate(const Args& args);
+int RunLocate(const Args& args);
 
 }  // namespace pallet::apps

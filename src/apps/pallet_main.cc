@@ -9,6 +9,10 @@ namespace {
 void PrintUsage() {
   std::cout << "usage: pallet <command> [options]\n"
                "commands:\n"
+               "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
+               "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
+               "         [--json OUT] [--overlay OUT.png]\n"
+               "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
                "  render SCENE.yaml --out DIR [--seed N] [--frames N]\n"
                "      render a synthetic stereo scene with its ground truth\n"
                "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
@@ -38,6 +42,7 @@ int main(int argc, char** argv) {
   if (command == "rig") return pallet::apps::RunRig(args);
   if (command == "stereo") return pallet::apps::RunStereo(args);
   if (command == "calibrate") return pallet::apps::RunCalibrate(args);
+  if (command == "locate") return pallet::apps::RunLocate(args);
   std::cerr << "pallet: unknown command '" << command << "'\n";
   PrintUsage();
   return 2;

@@ -1,0 +1,48 @@
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "pallet/core/pose.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/locate/localizer.h"
+
+namespace pallet {
+
+// The truck frame of a truck_from_camera extrinsic: x forward (the forks' travel), y to the left
+// (side shift), z up (lift), its origin the forks' reference point (where the extrinsic puts it).
+// The fork adjustment is the motion, in that frame, that brings the reference point to the
+// entry of the pockets: the point midway between the two pocket centres, on the face; and the
+// yaw that aligns the forks with the pockets (positive turns the forks to the left, about z).
+struct ForkAdjustment {
+  double side_shift_mm = 0.0;
+  double lift_mm = 0.0;
+  double travel_mm = 0.0;
+  double yaw_deg = 0.0;
+};
+
+ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
+
+// Reads truck_from_camera from an OpenCV FileStorage file (YAML, XML or JSON): the key
+// `truck_from_camera`, a 4x4 matrix (metres, row-major, last row 0 0 0 1). Throws InputError
+// naming the file and what is wrong (missing key, wrong size, non-finite numbers, a rotation
+// that is not orthonormal).
+Pose ReadTruckFromCamera(const std::string& path);
+
+// The result as the product's JSON (one line, no newline): status, message, pallets (pose,
+// position, angles, sigma, score, pockets, fork_adjustment when `truck_from_camera` is given),
+// timing_ms per stage and total.
+std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_camera = nullptr);
+
+// The rectified left image of a frame, as the localizer saw it (a copy of `left` for a
+// rectified rig), in the input's type.
+cv::Mat RectifiedLeftImage(const StereoRig& rig, const cv::Mat& left);
+
+// The overlay picture (8-bit BGR): the search window, the face and its parts, the pockets (red
+// when blocked), the pose's axes, the refinement's edge points, a status line and an inset of the
+// window's disparity, drawn on the rectified left image.
+cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
+                    const Rectification& rectification);
+
+}  // namespace pallet

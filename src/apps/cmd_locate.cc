@@ -1,0 +1,330 @@
+// pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
+//               [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]
+//               [--json OUT] [--overlay OUT.png]
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "frame_input.h"
+#include "pallet/core/error.h"
+#include "pallet/core/image_io.h"
+#include "pallet/core/json_writer.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/locate/localizer.h"
+#include "pallet/locate/report.h"
+
+namespace pallet::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char kUsage[] =
+    "usage: pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
+    "                     [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
+    "                     [--json OUT] [--overlay OUT.png]\n"
+    "  finds the EUR pallet in one stereo frame and prints its pose and pockets\n"
+    "  --rig        the rig the images come from (raw images for a raw rig)\n"
+    "  --left/--right  the two images, or --sbs one side-by-side frame (left half, right half)\n"
+    "  --sequence   a folder of frames (pairs named *left*/*right*, or side-by-side images) or a\n"
+    "               video of side-by-side frames: one JSON line per frame, to --json or stdout\n"
+    "  --side       the pallet side expected (default short)\n"
+    "  --expect-mm  the expected centre of the face in the camera frame, millimetres\n"
+    "               (default 0,0,<nominal distance of the side>)\n"
+    "  --truck-from-camera  a YAML/JSON file with the 4x4 truck_from_camera (metres): adds the\n"
+    "               fork adjustment (x forward, y left, z up)\n"
+    "  --json       writes the result as JSON; --overlay writes the overlay picture\n"
+    "exit status: 0 found, 3 a frame without a usable pallet (no_pallet, pocket_blocked,\n"
+    "  outside_envelope, low_confidence), 1 bad input, 2 usage; a sequence exits 0 once it has\n"
+    "  been read to the end, whatever its frames gave\n";
+
+constexpr int kExitNotFound = 3;
+
+struct LocateArgs {
+  StereoInputPaths input;
+  std::string sequence;
+  PalletSide side = PalletSide::kShort;
+  bool has_expected = false;
+  Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
+  std::string truck_path;
+  std::string json_path;
+  std::string overlay_path;
+};
+
+LocateArgs ParseArgs(const Args& args) {
+  const ArgParser parser(args, {"rig", "left", "right", "sbs", "sequence", "side", "expect-mm",
+                                "truck-from-camera", "json", "overlay"});
+  if (!parser.Positional().empty()) {
+    throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
+  }
+  LocateArgs parsed;
+  parsed.input.rig_path = parser.Get("rig");
+  const bool pair = parser.Has("left") || parser.Has("right");
+  const int sources =
+      (pair ? 1 : 0) + (parser.Has("sbs") ? 1 : 0) + (parser.Has("sequence") ? 1 : 0);
+  if (sources == 0) throw UsageError("give --left and --right, --sbs or --sequence");
+  if (sources > 1) throw UsageError("give one of --left/--right, --sbs and --sequence");
+  if (pair) {
+    if (!parser.Has("left") || !parser.Has("right")) {
+      throw UsageError("--left and --right go together");
+    }
+    parsed.input.left_path = parser.Get("left");
+    parsed.input.right_path = parser.Get("right");
+  }
+  parsed.input.sbs_path = parser.Get("sbs", "");
+  parsed.sequence = parser.Get("sequence", "");
+  const std::string side = parser.Get("side", "short");
+  if (!ParsePalletSide(side, &parsed.side)) {
+    throw UsageError("--side must be 'short' or 'long', got '" + side + "'");
+  }
+  if (parser.Has("expect-mm")) {
+    parsed.has_expected = true;
+    parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
+  }
+  parsed.truck_path = parser.Get("truck-from-camera", "");
+  parsed.json_path = parser.Get("json", "");
+  parsed.overlay_path = parser.Get("overlay", "");
+  if (!parsed.sequence.empty() && !parsed.overlay_path.empty()) {
+    throw UsageError("--overlay is for one frame, not a --sequence");
+  }
+  return parsed;
+}
+
+void PrintSummary(const LocalizeResult& r, const Pose* truck) {
+  char line[512];
+  std::printf("status: %s\n%s\n", ToString(r.status), r.message.c_str());
+  for (const PalletEstimate& p : r.pallets) {
+    const Eigen::Vector3d t = p.camera_from_pallet.translation() * 1e3;
+    const Eigen::Vector3d off = p.offset_from_expected_m * 1e3;
+    std::snprintf(line, sizeof(line),
+                  "pallet (%s side): position %.2f, %.2f, %.2f mm (+-%.2f, %.2f, %.2f, 1 sigma)\n"
+                  "  offset from expected %+.2f, %+.2f, %+.2f mm; yaw %+.3f deg (+-%.3f), pitch "
+                  "%+.3f, roll %+.3f; score %.2f\n",
+                  ToString(r.side), t.x(), t.y(), t.z(), p.sigma_position_m.x() * 1e3,
+                  p.sigma_position_m.y() * 1e3, p.sigma_position_m.z() * 1e3, off.x(), off.y(),
+                  off.z(), p.angles.yaw_deg, p.sigma_yaw_deg, p.angles.pitch_deg, p.angles.roll_deg,
+                  p.score);
+    std::fputs(line, stdout);
+    for (int k = 0; k < 2; ++k) {
+      const PocketEstimate& pocket = p.pockets[k];
+      std::printf("  %s pocket: centre %.1f, %.1f, %.1f mm, %.1f x %.1f mm%s\n",
+                  k == 0 ? "left " : "right", pocket.center_m.x() * 1e3, pocket.center_m.y() * 1e3,
+                  pocket.center_m.z() * 1e3, pocket.width_m * 1e3, pocket.height_m * 1e3,
+                  pocket.blocked ? ", BLOCKED" : "");
+    }
+    if (truck) {
+      const ForkAdjustment f = ComputeForkAdjustment(*truck, p);
+      std::printf(
+          "  fork adjustment: side shift %+.1f mm, lift %+.1f mm, travel %.1f mm, yaw %+.3f deg\n",
+          f.side_shift_mm, f.lift_mm, f.travel_mm, f.yaw_deg);
+    }
+  }
+  std::printf("timing:");
+  for (const auto& [stage, ms] : r.timings.stages_ms) std::printf(" %s %.1f,", stage.c_str(), ms);
+  std::printf(" total %.1f ms\n", r.timings.TotalMs());
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  if (!out) throw InputError(path + ": cannot write");
+}
+
+// A bad_input result for a frame that could not even be read.
+LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
+                        const std::string& why) {
+  LocalizeResult r;
+  r.status = Status::kBadInput;
+  r.message = why;
+  r.side = args.side;
+  r.expected_face_center_m = expected;
+  return r;
+}
+
+std::string WithSource(const std::string& json, int index, const std::string& source) {
+  // {"frame": i, "source": "...", ...the result's keys}
+  JsonWriter head;
+  head.BeginObject().Key("frame").Value(index).Key("source").Value(source).EndObject();
+  std::string h = head.str();
+  h.pop_back();  // the closing brace
+  return h + "," + json.substr(1);
+}
+
+// The frames of a sequence: (source name, reader). A reader fills left/right or throws.
+struct SequenceFrame {
+  std::string name;
+  std::string left, right, sbs;  // files
+};
+
+bool IsImageFile(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" ||
+         ext == ".pgm" || ext == ".ppm" || ext == ".bmp";
+}
+
+std::vector<SequenceFrame> ListFolder(const std::string& folder) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (IsImageFile(entry.path())) files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<SequenceFrame> frames;
+  bool pairs = false;
+  for (const fs::path& f : files) pairs |= f.filename().string().find("left") != std::string::npos;
+  for (const fs::path& f : files) {
+    const std::string name = f.filename().string();
+    SequenceFrame frame;
+    frame.name = name;
+    if (!pairs) {
+      frame.sbs = f.string();
+    } else {
+      const size_t at = name.find("left");
+      if (at == std::string::npos) continue;  // the right images, taken with their left ones
+      std::string right = name;
+      right.replace(at, 4, "right");
+      frame.left = f.string();
+      frame.right = (f.parent_path() / right).string();
+    }
+    frames.push_back(frame);
+  }
+  return frames;
+}
+
+int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
+                const Eigen::Vector3d& expected, const Pose* truck) {
+  std::ofstream file;
+  if (!args.json_path.empty()) {
+    file.open(args.json_path);
+    if (!file) throw InputError(args.json_path + ": cannot write");
+  }
+  std::ostream& out = args.json_path.empty() ? std::cout : file;
+  std::map<std::string, int> counts;
+  int index = 0;
+  auto emit = [&](const LocalizeResult& r, const std::string& source) {
+    out << WithSource(LocalizeJson(r, truck), index++, source) << "\n";
+    out.flush();
+    ++counts[ToString(r.status)];
+  };
+  auto localize = [&](const cv::Mat& left, const cv::Mat& right) {
+    return localizer.Localize(left, right, args.side, expected);
+  };
+  const fs::path path(args.sequence);
+  std::error_code error;
+  if (fs::is_directory(path, error)) {
+    const std::vector<SequenceFrame> frames = ListFolder(args.sequence);
+    if (frames.empty()) throw InputError(args.sequence + ": no image files in the folder");
+    for (const SequenceFrame& f : frames) {
+      cv::Mat left, right;
+      try {
+        ReadStereoInput({f.left, f.right, f.sbs, args.input.rig_path}, rig, &left, &right);
+      } catch (const InputError& e) {
+        emit(BadFrame(args, expected, e.what()), f.name);
+        continue;
+      }
+      emit(localize(left, right), f.name);
+    }
+  } else if (fs::is_regular_file(path, error)) {
+    cv::VideoCapture video;
+    try {
+      video.open(args.sequence);
+    } catch (const cv::Exception&) {
+    }
+    if (!video.isOpened()) throw InputError(args.sequence + ": cannot be opened as a video");
+    for (;;) {
+      cv::Mat frame;
+      bool ok = false;
+      try {
+        ok = video.read(frame);
+      } catch (const cv::Exception&) {
+        ok = false;
+      }
+      if (!ok || frame.empty()) break;
+      const std::string name = args.sequence + "#" + std::to_string(index);
+      cv::Mat left, right;
+      try {
+        SplitSideBySide(frame, &left, &right);
+        if (left.size() != rig.image_size) {
+          throw InputError("the frame is " + SizeText(frame.size()) + ", two views of " +
+                           SizeText(left.size()) + ", but the rig is calibrated for " +
+                           SizeText(rig.image_size) + " images");
+        }
+      } catch (const InputError& e) {
+        emit(BadFrame(args, expected, e.what()), name);
+        continue;
+      }
+      emit(localize(left, right), name);
+    }
+    if (index == 0) throw InputError(args.sequence + ": the video has no frame that can be read");
+  } else {
+    throw InputError(args.sequence + ": no such folder or video file");
+  }
+  std::cerr << "pallet locate: " << index << " frames:";
+  for (const auto& [status, n] : counts) std::cerr << " " << status << " " << n;
+  std::cerr << "\n";
+  return 0;
+}
+
+int Run(const LocateArgs& args) {
+  const StereoRig rig = ReadStereoRig(args.input.rig_path);
+  std::unique_ptr<Pose> truck;
+  if (!args.truck_path.empty())
+    truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));
+  const LocalizerOptions options;
+  const Eigen::Vector3d expected =
+      args.has_expected ? args.expected_m
+                        : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.side);
+  const Localizer localizer(rig, options);
+  if (!args.sequence.empty()) return RunSequence(args, rig, localizer, expected, truck.get());
+
+  cv::Mat left, right;
+  ReadStereoInput(args.input, rig, &left, &right);
+  const LocalizeResult result = localizer.Localize(left, right, args.side, expected);
+  if (!args.json_path.empty()) WriteText(args.json_path, LocalizeJson(result, truck.get()) + "\n");
+  if (!args.overlay_path.empty()) {
+    WriteImage(args.overlay_path,
+               DrawOverlay(RectifiedLeftImage(rig, left), result, localizer.rectification()));
+  }
+  if (result.status == Status::kBadInput) {
+    std::cerr << "pallet locate: bad input: " << result.message << "\n";
+    return 1;
+  }
+  PrintSummary(result, truck.get());
+  return result.status == Status::kFound ? 0 : kExitNotFound;
+}
+
+}  // namespace
+
+int RunLocate(const Args& args) {
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
+  LocateArgs parsed;
+  try {
+    parsed = ParseArgs(args);
+  } catch (const std::invalid_argument& e) {  // UsageError and ArgParser's errors
+    std::cerr << "pallet locate: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+  try {
+    return Run(parsed);
+  } catch (const std::exception& e) {
+    std::cerr << "pallet locate: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace pallet::apps

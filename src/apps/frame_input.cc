@@ -1,0 +1,93 @@
+#include "frame_input.h"
+
+#include <cctype>
+#include <cmath>
+#include <sstream>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "pallet/core/error.h"
+#include "pallet/core/image_io.h"
+
+namespace pallet::apps {
+
+Eigen::Vector3d ParseExpectMm(const std::string& text) {
+  const std::string what =
+      "--expect-mm needs three finite numbers X,Y,Z in millimetres, got '" + text + "'";
+  std::vector<double> values;
+  std::stringstream stream(text);
+  for (std::string item; std::getline(stream, item, ',');) {
+    size_t used = 0;
+    double value = 0.0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::exception&) {
+      throw UsageError(what);
+    }
+    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
+    if (used != item.size() || !std::isfinite(value)) throw UsageError(what);
+    values.push_back(value);
+  }
+  if (values.size() != 3 || (!text.empty() && text.back() == ',')) throw UsageError(what);
+  return Eigen::Vector3d(values[0], values[1], values[2]) * 1e-3;
+}
+
+std::string SizeText(cv::Size size) {
+  return std::to_string(size.width) + "x" + std::to_string(size.height) + " px";
+}
+
+std::string TypeText(const cv::Mat& image) {
+  const char* depth = image.depth() == CV_8U ? "8-bit" : image.depth() == CV_16U ? "16-bit" : "";
+  const std::string channels = image.channels() == 1   ? "grey"
+                               : image.channels() == 3 ? "colour"
+                               : image.channels() == 4
+                                   ? "colour with alpha"
+                                   : std::to_string(image.channels()) + "-channel";
+  return std::string(*depth ? depth : "unusual-depth") + " " + channels;
+}
+
+void ReadStereoInput(const StereoInputPaths& args, const StereoRig& rig, cv::Mat* left,
+                     cv::Mat* right) {
+  if (args.sbs_path.empty()) {
+    *left = ReadImage(args.left_path);
+    *right = ReadImage(args.right_path);
+    if (left->size() != right->size()) {
+      throw InputError(args.left_path + " is " + SizeText(left->size()) + " but " +
+                       args.right_path + " is " + SizeText(right->size()) +
+                       ": the two views must have the same size");
+    }
+    if (left->type() != right->type()) {
+      throw InputError(args.left_path + " is " + TypeText(*left) + " but " + args.right_path +
+                       " is " + TypeText(*right) + ": the two views must be of the same kind");
+    }
+    if (left->size() != rig.image_size) {
+      throw InputError(args.left_path + " is " + SizeText(left->size()) + " but " + args.rig_path +
+                       " is calibrated for " + SizeText(rig.image_size) + " images");
+    }
+    return;
+  }
+  const cv::Mat frame = ReadImage(args.sbs_path);
+  try {
+    SplitSideBySide(frame, left, right);
+  } catch (const InputError& e) {
+    throw InputError(args.sbs_path + ": " + e.what());
+  }
+  if (left->size() != rig.image_size) {
+    throw InputError(args.sbs_path + " is " + SizeText(frame.size()) + ", two views of " +
+                     SizeText(left->size()) + ", but " + args.rig_path + " is calibrated for " +
+                     SizeText(rig.image_size) + " images");
+  }
+}
+
+void WriteImage(const std::string& path, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, image);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) throw InputError(path + ": cannot write the image");
+}
+
+}  // namespace pallet::apps

@@ -1,0 +1,43 @@
+#pragma once
+
+// What the subcommands that take a stereo frame share: the usage error, --expect-mm, reading a
+// pair or a side-by-side frame checked against the rig, writing an image.
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pallet/core/stereo_rig.h"
+
+namespace pallet::apps {
+
+// A usage error: the message goes out with the usage text and exit code 2.
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// "X,Y,Z" in millimetres to metres; three finite numbers or a UsageError.
+Eigen::Vector3d ParseExpectMm(const std::string& text);
+
+std::string SizeText(cv::Size size);
+// "8-bit grey", "16-bit colour", ...
+std::string TypeText(const cv::Mat& image);
+
+struct StereoInputPaths {
+  std::string left_path;
+  std::string right_path;
+  std::string sbs_path;  // used when not empty
+  std::string rig_path;  // for the messages
+};
+
+// The images of the pair (or the two halves of the side-by-side frame), checked against each
+// other and against the rig; InputError messages name the files.
+void ReadStereoInput(const StereoInputPaths& paths, const StereoRig& rig, cv::Mat* left,
+                     cv::Mat* right);
+
+// Writes an image; InputError when it cannot.
+void WriteImage(const std::string& path, const cv::Mat& image);
+
+}  // namespace pallet::apps

@@ -1,0 +1,249 @@
+// What the localizer reports: the fork adjustment, the JSON, the overlay picture.
+#include "pallet/locate/report.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pallet/core/error.h"
+#include "pallet/core/image_io.h"
+#include "pallet/core/json_writer.h"
+
+namespace pallet {
+namespace {
+
+Eigen::Vector3d PocketEntry(const PalletEstimate& pallet) {
+  return (pallet.pockets[0].center_m + pallet.pockets[1].center_m) / 2;
+}
+
+std::vector<double> Mm(const Eigen::Vector3d& metres) {
+  return {metres.x() * 1e3, metres.y() * 1e3, metres.z() * 1e3};
+}
+
+}  // namespace
+
+ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet) {
+  ForkAdjustment adjustment;
+  const Eigen::Vector3d entry = truck_from_camera * PocketEntry(pallet);
+  adjustment.travel_mm = entry.x() * 1e3;
+  adjustment.side_shift_mm = entry.y() * 1e3;
+  adjustment.lift_mm = entry.z() * 1e3;
+  // The pallet's z (into the pockets) in the truck frame, its heading about the truck's z.
+  const Eigen::Vector3d into =
+      truck_from_camera.linear() * pallet.camera_from_pallet.linear() * Eigen::Vector3d::UnitZ();
+  adjustment.yaw_deg = std::atan2(into.y(), into.x()) * 180.0 / M_PI;
+  return adjustment;
+}
+
+Pose ReadTruckFromCamera(const std::string& path) {
+  cv::FileStorage storage;
+  try {
+    if (!storage.open(path, cv::FileStorage::READ)) {
+      throw InputError(path + ": cannot be opened as a YAML, XML or JSON file");
+    }
+  } catch (const cv::Exception& e) {
+    throw InputError(path + ": cannot be parsed: " + e.err);
+  }
+  const cv::FileNode node = storage["truck_from_camera"];
+  if (node.empty()) throw InputError(path + ": no key 'truck_from_camera' (a 4x4 matrix)");
+  cv::Mat m;
+  try {
+    node >> m;
+  } catch (const cv::Exception& e) {
+    throw InputError(path + ": truck_from_camera: not a matrix: " + e.err);
+  }
+  if (m.rows != 4 || m.cols != 4 || m.channels() != 1) {
+    throw InputError(path + ": truck_from_camera must be a 4x4 matrix");
+  }
+  m.convertTo(m, CV_64F);
+  if (!cv::checkRange(m)) throw InputError(path + ": truck_from_camera has a non-finite number");
+  Eigen::Matrix4d e;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) e(r, c) = m.at<double>(r, c);
+  const Eigen::Matrix3d rotation = e.topLeftCorner<3, 3>();
+  if ((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      rotation.determinant() < 0) {
+    throw InputError(path + ": truck_from_camera's rotation is not orthonormal");
+  }
+  if (e.row(3).head<3>().norm() > 1e-9 || std::abs(e(3, 3) - 1.0) > 1e-9) {
+    throw InputError(path + ": truck_from_camera's last row must be 0 0 0 1");
+  }
+  Pose pose = Pose::Identity();
+  pose.linear() = rotation;
+  pose.translation() = e.topRightCorner<3, 1>();
+  return pose;
+}
+
+std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_camera) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("status").Value(ToString(result.status));
+  json.Key("message").Value(result.message);
+  json.Key("side").Value(ToString(result.side));
+  json.Key("expected_face_center_mm").Numbers(Mm(result.expected_face_center_m));
+  json.Key("pallets").BeginArray();
+  for (const PalletEstimate& p : result.pallets) {
+    json.BeginObject();
+    json.Key("camera_from_pallet").BeginArray();
+    const Eigen::Matrix4d m = p.camera_from_pallet.matrix();
+    for (int r = 0; r < 4; ++r) json.Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+    json.EndArray();
+    json.Key("position_mm").Numbers(Mm(p.camera_from_pallet.translation()));
+    json.Key("offset_from_expected_mm").Numbers(Mm(p.offset_from_expected_m));
+    json.Key("yaw_deg").Value(p.angles.yaw_deg);
+    json.Key("pitch_deg").Value(p.angles.pitch_deg);
+    json.Key("roll_deg").Value(p.angles.roll_deg);
+    json.Key("sigma").BeginObject();
+    json.Key("x_mm").Value(p.sigma_position_m.x() * 1e3);
+    json.Key("y_mm").Value(p.sigma_position_m.y() * 1e3);
+    json.Key("z_mm").Value(p.sigma_position_m.z() * 1e3);
+    json.Key("yaw_deg").Value(p.sigma_yaw_deg);
+    json.Key("pitch_deg").Value(p.sigma_pitch_deg);
+    json.Key("roll_deg").Value(p.sigma_roll_deg);
+    json.EndObject();
+    json.Key("covariance").BeginArray();  // x y z [m], rotation vector in the pallet frame [rad]
+    for (int r = 0; r < 6; ++r) {
+      std::vector<double> row(6);
+      for (int c = 0; c < 6; ++c) row[c] = p.covariance(r, c);
+      json.Numbers(row);
+    }
+    json.EndArray();
+    json.Key("score").Value(p.score);
+    json.Key("pockets").BeginArray();
+    for (const PocketEstimate& pocket : p.pockets) {
+      json.BeginObject();
+      json.Key("center_mm").Numbers(Mm(pocket.center_m));
+      json.Key("width_mm").Value(pocket.width_m * 1e3);
+      json.Key("height_mm").Value(pocket.height_m * 1e3);
+      json.Key("blocked").Value(pocket.blocked);
+      json.EndObject();
+    }
+    json.EndArray();
+    if (truck_from_camera) {
+      const ForkAdjustment f = ComputeForkAdjustment(*truck_from_camera, p);
+      json.Key("fork_adjustment").BeginObject();
+      json.Key("side_shift_mm").Value(f.side_shift_mm);
+      json.Key("lift_mm").Value(f.lift_mm);
+      json.Key("travel_mm").Value(f.travel_mm);
+      json.Key("yaw_deg").Value(f.yaw_deg);
+      json.EndObject();
+    }
+    json.EndObject();
+  }
+  json.EndArray();
+  json.Key("timing_ms").BeginObject();
+  for (const auto& [stage, ms] : result.timings.stages_ms) json.Key(stage).Value(ms);
+  json.Key("total").Value(result.timings.TotalMs());
+  json.EndObject();
+  json.EndObject();
+  return json.str();
+}
+
+cv::Mat RectifiedLeftImage(const StereoRig& rig, const cv::Mat& left) {
+  if (rig.IsRectified()) return left.clone();
+  const Rectification r = rig.ComputeRectification();
+  cv::Mat map_x, map_y, out;
+  cv::initUndistortRectifyMap(rig.left.K, rig.left.distortion, r.R1, r.P1, rig.image_size, CV_32FC1,
+                              map_x, map_y);
+  cv::remap(left, out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  return out;
+}
+
+cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
+                    const Rectification& rectification) {
+  cv::Mat grey = ToGreyFloat(rectified_left);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(grey, &lo, &hi);
+  cv::Mat grey8, picture;
+  grey.convertTo(grey8, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0,
+                 hi > lo ? -lo * 255.0 / (hi - lo) : 0);
+  cv::cvtColor(grey8, picture, cv::COLOR_GRAY2BGR);
+  const double f = rectification.FocalPx(), fy = rectification.P1(1, 1);
+  const double cx = rectification.CxPx(), cy = rectification.CyPx();
+  auto project = [&](const Eigen::Vector3d& p) {
+    return cv::Point2d(cx + f * p.x() / p.z(), cy + fy * p.y() / p.z());
+  };
+  const int thick = std::max(1, picture.cols / 640);
+  const cv::Rect window = result.window.roi_px;
+  if (window.area() > 0) cv::rectangle(picture, window, cv::Scalar(255, 255, 255), thick);
+
+  if (!result.pallets.empty()) {
+    const PalletEstimate& p = result.pallets[0];
+    const PalletFace& face = StandardEurPallet().Face(result.side);
+    const bool found = result.status == Status::kFound;
+    const cv::Scalar face_colour = found ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 160, 255);
+    auto draw_rect = [&](const FaceRect& r, const cv::Scalar& colour, int width) {
+      std::vector<cv::Point> polygon;
+      for (const auto& c :
+           {Eigen::Vector3d(r.x_min, r.y_min, 0), Eigen::Vector3d(r.x_max, r.y_min, 0),
+            Eigen::Vector3d(r.x_max, r.y_max, 0), Eigen::Vector3d(r.x_min, r.y_max, 0)}) {
+        const Eigen::Vector3d q = p.camera_from_pallet * c;
+        if (q.z() <= 0) return;
+        const cv::Point2d uv = project(q);
+        polygon.emplace_back(static_cast<int>(std::lround(uv.x)),
+                             static_cast<int>(std::lround(uv.y)));
+      }
+      cv::polylines(picture, polygon, true, colour, width, cv::LINE_AA);
+    };
+    for (const FaceRect& r : face.solid_rects) draw_rect(r, face_colour, 1);
+    draw_rect(face.bounds, face_colour, thick);
+    for (int k = 0; k < 2; ++k) {
+      draw_rect(face.pockets[k],
+                p.pockets[k].blocked ? cv::Scalar(0, 0, 255) : cv::Scalar(255, 255, 0), thick + 1);
+    }
+    for (const cv::Point2f& e : result.edge_points_px) {
+      cv::circle(picture, e, 1, cv::Scalar(0, 255, 255), cv::FILLED);
+    }
+    // Axes, 100 mm: x red, y green, z blue.
+    const Eigen::Vector3d o = p.camera_from_pallet.translation();
+    const cv::Scalar colours[3] = {cv::Scalar(0, 0, 255), cv::Scalar(0, 255, 0),
+                                   cv::Scalar(255, 0, 0)};
+    for (int a = 0; a < 3; ++a) {
+      const Eigen::Vector3d end = p.camera_from_pallet * (0.1 * Eigen::Vector3d::Unit(a));
+      if (o.z() > 0 && end.z() > 0) {
+        cv::arrowedLine(picture, project(o), project(end), colours[a], thick + 1, cv::LINE_AA, 0,
+                        0.15);
+      }
+    }
+  }
+
+  // The window's disparity, colour-mapped, in the top-left corner.
+  if (!result.disparity_px.empty() &&
+      result.window.max_disparity_px > result.window.min_disparity_px) {
+    const double d_lo = result.window.min_disparity_px, d_hi = result.window.max_disparity_px;
+    cv::Mat scaled8, colour;
+    result.disparity_px.convertTo(scaled8, CV_8U, 255.0 / (d_hi - d_lo),
+                                  -d_lo * 255.0 / (d_hi - d_lo));
+    cv::applyColorMap(scaled8, colour, cv::COLORMAP_TURBO);
+    colour.setTo(cv::Scalar(0, 0, 0), result.disparity_px != result.disparity_px);
+    const double s = std::min(1.0, 0.4 * picture.cols / colour.cols);
+    cv::Mat inset;
+    cv::resize(colour, inset, cv::Size(), s, s, cv::INTER_AREA);
+    const int top = std::max(0, picture.rows / 24 + 10);
+    if (inset.cols + 10 <= picture.cols && top + inset.rows <= picture.rows) {
+      const cv::Rect where(10, top, inset.cols, inset.rows);
+      inset.copyTo(picture(where));
+      cv::rectangle(picture, where, cv::Scalar(255, 255, 255), 1);
+    }
+  }
+
+  char line[256];
+  if (!result.pallets.empty()) {
+    const PalletEstimate& p = result.pallets[0];
+    const Eigen::Vector3d t = p.camera_from_pallet.translation() * 1e3;
+    std::snprintf(line, sizeof(line), "%s  x %.1f y %.1f z %.1f mm  yaw %.2f deg  score %.2f",
+                  ToString(result.status), t.x(), t.y(), t.z(), p.angles.yaw_deg, p.score);
+  } else {
+    std::snprintf(line, sizeof(line), "%s", ToString(result.status));
+  }
+  const double font = picture.rows / 1200.0 + 0.3;
+  cv::putText(picture, line, cv::Point(10, picture.rows / 24), cv::FONT_HERSHEY_SIMPLEX, font,
+              cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA);
+  cv::putText(picture, line, cv::Point(10, picture.rows / 24), cv::FONT_HERSHEY_SIMPLEX, font,
+              cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+  return picture;
+}
+
+}  // namespace pallet
