@@ -1,0 +1,181 @@
+// The localizer against the renderer's ground truth: pose accuracy and honest 1-sigma inside the
+// envelope on both sides, the statuses of blocked pockets, negatives and poses outside the
+// envelope, and bad input.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "pallet/locate/localizer.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+namespace {
+
+using namespace pallet;
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+RenderedFrame Render(const std::string& yaml, uint64_t seed = 3) {
+  return RenderStereoFrame(ParseScene(yaml, "localizer_test.yaml", kScenes), seed);
+}
+
+double YawDeg(const Pose& pose) { return YawPitchRollFromRotation(pose.linear()).yaw_deg; }
+
+// Checks the estimate of a found pallet against the truth: the per-frame worst case
+// (3 mm, 0.3 deg) as the hard limit, and the error within 4 sigma on each axis.
+void ExpectAccurate(const RenderedFrame& frame, const LocalizeResult& r) {
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  ASSERT_EQ(r.pallets.size(), 1u);
+  const PalletEstimate& p = r.pallets[0];
+  const Eigen::Vector3d error =
+      (p.camera_from_pallet.translation() - frame.camera_from_pallet.translation()) * 1000.0;
+  const double yaw_error = p.angles.yaw_deg - YawDeg(frame.camera_from_pallet);
+  EXPECT_LT(error.cwiseAbs().maxCoeff(), 1.0) << error.transpose();
+  EXPECT_LT(std::abs(yaw_error), 0.1);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(p.sigma_position_m(i), 0.0);
+    EXPECT_LT(std::abs(error(i)), 4 * p.sigma_position_m(i) * 1000.0) << "axis " << i;
+  }
+  EXPECT_LT(std::abs(yaw_error), 4 * p.sigma_yaw_deg);
+  EXPECT_GT(p.score, 0.5);
+  EXPECT_LE(p.score, 1.0);
+  // The pockets are where the truth has them.
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_FALSE(p.pockets[k].blocked);
+    EXPECT_LT((p.pockets[k].center_m - frame.pockets[k].center_in_camera).norm(), 0.002);
+    EXPECT_NEAR(p.pockets[k].width_m, frame.pockets[k].width_m, 1e-6);
+  }
+}
+
+TEST(LocalizerTest, ShortSideNominalIsMillimetreAccurate) {
+  const RenderedFrame frame = Render("base: short_nominal.yaml\n");
+  const Localizer localizer(frame.rig);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  ExpectAccurate(frame, r);
+  // Every stage reports its time.
+  EXPECT_GT(r.timings.TotalMs(), 0.0);
+  bool has_pose_refine = false;
+  for (const auto& stage : r.timings.stages_ms) has_pose_refine |= stage.first == "pose_refine";
+  EXPECT_TRUE(has_pose_refine);
+}
+
+TEST(LocalizerTest, ShortSideAtEnvelopeCornerYawed) {
+  const RenderedFrame frame =
+      Render("base: short_nominal.yaml\npallet: {position_mm: [-28, 17, 976], yaw_deg: -2.5}\n");
+  const Localizer localizer(frame.rig);
+  ExpectAccurate(frame, localizer.Localize(frame.left, frame.right, PalletSide::kShort));
+}
+
+TEST(LocalizerTest, LongSideAtHd1080) {
+  const RenderedFrame frame =
+      Render("base: long_nominal.yaml\npallet: {position_mm: [22, -13, 1331], yaw_deg: 1.7}\n");
+  const Localizer localizer(frame.rig);
+  ExpectAccurate(frame, localizer.Localize(frame.left, frame.right, PalletSide::kLong));
+}
+
+TEST(LocalizerTest, RefinementBeatsTheCoarsePose) {
+  const RenderedFrame frame = Render(
+      "base: short_nominal.yaml\npallet: {position_mm: [11.3, -7.7, 957.4], yaw_deg: 1.2}\n");
+  const Localizer localizer(frame.rig);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  const Eigen::Vector3d truth = frame.camera_from_pallet.translation();
+  const double refined = (r.pallets[0].camera_from_pallet.translation() - truth).norm();
+  const double coarse = (r.pallets[0].coarse_camera_from_pallet.translation() - truth).norm();
+  EXPECT_LT(refined, 0.001);
+  EXPECT_LT(refined, coarse);
+  EXPECT_GT(r.pallets[0].edge_observations, 50);
+  EXPECT_GT(r.pallets[0].plane_observations, 50);
+}
+
+TEST(LocalizerTest, BlockedPocketIsReportedAsSuch) {
+  const RenderedFrame frame = Render("base: short_blocked_left.yaml\n");
+  const Localizer localizer(frame.rig);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  ASSERT_EQ(r.status, Status::kPocketBlocked) << r.message;
+  EXPECT_NE(r.message.find("left pocket"), std::string::npos) << r.message;
+  ASSERT_EQ(r.pallets.size(), 1u);
+  EXPECT_TRUE(r.pallets[0].pockets[0].blocked);
+  EXPECT_FALSE(r.pallets[0].pockets[1].blocked);
+}
+
+TEST(LocalizerTest, LongSideBlockedRightPocket) {
+  const RenderedFrame frame = Render("base: long_blocked_right.yaml\n");
+  const Localizer localizer(frame.rig);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kLong);
+  ASSERT_EQ(r.status, Status::kPocketBlocked) << r.message;
+  EXPECT_FALSE(r.pallets[0].pockets[0].blocked);
+  EXPECT_TRUE(r.pallets[0].pockets[1].blocked);
+}
+
+// Scenes without a usable pallet face: no_pallet and no pose.
+class NegativeSceneTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(NegativeSceneTest, IsNoPallet) {
+  const RenderedFrame frame = Render(std::string("base: ") + GetParam() + "\n");
+  const Localizer localizer(frame.rig);
+  // short_wrong_side holds a long-side pallet: the request is for the short side.
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kNoPallet) << r.message;
+  EXPECT_TRUE(r.pallets.empty());
+  EXPECT_FALSE(r.message.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, NegativeSceneTest,
+                         ::testing::Values("short_empty_slot.yaml", "short_fake_face.yaml",
+                                           "short_boxes.yaml", "short_wrong_side.yaml"));
+
+TEST(LocalizerTest, OutsideTheEnvelopeIsReportedWithItsPose) {
+  const RenderedFrame frame = Render("base: short_outside_lateral.yaml\n");
+  const Localizer localizer(frame.rig);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  ASSERT_EQ(r.status, Status::kOutsideEnvelope) << r.message;
+  ASSERT_EQ(r.pallets.size(), 1u);
+  EXPECT_NEAR(r.pallets[0].offset_from_expected_m.x(), 0.060, 0.002);
+  EXPECT_NE(r.message.find("lateral"), std::string::npos) << r.message;
+}
+
+TEST(LocalizerTest, BadInputGetsAStatusNotAnException) {
+  const RenderedFrame frame = Render("base: short_nominal.yaml\n");
+  const Localizer localizer(frame.rig);
+  const cv::Mat black = cv::Mat::zeros(frame.left.size(), frame.left.type());
+  LocalizeResult r = localizer.Localize(black, black, PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_NE(r.message.find("black"), std::string::npos) << r.message;
+  EXPECT_TRUE(r.pallets.empty());
+
+  const cv::Mat grey(frame.left.size(), frame.left.type(), cv::Scalar(128));
+  r = localizer.Localize(grey, grey, PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_NE(r.message.find("textureless"), std::string::npos) << r.message;
+
+  cv::Mat small;
+  cv::resize(frame.left, small, cv::Size(640, 360));
+  r = localizer.Localize(small, small, PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_NE(r.message.find("calibrated for"), std::string::npos) << r.message;
+
+  r = localizer.Localize(frame.left, frame.right(cv::Rect(0, 0, 1000, 720)), PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kBadInput);
+
+  r = localizer.Localize(frame.left, frame.right, PalletSide::kShort,
+                         Eigen::Vector3d(0.0, std::nan(""), 0.95));
+  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_NE(r.message.find("not finite"), std::string::npos) << r.message;
+
+  r = localizer.Localize(cv::Mat(), cv::Mat(), PalletSide::kShort);
+  EXPECT_EQ(r.status, Status::kBadInput);
+}
+
+TEST(LocalizerTest, OptionsAreChecked) {
+  LocalizerOptions options;
+  options.pockets.cell_mm = 0.0;
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+  options = LocalizerOptions();
+  options.refinement.correlation_inflation = 0.5;
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+}
+
+}  // namespace
