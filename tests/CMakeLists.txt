@@ -6,14 +6,16 @@ include(GoogleTest)
 file(GLOB PALLET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_test.cc)
 # Programs whose tests share views rendered once per process run as one CTest test each, so the
 # views are not rendered again for every test.
-set(PALLET_SINGLE_PROCESS_TESTS calib_stereo_calibration_test apps_calibrate_cli_test)
+set(PALLET_SINGLE_PROCESS_TESTS calib_stereo_calibration_test apps_calibrate_cli_test
+    apps_locate_cli_test)
 foreach(test_source ${PALLET_TEST_SOURCES})
   get_filename_component(test_name ${test_source} NAME_WE)
   get_filename_component(test_dir ${test_source} DIRECTORY)
   get_filename_component(stage ${test_dir} NAME)
   set(target ${stage}_${test_name})
   add_executable(${target} ${test_source})
-  target_link_libraries(${target} PRIVATE pallet opencv_imgcodecs opencv_calib3d GTest::gtest_main)
+  target_link_libraries(${target} PRIVATE pallet opencv_imgcodecs opencv_calib3d opencv_videoio
+    GTest::gtest_main)
   target_compile_definitions(${target} PRIVATE
     PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PALLET_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)

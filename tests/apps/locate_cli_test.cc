@@ -1,0 +1,250 @@
+// `pallet locate` end to end: the summary, JSON and overlay for a rendered scene, the fork
+// adjustment, the sequence mode past corrupt, truncated, wrong-size and black frames, and the
+// exit codes and messages for bad input and usage errors.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "pallet/core/stereo_rig.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+#include "run_pallet.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSource = PALLET_SOURCE_DIR;
+using pallet::testing::RunPallet;
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+}
+
+void WriteText(const fs::path& path, const std::string& text) {
+  std::ofstream file(path, std::ios::binary);
+  file << text;
+}
+
+// The numbers of the first array after `"key": [` in a JSON text.
+std::vector<double> JsonNumbers(const std::string& json, const std::string& key) {
+  std::vector<double> numbers;
+  const size_t at = json.find("\"" + key + "\": [");
+  if (at == std::string::npos) return numbers;
+  const size_t begin = json.find('[', at) + 1;
+  const size_t end = json.find(']', begin);
+  std::stringstream items(json.substr(begin, end - begin));
+  for (std::string item; std::getline(items, item, ',');) numbers.push_back(std::stod(item));
+  return numbers;
+}
+
+std::string JsonString(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\": \"");
+  if (at == std::string::npos) return "";
+  const size_t begin = at + key.size() + 5;
+  return json.substr(begin, json.find('"', begin) - begin);
+}
+
+// The nominal short side, rendered once per test program run and written as left.png,
+// right.png and rig.yaml.
+class LocateCliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() /
+                        ("pallet_locate_cli_test_" + std::to_string(getpid())));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    const pallet::Scene scene = pallet::ParseScene(
+        "base: " + kSource + "/scenes/short_nominal.yaml\n", "locate_cli_test", kSource);
+    frame_ = new pallet::RenderedFrame(pallet::RenderStereoFrame(scene, 5));
+    cv::imwrite((*dir_ / "left.png").string(), frame_->left);
+    cv::imwrite((*dir_ / "right.png").string(), frame_->right);
+    pallet::WriteStereoRig((*dir_ / "rig.yaml").string(), frame_->rig);
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+    delete frame_;
+  }
+  static std::string Path(const std::string& name) { return (*dir_ / name).string(); }
+  static std::string PairArgs() {
+    return "--rig " + Path("rig.yaml") + " --left " + Path("left.png") + " --right " +
+           Path("right.png");
+  }
+  static fs::path* dir_;
+  static pallet::RenderedFrame* frame_;
+};
+fs::path* LocateCliTest::dir_ = nullptr;
+pallet::RenderedFrame* LocateCliTest::frame_ = nullptr;
+
+TEST_F(LocateCliTest, FindsThePalletAndWritesJsonAndOverlay) {
+  const auto r = RunPallet("locate " + PairArgs() + " --json " + Path("out.json") + " --overlay " +
+                           Path("overlay.png"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("status: found"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("left  pocket"), std::string::npos) << r.output;
+  const std::string json = ReadText(Path("out.json"));
+  EXPECT_EQ(JsonString(json, "status"), "found");
+  const std::vector<double> position = JsonNumbers(json, "position_mm");
+  ASSERT_EQ(position.size(), 3u) << json;
+  const Eigen::Vector3d truth = frame_->camera_from_pallet.translation() * 1000.0;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(position[i], truth(i), 1.0) << json;
+  for (const char* key : {"camera_from_pallet", "yaw_deg", "sigma", "x_mm", "score", "pockets",
+                          "center_mm", "width_mm", "height_mm", "timing_ms", "total"}) {
+    EXPECT_NE(json.find(std::string("\"") + key + "\""), std::string::npos) << key;
+  }
+  EXPECT_EQ(json.find("fork_adjustment"), std::string::npos);
+  const cv::Mat overlay = cv::imread(Path("overlay.png"));
+  EXPECT_EQ(overlay.size(), frame_->left.size());
+}
+
+TEST_F(LocateCliTest, ForkAdjustmentInTheTruckFrame) {
+  // Truck frame: x forward = camera z, y left = -camera x, z up = -camera y; the camera 50 mm
+  // above and 300 mm behind the fork reference point.
+  WriteText(Path("truck.yaml"),
+            "%YAML:1.0\ntruck_from_camera: !!opencv-matrix\n  rows: 4\n  cols: 4\n  dt: d\n"
+            "  data: [0, 0, 1, -0.3,  -1, 0, 0, 0,  0, -1, 0, 0.05,  0, 0, 0, 1]\n");
+  const auto r = RunPallet("locate " + PairArgs() + " --truck-from-camera " + Path("truck.yaml") +
+                           " --json " + Path("fork.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = ReadText(Path("fork.json"));
+  ASSERT_NE(json.find("fork_adjustment"), std::string::npos) << json;
+  // The pockets' entry: on the face at 950 mm, 22 mm below the face centre (the pockets' centre
+  // height on the short side).
+  const double pocket_y = frame_->pockets[0].center_in_camera.y();
+  const size_t at = json.find("\"travel_mm\": ");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_NEAR(std::stod(json.substr(at + 13)), 950.0 - 300.0, 1.5);
+  const size_t lift = json.find("\"lift_mm\": ");
+  EXPECT_NEAR(std::stod(json.substr(lift + 11)), 50.0 - pocket_y * 1000.0, 1.5);
+
+  WriteText(Path("bad_truck.yaml"), "%YAML:1.0\nsomething_else: 1\n");
+  const auto bad =
+      RunPallet("locate " + PairArgs() + " --truck-from-camera " + Path("bad_truck.yaml"));
+  EXPECT_EQ(bad.exit_code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("truck_from_camera"), std::string::npos) << bad.output;
+}
+
+TEST_F(LocateCliTest, SequenceKeepsGoingPastBadFrames) {
+  const fs::path seq = *dir_ / "sequence";
+  fs::create_directories(seq);
+  fs::copy_file(Path("left.png"), seq / "0001_left.png");
+  fs::copy_file(Path("right.png"), seq / "0001_right.png");
+  // Corrupt: random bytes named as a PNG.
+  WriteText(seq / "0002_left.png", std::string(5000, '\x5a'));
+  fs::copy_file(Path("right.png"), seq / "0002_right.png");
+  // Truncated: the first half of a PNG.
+  const std::string png = ReadText(Path("left.png"));
+  WriteText(seq / "0003_left.png", png.substr(0, png.size() / 2));
+  fs::copy_file(Path("right.png"), seq / "0003_right.png");
+  // Wrong size.
+  cv::Mat small(360, 640, CV_8U, cv::Scalar(90));
+  cv::imwrite((seq / "0004_left.png").string(), small);
+  cv::imwrite((seq / "0004_right.png").string(), small);
+  // Black.
+  const cv::Mat black = cv::Mat::zeros(frame_->left.size(), frame_->left.type());
+  cv::imwrite((seq / "0005_left.png").string(), black);
+  cv::imwrite((seq / "0005_right.png").string(), black);
+  // Missing right view.
+  fs::copy_file(Path("left.png"), seq / "0006_left.png");
+  // Good again.
+  fs::copy_file(Path("left.png"), seq / "0007_left.png");
+  fs::copy_file(Path("right.png"), seq / "0007_right.png");
+
+  const auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + seq.string() +
+                           " --json " + Path("seq.jsonl"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<std::string> lines;
+  std::stringstream text(ReadText(Path("seq.jsonl")));
+  for (std::string line; std::getline(text, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 7u) << r.output;
+  const std::vector<std::string> expected = {"found",     "bad_input", "bad_input", "bad_input",
+                                             "bad_input", "bad_input", "found"};
+  for (size_t i = 0; i < lines.size(); ++i) {
+    EXPECT_EQ(JsonString(lines[i], "status"), expected[i]) << lines[i];
+    EXPECT_NE(lines[i].find("\"frame\": " + std::to_string(i)), std::string::npos) << lines[i];
+    if (expected[i] == "bad_input") {
+      EXPECT_FALSE(JsonString(lines[i], "message").empty()) << lines[i];
+      EXPECT_NE(lines[i].find("\"pallets\": []"), std::string::npos) << lines[i];
+    }
+  }
+  EXPECT_NE(lines[3].find("calibrated for"), std::string::npos) << lines[3];
+  EXPECT_NE(lines[4].find("black"), std::string::npos) << lines[4];
+  EXPECT_NE(lines[5].find("no such file"), std::string::npos) << lines[5];
+}
+
+TEST_F(LocateCliTest, SideBySideSequenceFromAVideoFile) {
+  // Not every OpenCV build writes video: the test needs MJPG in AVI.
+  cv::Mat sbs;
+  cv::hconcat(frame_->left, frame_->right, sbs);
+  cv::Mat colour;
+  cv::cvtColor(sbs, colour, cv::COLOR_GRAY2BGR);
+  cv::VideoWriter writer(Path("video.avi"), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30,
+                         colour.size());
+  if (!writer.isOpened()) GTEST_SKIP() << "this OpenCV cannot write MJPG video";
+  writer.write(colour);
+  writer.write(colour);
+  writer.release();
+  const auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + Path("video.avi"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"frame\": 1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("\"status\": \"found\""), std::string::npos) << r.output;
+}
+
+TEST_F(LocateCliTest, BadInputAndUsageErrors) {
+  auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("missing.png") +
+                     " --right " + Path("right.png"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("missing.png: no such file"), std::string::npos) << r.output;
+
+  cv::Mat small(360, 640, CV_8U, cv::Scalar(90));
+  cv::imwrite(Path("small.png"), small);
+  r = RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("left.png") + " --right " +
+                Path("small.png"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("same size"), std::string::npos) << r.output;
+
+  const cv::Mat black = cv::Mat::zeros(frame_->left.size(), frame_->left.type());
+  cv::imwrite(Path("black.png"), black);
+  r = RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("black.png") + " --right " +
+                Path("black.png"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("black"), std::string::npos) << r.output;
+
+  r = RunPallet("locate " + PairArgs() + " --expect-mm 0,nan,950");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate --rig " + Path("rig.yaml"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate " + PairArgs() + " --side sideways");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + Path("nowhere"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("no such folder"), std::string::npos) << r.output;
+}
+
+TEST_F(LocateCliTest, NegativeSceneExitsWithNotFound) {
+  const pallet::Scene scene = pallet::ParseScene(
+      "base: " + kSource + "/scenes/short_empty_slot.yaml\n", "locate_cli_test", kSource);
+  const pallet::RenderedFrame empty = pallet::RenderStereoFrame(scene, 2);
+  cv::imwrite(Path("empty_left.png"), empty.left);
+  cv::imwrite(Path("empty_right.png"), empty.right);
+  const auto r =
+      RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("empty_left.png") +
+                " --right " + Path("empty_right.png") + " --json " + Path("empty.json"));
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_EQ(JsonString(ReadText(Path("empty.json")), "status"), "no_pallet");
+}
+
+}  // namespace
