@@ -167,28 +167,68 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
     match.why = "the face's template does not fit the search window";
     return match;
   }
-  cv::Mat correlation;
-  cv::matchTemplate(signed_occ, templ, correlation, cv::TM_CCORR);
-  // Only centres within the search range.
+  // Top-left template positions whose centres lie within the search range.
+  const int n_i = signed_occ.cols - templ.cols + 1, n_j = signed_occ.rows - templ.rows + 1;
   const int i_lo =
       std::max(0, static_cast<int>(std::ceil((occ.half_width_m - range_x) / cell - 0.5)) - kx);
-  const int i_hi =
-      std::min(correlation.cols - 1,
-               static_cast<int>(std::floor((occ.half_width_m + range_x) / cell - 0.5)) - kx);
+  const int i_hi = std::min(
+      n_i - 1, static_cast<int>(std::floor((occ.half_width_m + range_x) / cell - 0.5)) - kx);
   const int j_lo =
       std::max(0, static_cast<int>(std::ceil((occ.half_height_m - range_y) / cell - 0.5)) - ky);
-  const int j_hi =
-      std::min(correlation.rows - 1,
-               static_cast<int>(std::floor((occ.half_height_m + range_y) / cell - 0.5)) - ky);
+  const int j_hi = std::min(
+      n_j - 1, static_cast<int>(std::floor((occ.half_height_m + range_y) / cell - 0.5)) - ky);
   if (i_hi < i_lo || j_hi < j_lo) {
     match.why = "the face's template does not fit the search window";
     return match;
   }
-  const cv::Rect range(i_lo, j_lo, i_hi - i_lo + 1, j_hi - j_lo + 1);
+  // Coarse to fine: the correlation on cells twice as large over the whole range, then on the
+  // cells themselves within 3 cells of the coarse peak.
+  int kx2 = 0, ky2 = 0;
+  const cv::Mat templ2 = FaceTemplate(face, 2 * cell, &kx2, &ky2);
+  cv::Mat occ2;
+  const cv::Rect even(0, 0, signed_occ.cols & ~1, signed_occ.rows & ~1);
+  cv::resize(signed_occ(even), occ2, cv::Size(even.width / 2, even.height / 2), 0, 0,
+             cv::INTER_AREA);
+  cv::Point2d coarse_center(0.0, 0.0);  // relative to the grid's origin, metres
+  if (templ2.cols <= occ2.cols && templ2.rows <= occ2.rows) {
+    cv::Mat coarse;
+    cv::matchTemplate(occ2, templ2, coarse, cv::TM_CCORR);
+    // The same range at the coarse cells: centre (i2 + kx2 + 0.5) * 2 cell - half width.
+    auto coarse_index = [&](double centre_m, double half_m, int k) {
+      return (centre_m + half_m) / (2 * cell) - 0.5 - k;
+    };
+    const int ci_lo =
+        std::max(0, static_cast<int>(std::ceil(coarse_index(-range_x, occ.half_width_m, kx2))));
+    const int ci_hi =
+        std::min(coarse.cols - 1,
+                 static_cast<int>(std::floor(coarse_index(range_x, occ.half_width_m, kx2))));
+    const int cj_lo =
+        std::max(0, static_cast<int>(std::ceil(coarse_index(-range_y, occ.half_height_m, ky2))));
+    const int cj_hi =
+        std::min(coarse.rows - 1,
+                 static_cast<int>(std::floor(coarse_index(range_y, occ.half_height_m, ky2))));
+    if (ci_hi >= ci_lo && cj_hi >= cj_lo) {
+      cv::Point peak2;
+      cv::minMaxLoc(coarse(cv::Rect(ci_lo, cj_lo, ci_hi - ci_lo + 1, cj_hi - cj_lo + 1)), nullptr,
+                    nullptr, nullptr, &peak2);
+      peak2 += cv::Point(ci_lo, cj_lo);
+      coarse_center = {(peak2.x + kx2 + 0.5) * 2 * cell - occ.half_width_m,
+                       (peak2.y + ky2 + 0.5) * 2 * cell - occ.half_height_m};
+    }
+  }
+  const int i_c =
+      static_cast<int>(std::lround((coarse_center.x + occ.half_width_m) / cell - 0.5)) - kx;
+  const int j_c =
+      static_cast<int>(std::lround((coarse_center.y + occ.half_height_m) / cell - 0.5)) - ky;
+  const int fi_lo = std::clamp(i_c - 3, i_lo, i_hi), fi_hi = std::clamp(i_c + 3, i_lo, i_hi);
+  const int fj_lo = std::clamp(j_c - 3, j_lo, j_hi), fj_hi = std::clamp(j_c + 3, j_lo, j_hi);
+  cv::Mat correlation;
+  cv::matchTemplate(
+      signed_occ(cv::Rect(fi_lo, fj_lo, templ.cols + fi_hi - fi_lo, templ.rows + fj_hi - fj_lo)),
+      templ, correlation, cv::TM_CCORR);
   double best = 0.0;
   cv::Point peak;
-  cv::minMaxLoc(correlation(range), nullptr, &best, nullptr, &peak);
-  peak += range.tl();
+  cv::minMaxLoc(correlation, nullptr, &best, nullptr, &peak);
   auto at = [&correlation](int j, int i) {
     i = std::clamp(i, 0, correlation.cols - 1);
     j = std::clamp(j, 0, correlation.rows - 1);
@@ -196,6 +236,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   };
   const double di = PeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
   const double dj = PeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
+  peak += cv::Point(fi_lo, fj_lo);
   const cv::Point2d center((peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
                            (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m);
   match.score = best / std::max(1e-9, cv::sum(cv::abs(templ))[0]);
@@ -257,8 +298,10 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
   int x0 = up(u_min);
   const int x1 = std::min(down(u_max), down(left.cols));
   const int y0 = std::max(up(v_min), up(rows.start)), y1 = std::min(down(v_max), down(rows.end));
-  const int d_hi = up(d_near);
-  const int d_lo = std::max(0, down(d_far));
+  // Rounded inwards, so the face itself (just nearer than d_near) and the pallet's own inner
+  // parts (just deeper than d_far) stay out of the range.
+  const int d_hi = down(d_near);
+  const int d_lo = std::max(0, up(d_far));
   x0 = std::max(x0, d_hi);  // every shift stays inside the right image
   const int block = o.probe_block_px | 1;
   if (x1 - x0 < s * (2 * block + 4) || y1 - y0 < s * (2 * block + 4) || d_hi <= d_lo) return 0.0;

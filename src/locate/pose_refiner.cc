@@ -103,11 +103,18 @@ FaceRect Inset(const FaceRect& r, double d) {
   return out;
 }
 
-// Disparity the face plane of `pose` predicts at pixel (u, v).
-double PlaneDisparity(const Camera& camera, const Pose& pose, double u, double v) {
-  const Eigen::Vector3d n = pose.linear().col(2);
-  return camera.fb * n.dot(camera.Ray(u, v)) / n.dot(pose.translation());
-}
+// The disparity the face plane of `pose` predicts, affine in the pixel: a u + b v + c.
+struct PlaneDisparityModel {
+  double a = 0, b = 0, c = 0;
+  PlaneDisparityModel(const Camera& camera, const Pose& pose) {
+    const Eigen::Vector3d n = pose.linear().col(2);
+    const double k = camera.fb / n.dot(pose.translation());
+    a = k * n.x() / camera.f;
+    b = k * n.y() / camera.fy;
+    c = k * (n.z() - n.x() * camera.cx / camera.f - n.y() * camera.cy / camera.fy);
+  }
+  double operator()(double u, double v) const { return a * u + b * v + c; }
+};
 
 class Refiner {
  public:
@@ -146,6 +153,7 @@ class Refiner {
       cv::fillConvexPoly(mask, polygon, cv::Scalar(255));
     }
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
+    const PlaneDisparityModel plane(camera_, pose);
     const int k = std::max(2, static_cast<int>(std::lround(o_.plane_cell_mm / 1000.0 / m_per_px)));
     std::vector<PlaneCell> cells;
     for (int y0 = 0; y0 + k <= roi.height; y0 += k) {
@@ -159,7 +167,7 @@ class Refiner {
           for (int x = x0; x < x0 + k; ++x) {
             if (!m[x] || !valid[x]) continue;
             const double u = roi.x + x, v = roi.y + y;
-            if (std::abs(d[x] - PlaneDisparity(camera_, pose, u, v)) > tol_px) continue;
+            if (std::abs(d[x] - plane(u, v)) > tol_px) continue;
             su += u;
             sv += v;
             sd += d[x];
@@ -192,6 +200,7 @@ class Refiner {
     const cv::Rect inner(cloud_.roi_px.x + 2, cloud_.roi_px.y + 2, cloud_.roi_px.width - 4,
                          cloud_.roi_px.height - 4);
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
+    const PlaneDisparityModel plane(camera_, pose);
     const double reach = search_px + o_.edge_half_length_px + 3.0;
     for (const FaceEdge& edge : face_.edges) {
       const double length = (edge.b - edge.a).norm();
@@ -251,12 +260,10 @@ class Refiner {
         const Eigen::Vector2d solid_px = e + 3.0 * g, void_px = e - 3.0 * g;
         const float d_solid = DisparityAt(solid_px), d_void = DisparityAt(void_px);
         if (!std::isfinite(d_solid) ||
-            std::abs(d_solid - PlaneDisparity(camera_, pose, solid_px.x(), solid_px.y())) >
-                tol_px) {
+            std::abs(d_solid - plane(solid_px.x(), solid_px.y())) > tol_px) {
           continue;
         }
-        if (std::isfinite(d_void) &&
-            std::abs(d_void - PlaneDisparity(camera_, pose, void_px.x(), void_px.y())) <= tol_px) {
+        if (std::isfinite(d_void) && std::abs(d_void - plane(void_px.x(), void_px.y())) <= tol_px) {
           continue;
         }
         found.push_back({q, e, g});

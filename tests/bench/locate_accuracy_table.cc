@@ -5,11 +5,14 @@
 // the share of errors within 2 sigma, and the median time of Localize.
 // Usage: locate_accuracy_table [--side short|long|both] [--frames N] [--no-refinement] [--verbose]
 //        locate_accuracy_table --scene FILE [--frames N] [--verbose]   (one scene, N noise seeds)
+//        locate_accuracy_table --negatives N [--verbose]   (N variants of each negative and
+//                                                           blocked-pocket scene)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -86,7 +89,7 @@ void Run(const Scene& scene, uint64_t seed, const LocalizerOptions& options, boo
   if (verbose) {
     std::printf(
         "  truth (%7.2f %6.2f %7.2f) yaw %+5.2f  err x %+6.2f y %+6.2f z %+6.2f mm yaw %+6.3f  "
-        "sigma %.2f %.2f %.2f %.3f  score %.2f  obs %d/%d  %.1f ms\n",
+        "sigma %.3f %.3f %.3f %.4f  score %.2f  obs %d/%d  %.1f ms\n",
         truth.x(), truth.y(), truth.z(), truth_yaw, e.x(), e.y(), e.z(), e_yaw,
         p.sigma_position_m.x() * 1000, p.sigma_position_m.y() * 1000, p.sigma_position_m.z() * 1000,
         p.sigma_yaw_deg, p.score, p.plane_observations, p.edge_observations, ms);
@@ -135,6 +138,68 @@ void Sweep(PalletSide side, int frames, const LocalizerOptions& options, bool ve
   Report(side == PalletSide::kShort ? "short side, HD720" : "long side, HD1080", errors);
 }
 
+// Scenes that must not give `found`: variants of the negative scenes (placement, textures,
+// noise), each localised as the side the slot expects; and blocked pockets, which must be
+// reported as pocket_blocked with the right pocket.
+void Negatives(int per_scene, const LocalizerOptions& options, bool verbose) {
+  struct Kind {
+    const char* base;
+    PalletSide side;
+    Status expected;
+    int blocked;  // -1 none, 0 left, 1 right
+  };
+  const Kind kinds[] = {
+      {"short_empty_slot.yaml", PalletSide::kShort, Status::kNoPallet, -1},
+      {"short_fake_face.yaml", PalletSide::kShort, Status::kNoPallet, -1},
+      {"short_boxes.yaml", PalletSide::kShort, Status::kNoPallet, -1},
+      {"short_wrong_side.yaml", PalletSide::kShort, Status::kNoPallet, -1},
+      {"short_blocked_left.yaml", PalletSide::kShort, Status::kPocketBlocked, 0},
+      {"long_blocked_right.yaml", PalletSide::kLong, Status::kPocketBlocked, 1},
+  };
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::printf("negative and blocked scenes, %d variants each\n", per_scene);
+  int false_found = 0, negatives = 0;
+  for (const Kind& kind : kinds) {
+    std::map<std::string, int> counts;
+    int right = 0;
+    for (int i = 0; i < per_scene; ++i) {
+      const double z0 = kind.side == PalletSide::kShort ? 950.0 : 1350.0;
+      // The pallet (or fake face) moves inside the envelope; the empty slot and the boxes move
+      // the texture seed only (their pallet is absent).
+      char text[512];
+      std::snprintf(text, sizeof(text),
+                    "base: %s\nname: variant_%d\ntexture_seed: %d\n"
+                    "pallet: {position_mm: [%.2f, %.2f, %.2f], yaw_deg: %.3f}\n",
+                    kind.base, i, 300 + i, 25 * unit(rng), 15 * unit(rng), z0 + 25 * unit(rng),
+                    2.5 * unit(rng));
+      const Scene scene =
+          ParseScene(text, "variant.yaml", std::string(PALLET_SOURCE_DIR) + "/scenes");
+      const RenderedFrame frame = RenderStereoFrame(scene, 500 + i);
+      const Localizer localizer(frame.rig, options);
+      const LocalizeResult r = localizer.Localize(frame.left, frame.right, kind.side);
+      ++counts[ToString(r.status)];
+      bool ok = r.status == kind.expected;
+      if (ok && kind.blocked >= 0) {
+        ok = r.pallets[0].pockets[kind.blocked].blocked &&
+             !r.pallets[0].pockets[1 - kind.blocked].blocked;
+      }
+      right += ok;
+      if (kind.expected == Status::kNoPallet) {
+        ++negatives;
+        false_found += r.status == Status::kFound;
+      }
+      if (verbose || !ok)
+        std::printf("  %s #%d: %s: %s\n", kind.base, i, ToString(r.status), r.message.c_str());
+    }
+    std::printf("  %-26s expected %-15s right %d of %d  (", kind.base, ToString(kind.expected),
+                right, per_scene);
+    for (const auto& [status, n] : counts) std::printf(" %s %d", status.c_str(), n);
+    std::printf(" )\n");
+  }
+  std::printf("  found on negative scenes: %d of %d\n\n", false_found, negatives);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -142,6 +207,7 @@ int main(int argc, char** argv) {
   std::string side = "both", scene_path;
   int frames = -1;
   bool verbose = false;
+  int negatives = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--no-refinement")) {
       options.refinement.enabled = false;
@@ -151,15 +217,22 @@ int main(int argc, char** argv) {
       side = argv[++i];
     } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
       frames = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--negatives") && i + 1 < argc) {
+      negatives = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       scene_path = argv[++i];
     } else {
       std::fprintf(stderr,
                    "usage: locate_accuracy_table [--side short|long|both] [--frames N] "
                    "[--no-refinement] [--verbose]\n"
-                   "       locate_accuracy_table --scene FILE [--frames N] [--verbose]\n");
+                   "       locate_accuracy_table --scene FILE [--frames N] [--verbose]\n"
+                   "       locate_accuracy_table --negatives N [--verbose]\n");
       return 2;
     }
+  }
+  if (negatives > 0) {
+    Negatives(negatives, options, verbose);
+    return 0;
   }
   if (!scene_path.empty()) {
     const Scene scene = LoadScene(scene_path);

@@ -50,10 +50,12 @@ struct PocketDetectionOptions {
   double max_pocket_fill = 0.35;
   // The pocket's core, inset from its edges, is what the fills and the probe look at.
   double pocket_inset_mm = 12.0;
-  // Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, in at
-  // least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks, at half
-  // resolution, of at least probe_min_zncc at a disparity of that depth range).
-  double blocked_depth_mm = 350.0;
+  // Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, at one
+  // depth across at least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks
+  // of at least probe_min_zncc at a disparity of that depth range). The long side's own middle
+  // bottom board stands 327.5 mm behind the face inside its pockets: keep below that, with the
+  // probe's disparity steps (probe_cell_mm) as margin.
+  double blocked_depth_mm = 250.0;
   double min_blocked_share = 0.4;
   // The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).
   double probe_cell_mm = 2.7;
@@ -89,12 +91,14 @@ struct PoseRefinementOptions {
   double edge_sigma_px = 0.2;
   int rounds = 2;  // edge search and solve, repeated from the refined pose
   int max_iterations = 15;
-  // Errors that do not average out over the observations (the disparity's residual bias, edge
-  // profiles): added in quadrature to the covariance's 1-sigma.
-  double sigma_floor_lateral_mm = 0.2;
-  double sigma_floor_vertical_mm = 0.2;
-  double sigma_floor_depth_mm = 0.3;
-  double sigma_floor_yaw_deg = 0.02;
+  // Errors that do not average out over the observations (the disparity's residual bias, the
+  // edge profiles that the pockets' inner surfaces shape): added in quadrature to the
+  // covariance's 1-sigma. Set from the spread of the errors over locate_accuracy_table's sweep
+  // (docs/RESULTS.md), so that about 95% of errors fall within 2 sigma.
+  double sigma_floor_lateral_mm = 0.05;
+  double sigma_floor_vertical_mm = 0.07;
+  double sigma_floor_depth_mm = 0.05;
+  double sigma_floor_yaw_deg = 0.003;
   // Observations within a tile of the stereo stage share its plane, so their errors are
   // correlated: the covariance is multiplied by this (about the observations per tile).
   double correlation_inflation = 4.0;
