@@ -3,7 +3,10 @@
 // open one.
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <sstream>
+#include <tuple>
 
 #include <opencv2/imgproc.hpp>
 
@@ -106,6 +109,27 @@ cv::Mat FaceTemplate(const PalletFace& face, double cell_m, int* kx, int* ky) {
   return t;
 }
 
+// FaceTemplate, built once per face and cell size (the model's faces live as long as the
+// program); safe to call from several threads.
+const cv::Mat& CachedFaceTemplate(const PalletFace& face, double cell_m, int* kx, int* ky) {
+  struct Entry {
+    cv::Mat templ;
+    int kx = 0, ky = 0;
+  };
+  static std::mutex mutex;
+  static std::map<std::pair<const PalletFace*, double>, Entry> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find({&face, cell_m});
+  if (it == cache.end()) {
+    Entry entry;
+    entry.templ = FaceTemplate(face, cell_m, &entry.kx, &entry.ky);
+    it = cache.emplace(std::make_pair(&face, cell_m), entry).first;
+  }
+  *kx = it->second.kx;
+  *ky = it->second.ky;
+  return it->second.templ;
+}
+
 // The share of on-plane pixels over the cells whose centres lie in `rect` (face coordinates
 // relative to the face centre at grid position `center`).
 double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
@@ -162,7 +186,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
     }
   }
   int kx = 0, ky = 0;
-  const cv::Mat templ = FaceTemplate(face, cell, &kx, &ky);
+  const cv::Mat& templ = CachedFaceTemplate(face, cell, &kx, &ky);
   if (templ.cols > signed_occ.cols || templ.rows > signed_occ.rows) {
     match.why = "the face's template does not fit the search window";
     return match;
@@ -184,7 +208,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   // Coarse to fine: the correlation on cells twice as large over the whole range, then on the
   // cells themselves within 3 cells of the coarse peak.
   int kx2 = 0, ky2 = 0;
-  const cv::Mat templ2 = FaceTemplate(face, 2 * cell, &kx2, &ky2);
+  const cv::Mat& templ2 = CachedFaceTemplate(face, 2 * cell, &kx2, &ky2);
   cv::Mat occ2;
   const cv::Rect even(0, 0, signed_occ.cols & ~1, signed_occ.rows & ~1);
   cv::resize(signed_occ(even), occ2, cv::Size(even.width / 2, even.height / 2), 0, 0,
@@ -239,7 +263,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   peak += cv::Point(fi_lo, fj_lo);
   const cv::Point2d center((peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
                            (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m);
-  match.score = best / std::max(1e-9, cv::sum(cv::abs(templ))[0]);
+  match.score = best / std::max(1e-9, cv::norm(templ, cv::NORM_L1));
 
   Eigen::Matrix3d rotation;
   rotation.col(0) = frame.ex;

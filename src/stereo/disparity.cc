@@ -654,6 +654,7 @@ cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_row
 }
 
 void DisparityOptions::Check() const {
+  Require(match_row_step == 1 || match_row_step == 2, "disparity: match_row_step must be 1 or 2");
   Require(block_size_px >= 5 && block_size_px <= 21 && block_size_px % 2 == 1,
           "block_size_px must be odd, 5..21");
   Require(uniqueness_ratio_percent >= 0 && uniqueness_ratio_percent <= 100,
@@ -744,9 +745,16 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     right(strip).convertTo(right_strip, CV_32F, scale);
     MatchGradientSad(o, left_strip, right_strip, min_d, num_d, work_in_strip, &disparity, &valid);
   } else {
-    cv::Mat left8, right8;
-    left(strip).convertTo(left8, CV_8U, scale);
-    right(strip).convertTo(right8, CV_8U, scale);
+    cv::Mat full_left8, full_right8;
+    left(strip).convertTo(full_left8, CV_8U, scale);
+    right(strip).convertTo(full_right8, CV_8U, scale);
+    // Every match_row_step-th row only (views with a longer row step): rectified rows stay
+    // epipolar lines, and the refinement after this works on every row.
+    const int row_step = o.match_row_step;
+    const cv::Mat left8(full_left8.rows / row_step, full_left8.cols, CV_8U, full_left8.data,
+                        full_left8.step * row_step);
+    const cv::Mat right8(full_right8.rows / row_step, full_right8.cols, CV_8U, full_right8.data,
+                         full_right8.step * row_step);
     // OpenCV's matchers run one thread on a window this small: match the top and the bottom
     // half of the strip side by side (each with the block's reach of rows beyond its half).
     cv::Mat disparity16(left8.size(), CV_16S);
@@ -780,13 +788,20 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     });
     disparity.create(work.size(), CV_32F);
     valid.create(work.size(), CV_8U);
+    const int last_row = disparity16.rows - 1;
     for (int y = 0; y < work.height; ++y) {
-      const int16_t* in = disparity16.ptr<int16_t>(y + work_in_strip.y) + work_in_strip.x;
+      // A row between two matched rows takes their mean where both agree within a pixel.
+      const int strip_y = y + work_in_strip.y;
+      const int y0 = std::min(strip_y / row_step, last_row);
+      const int y1 = strip_y % row_step == 0 ? y0 : std::min(y0 + 1, last_row);
+      const int16_t* in0 = disparity16.ptr<int16_t>(y0) + work_in_strip.x;
+      const int16_t* in1 = disparity16.ptr<int16_t>(y1) + work_in_strip.x;
       float* d = disparity.ptr<float>(y);
       uint8_t* v = valid.ptr<uint8_t>(y);
       for (int x = 0; x < work.width; ++x) {
-        const bool ok = in[x] >= min_d * 16;
-        d[x] = ok ? in[x] / 16.0f : std::numeric_limits<float>::quiet_NaN();
+        const bool ok =
+            in0[x] >= min_d * 16 && in1[x] >= min_d * 16 && std::abs(in0[x] - in1[x]) <= 16;
+        d[x] = ok ? (in0[x] + in1[x]) / 32.0f : std::numeric_limits<float>::quiet_NaN();
         v[x] = ok ? 255 : 0;
       }
     }
