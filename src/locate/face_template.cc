@@ -375,9 +375,9 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
       }
     }
   }
-  // A blocking surface stands across the pocket: most of the matches at one depth (+-1 step of
-  // s pixels), unlike the pallet's own inner walls, floor and deck, which the pocket
-  // shows at grazing angles over a spread of depths.
+  // A blocking surface stands across the pocket: most of the matches at one depth (two
+  // adjacent steps of s pixels), unlike the pallet's own inner walls, floor and deck, which the
+  // pocket shows at grazing angles over a spread of depths.
   const int margin = block / 2;
   std::vector<int> histogram((d_hi - d_lo) / s + 3, 0);
   int inner = 0;
@@ -388,8 +388,8 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
     }
   }
   int peak = 0;
-  for (size_t k = 1; k + 1 < histogram.size(); ++k) {
-    peak = std::max(peak, histogram[k - 1] + histogram[k] + histogram[k + 1]);
+  for (size_t k = 0; k + 1 < histogram.size(); ++k) {
+    peak = std::max(peak, histogram[k] + histogram[k + 1]);
   }
   return inner > 0 ? static_cast<double>(peak) / inner : 0.0;
 }

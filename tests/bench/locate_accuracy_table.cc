@@ -189,8 +189,17 @@ void Negatives(int per_scene, const LocalizerOptions& options, bool verbose) {
         ++negatives;
         false_found += r.status == Status::kFound;
       }
-      if (verbose || !ok)
-        std::printf("  %s #%d: %s: %s\n", kind.base, i, ToString(r.status), r.message.c_str());
+      if (verbose || !ok) {
+        std::printf("  %s #%d: %s: %s", kind.base, i, ToString(r.status), r.message.c_str());
+        if (!r.pallets.empty()) {
+          const PalletEstimate& p = r.pallets[0];
+          const Eigen::Vector3d t = frame.camera_from_pallet.translation() * 1000.0;
+          std::printf(" (truth %.1f %.1f %.1f yaw %.2f; blocked shares %.2f %.2f)", t.x(), t.y(),
+                      t.z(), YawPitchRollFromRotation(frame.camera_from_pallet.linear()).yaw_deg,
+                      p.pockets[0].blocked_share, p.pockets[1].blocked_share);
+        }
+        std::printf("\n");
+      }
     }
     std::printf("  %-26s expected %-15s right %d of %d  (", kind.base, ToString(kind.expected),
                 right, per_scene);

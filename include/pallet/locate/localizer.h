@@ -56,7 +56,7 @@ struct PocketDetectionOptions {
   // bottom board stands 327.5 mm behind the face inside its pockets: keep below that, with the
   // probe's disparity steps (probe_cell_mm) as margin.
   double blocked_depth_mm = 250.0;
-  double min_blocked_share = 0.4;
+  double min_blocked_share = 0.25;
   // The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).
   double probe_cell_mm = 2.7;
   int probe_block_px = 7;
