@@ -347,32 +347,48 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
   cv::boxFilter(l, mean_l, CV_32F, box);
   cv::boxFilter(l.mul(l), mean_ll, CV_32F, box);
   var_l = mean_ll - mean_l.mul(mean_l);
-  cv::Mat best(l.size(), CV_32F, cv::Scalar(-1.0f));
-  cv::Mat best_k(l.size(), CV_32S, cv::Scalar(-1));
+  // The ZNCC of every pixel at every step; a pixel counts where its best step beats every step
+  // more than one away by probe_uniqueness (a repetitive texture matches at several).
+  const int steps = (d_hi - d_lo) / s + 1;
+  std::vector<cv::Mat> scores(steps);
   const float min_var = 1.0f;  // grey levels squared: below this nothing can be matched
-  for (int k = 0; k <= (d_hi - d_lo) / s; ++k) {
+  for (int k = 0; k < steps; ++k) {
     const cv::Mat rk = r(cv::Rect(k, 0, l.cols, l.rows));
     cv::Mat mean_r, mean_rr, mean_lr;
     cv::boxFilter(rk, mean_r, CV_32F, box);
     cv::boxFilter(rk.mul(rk), mean_rr, CV_32F, box);
     cv::boxFilter(l.mul(rk), mean_lr, CV_32F, box);
+    scores[k].create(l.size(), CV_32F);
     for (int y = 0; y < l.rows; ++y) {
       const float* ml = mean_l.ptr<float>(y);
       const float* vl = var_l.ptr<float>(y);
       const float* mr = mean_r.ptr<float>(y);
       const float* mrr = mean_rr.ptr<float>(y);
       const float* mlr = mean_lr.ptr<float>(y);
-      float* b = best.ptr<float>(y);
-      int* bk = best_k.ptr<int>(y);
+      float* out = scores[k].ptr<float>(y);
       for (int x = 0; x < l.cols; ++x) {
         const float vr = mrr[x] - mr[x] * mr[x];
-        if (vl[x] < min_var || vr < min_var) continue;
-        const float zncc = (mlr[x] - ml[x] * mr[x]) / std::sqrt(vl[x] * vr);
-        if (zncc > b[x]) {
-          b[x] = zncc;
-          bk[x] = k;
-        }
+        out[x] = vl[x] < min_var || vr < min_var ? -1.0f
+                                                 : (mlr[x] - ml[x] * mr[x]) / std::sqrt(vl[x] * vr);
       }
+    }
+  }
+  cv::Mat best(l.size(), CV_32F, cv::Scalar(-1.0f));
+  cv::Mat best_k(l.size(), CV_32S, cv::Scalar(-1));
+  for (int y = 0; y < l.rows; ++y) {
+    for (int x = 0; x < l.cols; ++x) {
+      int k_best = 0;
+      for (int k = 1; k < steps; ++k) {
+        if (scores[k].at<float>(y, x) > scores[k_best].at<float>(y, x)) k_best = k;
+      }
+      float second = -1.0f;
+      for (int k = 0; k < steps; ++k) {
+        if (std::abs(k - k_best) > 1) second = std::max(second, scores[k].at<float>(y, x));
+      }
+      const float top = scores[k_best].at<float>(y, x);
+      if (top - second < o.probe_uniqueness) continue;
+      best.at<float>(y, x) = top;
+      best_k.at<int>(y, x) = k_best;
     }
   }
   // A blocking surface stands across the pocket: most of the matches at one depth (two

@@ -64,6 +64,8 @@ void PocketDetectionOptions::Check() const {
           "pockets: probe_block_px must be in [3, 31]");
   Require(std::isfinite(probe_min_zncc) && probe_min_zncc > 0 && probe_min_zncc <= 1,
           "pockets: probe_min_zncc must be in (0, 1]");
+  Require(std::isfinite(probe_uniqueness) && probe_uniqueness >= 0 && probe_uniqueness < 2,
+          "pockets: probe_uniqueness must be in [0, 2)");
 }
 
 void PoseRefinementOptions::Check() const {

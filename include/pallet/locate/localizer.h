@@ -61,6 +61,9 @@ struct PocketDetectionOptions {
   double probe_cell_mm = 2.7;
   int probe_block_px = 7;
   double probe_min_zncc = 0.8;
+  // ... and better by this than at any depth more than one step away (a repetitive texture
+  // matches at several).
+  double probe_uniqueness = 0.1;
   void Check() const;
 };
 
