@@ -2,10 +2,13 @@
 #include "pallet/locate/localizer.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+
+#include <opencv2/core/utility.hpp>
 
 #include "locate_internal.h"
 
@@ -217,6 +220,14 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     // The pockets: closed at the face, or a surface close behind it.
     start = Clock::now();
     std::vector<std::string> blocked;
+    std::array<double, 2> blocked_shares{0.0, 0.0};
+    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+      for (int p = range.start; p < range.end; ++p) {
+        blocked_shares[p] = locate::BlockedPocketShare(
+            o.pockets, camera, stereo.left_rectified, stereo.right_rectified, stereo.rows_read,
+            estimate.camera_from_pallet, face.pockets[p]);
+      }
+    });
     for (int p = 0; p < 2; ++p) {
       PocketEstimate& pocket = estimate.pockets[p];
       const FaceRect& rect = face.pockets[p];
@@ -225,9 +236,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       pocket.width_m = rect.Width();
       pocket.height_m = rect.Height();
       pocket.face_fill = match.pocket_fill[p];
-      pocket.blocked_share = locate::BlockedPocketShare(o.pockets, camera, stereo.left_rectified,
-                                                        stereo.right_rectified, stereo.rows_read,
-                                                        estimate.camera_from_pallet, rect);
+      pocket.blocked_share = blocked_shares[p];
       pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill ||
                        pocket.blocked_share >= o.pockets.min_blocked_share;
       if (pocket.blocked) {

@@ -10,6 +10,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "locate_internal.h"
@@ -202,79 +203,91 @@ class Refiner {
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
     const PlaneDisparityModel plane(camera_, pose);
     const double reach = search_px + o_.edge_half_length_px + 3.0;
-    for (const FaceEdge& edge : face_.edges) {
-      const double length = (edge.b - edge.a).norm();
-      const double corner = o_.edge_corner_px * m_per_px;
-      const int n =
-          static_cast<int>(std::floor((length - 2 * corner) / (o_.edge_spacing_mm / 1000.0)));
-      if (n < 1) continue;
-      std::vector<EdgePoint> found;
-      std::vector<int> signs;
-      for (int s = 0; s < n; ++s) {
-        const double alpha = (corner + (s + 0.5) * (length - 2 * corner) / n) / length;
-        const Eigen::Vector2d q2 = edge.a + alpha * (edge.b - edge.a);
-        const Eigen::Vector3d q(q2.x(), q2.y(), 0.0);
-        const Eigen::Vector3d p = pose * q;
-        if (p.z() <= 0) continue;
-        const Eigen::Vector2d u0 = camera_.Project(p);
-        const Eigen::Vector3d q_solid(q2.x() + 0.001 * edge.solid_side.x(),
-                                      q2.y() + 0.001 * edge.solid_side.y(), 0.0);
-        const Eigen::Vector2d g = (camera_.Project(pose * q_solid) - u0).normalized();
-        const Eigen::Vector2d tangent(-g.y(), g.x());
-        if (!inner.contains(
-                cv::Point(static_cast<int>(u0.x() - reach), static_cast<int>(u0.y() - reach))) ||
-            !inner.contains(
-                cv::Point(static_cast<int>(u0.x() + reach), static_cast<int>(u0.y() + reach)))) {
-          continue;
-        }
-        ++*candidates;
-        // The profile across the edge, averaged along it.
-        std::vector<double> profile(2 * n_steps + 1, 0.0);
-        for (int i = -n_steps; i <= n_steps; ++i) {
-          double sum = 0.0;
-          for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
-            const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
-            sum += Bilinear(left_, at.x(), at.y());
+    // The edges side by side; their points are joined in the edges' order.
+    const int n_edges = static_cast<int>(face_.edges.size());
+    std::vector<std::vector<EdgePoint>> per_edge(n_edges);
+    std::vector<int> per_edge_candidates(n_edges, 0);
+    cv::parallel_for_(cv::Range(0, n_edges), [&](const cv::Range& range) {
+      for (int edge_index = range.start; edge_index < range.end; ++edge_index) {
+        const FaceEdge& edge = face_.edges[edge_index];
+        const double length = (edge.b - edge.a).norm();
+        const double corner = o_.edge_corner_px * m_per_px;
+        const int n =
+            static_cast<int>(std::floor((length - 2 * corner) / (o_.edge_spacing_mm / 1000.0)));
+        if (n < 1) continue;
+        std::vector<EdgePoint> found;
+        std::vector<int> signs;
+        for (int s = 0; s < n; ++s) {
+          const double alpha = (corner + (s + 0.5) * (length - 2 * corner) / n) / length;
+          const Eigen::Vector2d q2 = edge.a + alpha * (edge.b - edge.a);
+          const Eigen::Vector3d q(q2.x(), q2.y(), 0.0);
+          const Eigen::Vector3d p = pose * q;
+          if (p.z() <= 0) continue;
+          const Eigen::Vector2d u0 = camera_.Project(p);
+          const Eigen::Vector3d q_solid(q2.x() + 0.001 * edge.solid_side.x(),
+                                        q2.y() + 0.001 * edge.solid_side.y(), 0.0);
+          const Eigen::Vector2d g = (camera_.Project(pose * q_solid) - u0).normalized();
+          const Eigen::Vector2d tangent(-g.y(), g.x());
+          if (!inner.contains(
+                  cv::Point(static_cast<int>(u0.x() - reach), static_cast<int>(u0.y() - reach))) ||
+              !inner.contains(
+                  cv::Point(static_cast<int>(u0.x() + reach), static_cast<int>(u0.y() + reach)))) {
+            continue;
           }
-          profile[i + n_steps] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
+          ++per_edge_candidates[edge_index];
+          // The profile across the edge, averaged along it.
+          std::vector<double> profile(2 * n_steps + 1, 0.0);
+          for (int i = -n_steps; i <= n_steps; ++i) {
+            double sum = 0.0;
+            for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
+              const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
+              sum += Bilinear(left_, at.x(), at.y());
+            }
+            profile[i + n_steps] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
+          }
+          // Its derivative over one pixel, within the search range.
+          const int half = static_cast<int>(std::lround(0.5 / step));
+          const int lo = half, hi = 2 * n_steps - half;
+          std::vector<double> derivative(profile.size(), 0.0);
+          int best = -1;
+          for (int i = lo; i <= hi; ++i) {
+            derivative[i] = profile[i + half] - profile[i - half];
+            if (best < 0 || std::abs(derivative[i]) > std::abs(derivative[best])) best = i;
+          }
+          if (best <= lo || best >= hi) continue;  // the strongest step is at the search's end
+          if (std::abs(derivative[best]) < 0.5 * o_.min_edge_step) continue;
+          const double a = std::abs(derivative[best - 1]), b = std::abs(derivative[best]),
+                       c = std::abs(derivative[best + 1]);
+          const double denominator = a - 2 * b + c;
+          const double offset =
+              denominator < 0 ? std::clamp(0.5 * (a - c) / denominator, -0.5, 0.5) : 0.0;
+          const double s_edge = (best - n_steps + offset) * step;
+          const Eigen::Vector2d e = u0 + s_edge * g;
+          // The disparity agrees: the face plane on the solid side, not on the other.
+          const Eigen::Vector2d solid_px = e + 3.0 * g, void_px = e - 3.0 * g;
+          const float d_solid = DisparityAt(solid_px), d_void = DisparityAt(void_px);
+          if (!std::isfinite(d_solid) ||
+              std::abs(d_solid - plane(solid_px.x(), solid_px.y())) > tol_px) {
+            continue;
+          }
+          if (std::isfinite(d_void) &&
+              std::abs(d_void - plane(void_px.x(), void_px.y())) <= tol_px) {
+            continue;
+          }
+          found.push_back({q, e, g});
+          signs.push_back(derivative[best] > 0 ? 1 : -1);
         }
-        // Its derivative over one pixel, within the search range.
-        const int half = static_cast<int>(std::lround(0.5 / step));
-        const int lo = half, hi = 2 * n_steps - half;
-        std::vector<double> derivative(profile.size(), 0.0);
-        int best = -1;
-        for (int i = lo; i <= hi; ++i) {
-          derivative[i] = profile[i + half] - profile[i - half];
-          if (best < 0 || std::abs(derivative[i]) > std::abs(derivative[best])) best = i;
+        // Along one edge the step has one sign (the wood brighter or darker than the void).
+        const int sum = std::accumulate(signs.begin(), signs.end(), 0);
+        const int majority = sum >= 0 ? 1 : -1;
+        for (size_t i = 0; i < found.size(); ++i) {
+          if (signs[i] == majority) per_edge[edge_index].push_back(found[i]);
         }
-        if (best <= lo || best >= hi) continue;  // the strongest step is at the search's end
-        if (std::abs(derivative[best]) < 0.5 * o_.min_edge_step) continue;
-        const double a = std::abs(derivative[best - 1]), b = std::abs(derivative[best]),
-                     c = std::abs(derivative[best + 1]);
-        const double denominator = a - 2 * b + c;
-        const double offset =
-            denominator < 0 ? std::clamp(0.5 * (a - c) / denominator, -0.5, 0.5) : 0.0;
-        const double s_edge = (best - n_steps + offset) * step;
-        const Eigen::Vector2d e = u0 + s_edge * g;
-        // The disparity agrees: the face plane on the solid side, not on the other.
-        const Eigen::Vector2d solid_px = e + 3.0 * g, void_px = e - 3.0 * g;
-        const float d_solid = DisparityAt(solid_px), d_void = DisparityAt(void_px);
-        if (!std::isfinite(d_solid) ||
-            std::abs(d_solid - plane(solid_px.x(), solid_px.y())) > tol_px) {
-          continue;
-        }
-        if (std::isfinite(d_void) && std::abs(d_void - plane(void_px.x(), void_px.y())) <= tol_px) {
-          continue;
-        }
-        found.push_back({q, e, g});
-        signs.push_back(derivative[best] > 0 ? 1 : -1);
       }
-      // Along one edge the step has one sign (the wood brighter or darker than the void).
-      const int sum = std::accumulate(signs.begin(), signs.end(), 0);
-      const int majority = sum >= 0 ? 1 : -1;
-      for (size_t i = 0; i < found.size(); ++i) {
-        if (signs[i] == majority) points.push_back(found[i]);
-      }
+    });
+    for (int i = 0; i < n_edges; ++i) {
+      points.insert(points.end(), per_edge[i].begin(), per_edge[i].end());
+      *candidates += per_edge_candidates[i];
     }
     return points;
   }
