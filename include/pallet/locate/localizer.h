@@ -100,7 +100,7 @@ struct PoseRefinementOptions {
   // (docs/RESULTS.md), so that about 95% of errors fall within 2 sigma.
   double sigma_floor_lateral_mm = 0.05;
   double sigma_floor_vertical_mm = 0.07;
-  double sigma_floor_depth_mm = 0.05;
+  double sigma_floor_depth_mm = 0.04;
   double sigma_floor_yaw_deg = 0.003;
   // Observations within a tile of the stereo stage share its plane, so their errors are
   // correlated: the covariance is multiplied by this (about the observations per tile).
