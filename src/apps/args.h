@@ -1,5 +1,6 @@
 #pragma once
 
+#include <iostream>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -26,5 +27,30 @@ class ArgParser {
   std::map<std::string, std::string> values_;
   std::vector<std::string> positional_;
 };
+
+// The frame of a subcommand: `--help` prints the usage (exit 0); a std::invalid_argument from
+// `parse` is a usage error (the message and the usage on stderr, exit 2); any exception from
+// `run` is printed as it is (exit 1). Otherwise `run`'s exit code.
+template <typename Parsed, typename Parse, typename Run>
+int RunSubcommand(const char* name, const char* usage, const std::vector<std::string>& args,
+                  Parse parse, Run run) {
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
+    std::cout << usage;
+    return 0;
+  }
+  Parsed parsed;
+  try {
+    parsed = parse(args);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "pallet " << name << ": " << e.what() << "\n" << usage;
+    return 2;
+  }
+  try {
+    return run(parsed);
+  } catch (const std::exception& e) {
+    std::cerr << "pallet " << name << ": " << e.what() << "\n";
+    return 1;
+  }
+}
 
 }  // namespace pallet::apps

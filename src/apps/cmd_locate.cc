@@ -308,23 +308,7 @@ int Run(const LocateArgs& args) {
 }  // namespace
 
 int RunLocate(const Args& args) {
-  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
-    std::cout << kUsage;
-    return 0;
-  }
-  LocateArgs parsed;
-  try {
-    parsed = ParseArgs(args);
-  } catch (const std::invalid_argument& e) {  // UsageError and ArgParser's errors
-    std::cerr << "pallet locate: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
-  try {
-    return Run(parsed);
-  } catch (const std::exception& e) {
-    std::cerr << "pallet locate: " << e.what() << "\n";
-    return 1;
-  }
+  return RunSubcommand<LocateArgs>("locate", kUsage, args, ParseArgs, Run);
 }
 
 }  // namespace pallet::apps

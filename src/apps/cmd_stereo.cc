@@ -256,26 +256,7 @@ int Run(const StereoArgs& args) {
 }  // namespace
 
 int RunStereo(const Args& args) {
-  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
-    std::cout << kUsage;
-    return 0;
-  }
-  StereoArgs parsed;
-  try {
-    parsed = ParseArgs(args);
-  } catch (const std::invalid_argument& e) {  // UsageError and ArgParser's errors
-    std::cerr << "pallet stereo: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
-  try {
-    return Run(parsed);
-  } catch (const InputError& e) {
-    std::cerr << "pallet stereo: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "pallet stereo: " << e.what() << "\n";
-    return 1;
-  }
+  return RunSubcommand<StereoArgs>("stereo", kUsage, args, ParseArgs, Run);
 }
 
 }  // namespace pallet::apps

@@ -26,6 +26,7 @@ namespace {
 
 namespace fs = std::filesystem;
 const std::string kSource = PALLET_SOURCE_DIR;
+using pallet::testing::JsonNumbers;
 using pallet::testing::RunPallet;
 
 std::string ReadText(const fs::path& path) {
@@ -36,18 +37,6 @@ std::string ReadText(const fs::path& path) {
 void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream file(path, std::ios::binary);
   file << text;
-}
-
-// The numbers of the first array after `"key": [` in a JSON text.
-std::vector<double> JsonNumbers(const std::string& json, const std::string& key) {
-  std::vector<double> numbers;
-  const size_t at = json.find("\"" + key + "\": [");
-  if (at == std::string::npos) return numbers;
-  const size_t begin = json.find('[', at) + 1;
-  const size_t end = json.find(']', begin);
-  std::stringstream items(json.substr(begin, end - begin));
-  for (std::string item; std::getline(items, item, ',');) numbers.push_back(std::stod(item));
-  return numbers;
 }
 
 std::string JsonString(const std::string& json, const std::string& key) {

@@ -5,7 +5,9 @@
 
 #include <array>
 #include <cstdio>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace pallet::testing {
 
@@ -26,6 +28,19 @@ inline ProgramResult RunPallet(const std::string& arguments) {
   const int status = pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+// The numbers of the first array after `"key": [` in a JSON text (enough for the programs'
+// flat arrays).
+inline std::vector<double> JsonNumbers(const std::string& json, const std::string& key) {
+  std::vector<double> numbers;
+  const size_t at = json.find("\"" + key + "\": [");
+  if (at == std::string::npos) return numbers;
+  const size_t begin = json.find('[', at) + 1;
+  const size_t end = json.find(']', begin);
+  std::stringstream items(json.substr(begin, end - begin));
+  for (std::string item; std::getline(items, item, ',');) numbers.push_back(std::stod(item));
+  return numbers;
 }
 
 }  // namespace pallet::testing

@@ -28,23 +28,12 @@ namespace fs = std::filesystem;
 const std::string kSource = PALLET_SOURCE_DIR;
 
 using Result = pallet::testing::ProgramResult;
+using pallet::testing::JsonNumbers;
 using pallet::testing::RunPallet;
 
 std::string ReadText(const fs::path& path) {
   std::ifstream file(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
-}
-
-// The numbers of the array after `"key": [` in a JSON text (enough for stereo.json's flat arrays).
-std::vector<double> JsonNumbers(const std::string& json, const std::string& key) {
-  std::vector<double> numbers;
-  const size_t at = json.find("\"" + key + "\": [");
-  if (at == std::string::npos) return numbers;
-  const size_t begin = json.find('[', at) + 1;
-  const size_t end = json.find(']', begin);
-  std::stringstream items(json.substr(begin, end - begin));
-  for (std::string item; std::getline(items, item, ',');) numbers.push_back(std::stod(item));
-  return numbers;
 }
 
 // The nominal short side (HD720, f = 700 px, B = 120 mm, face at 950 mm) is rendered once for
