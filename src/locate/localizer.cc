@@ -199,10 +199,14 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       estimate.edge_observations = refined.edge_observations;
       result.edge_points_px = refined.edge_points_px;
     } else {
-      // The coarse pose: as good as the template's cells.
       estimate.camera_from_pallet = match.camera_from_pallet;
       const double cell = o.pockets.cell_mm / 1000.0;
-      estimate.covariance.diagonal() << cell * cell, cell * cell, 0.004 * 0.004, 1e-4, 1e-4, 1e-4;
+      // The coarse pose: position to a template cell, depth to half the on-plane band, angles to
+      // a cell over half the face.
+      const double depth = o.plane.on_plane_mm / 2000.0;
+      const double angle = cell / (face.width_m / 2);
+      estimate.covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle,
+          angle * angle, angle * angle;
     }
     const double floors[6] = {
         ro.sigma_floor_lateral_mm / 1000.0,    ro.sigma_floor_vertical_mm / 1000.0,

@@ -90,6 +90,25 @@ TEST(LocalizerTest, RefinementBeatsTheCoarsePose) {
   EXPECT_GT(r.pallets[0].plane_observations, 50);
 }
 
+TEST(LocalizerTest, CoarsePoseAloneIsLowConfidenceButClose) {
+  const RenderedFrame frame = Render(
+      "base: short_nominal.yaml\npallet: {position_mm: [-14.2, 9.1, 941.3], yaw_deg: -1.4}\n");
+  LocalizerOptions options;
+  options.refinement.enabled = false;
+  const Localizer localizer(frame.rig, options);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+  ASSERT_EQ(r.status, Status::kLowConfidence) << r.message;
+  ASSERT_EQ(r.pallets.size(), 1u);
+  const Eigen::Vector3d error =
+      (r.pallets[0].camera_from_pallet.translation() - frame.camera_from_pallet.translation()) *
+      1e3;
+  // The template's 5 mm cells, and the plane's fit.
+  EXPECT_LT(std::abs(error.x()), 5.0);
+  EXPECT_LT(std::abs(error.y()), 5.0);
+  EXPECT_LT(std::abs(error.z()), 2.0);
+  EXPECT_GT(r.pallets[0].sigma_position_m.x(), 0.002);
+}
+
 TEST(LocalizerTest, BlockedPocketIsReportedAsSuch) {
   const RenderedFrame frame = Render("base: short_blocked_left.yaml\n");
   const Localizer localizer(frame.rig);
