@@ -103,6 +103,26 @@ TEST(StereoMatcher, LongSideAtHd1080) {
   EXPECT_LE(s.rms, 0.10);
 }
 
+// Matching every other row (an option, off by default): the rows between take their
+// neighbours' mean, and the refinement on every row keeps the face's accuracy.
+TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
+  const RenderedFrame frame =
+      Render("base: short_nominal.yaml\npallet: {position_mm: [-7, 5, 954]}\n");
+  StereoOptions options;
+  options.disparity.match_row_step = 2;
+  const StereoResult r = Match(frame, PalletSide::kShort, options);
+  ASSERT_EQ(r.status, Status::kOk) << r.message;
+  const FaceStats s = Measure(frame, r);
+  ASSERT_GT(s.face, 30000);
+  EXPECT_GE(s.valid, 0.98 * s.face);
+  EXPECT_GE(s.within_1px, 0.99 * s.valid);
+  EXPECT_LE(std::abs(s.bias), 0.02);
+  EXPECT_LE(s.rms, 0.10);
+  EXPECT_LE(s.pocket_at_face, 0.015 * s.pocket);
+  options.disparity.match_row_step = 3;
+  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
+}
+
 // Block matching's parabola fit is drawn toward integer disparities; the tile-plane photometric
 // refinement removes most of that bias.
 TEST(StereoMatcher, RefinementRemovesTheBlockMatchersBias) {
