@@ -9,6 +9,12 @@
 
 namespace pallet::apps {
 
+// A usage error: the message goes out with the usage text and exit code 2.
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 // A small parser for `--name value`, `--flag` and positional arguments. Unknown options and
 // missing values are errors (std::invalid_argument with a sentence for the user).
 class ArgParser {

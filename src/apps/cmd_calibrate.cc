@@ -47,11 +47,6 @@ const char kUsage[] =
     "  exit codes: 0 done (check passed), 1 bad input or too few views, 2 usage,\n"
     "              3 check failed\n";
 
-class UsageError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
-
 // The files a pattern matches, sorted; a pattern without wildcards names one file, which must
 // then exist (ReadImage says so otherwise).
 std::vector<std::string> ExpandPattern(const std::string& pattern) {
@@ -71,6 +66,25 @@ std::string FileName(const std::string& path) {
   return std::filesystem::path(path).filename().string();
 }
 
+// The value of --name, a positive finite number (`unit` names it in the message), or `fallback`
+// when the option is absent.
+double ParsePositive(const ArgParser& parser, const std::string& name, double fallback,
+                     const std::string& unit = "") {
+  if (!parser.Has(name)) return fallback;
+  const std::string text = parser.Get(name);
+  size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !(value > 0.0) || !std::isfinite(value)) {
+    throw UsageError("--" + name + " needs a positive number" + unit + ", got '" + text + "'");
+  }
+  return value;
+}
+
 CalibrationBoard ParseBoard(const ArgParser& parser) {
   CalibrationBoard board;
   const std::string text = parser.Get("board");
@@ -84,40 +98,13 @@ CalibrationBoard ParseBoard(const ArgParser& parser) {
   } catch (const std::exception&) {
     throw UsageError("--board needs the inner corners as WxH, e.g. 9x6, got '" + text + "'");
   }
-  const std::string square = parser.Get("square-mm");
-  size_t used = 0;
-  double square_mm = 0.0;
-  try {
-    square_mm = std::stod(square, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != square.size() || !(square_mm > 0.0) || !std::isfinite(square_mm)) {
-    throw UsageError("--square-mm needs a positive number of millimetres, got '" + square + "'");
-  }
-  board.square_m = square_mm * 1e-3;
+  board.square_m = ParsePositive(parser, "square-mm", 0.0, " of millimetres") * 1e-3;
   try {
     board.Check();
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
   return board;
-}
-
-double ParsePositive(const ArgParser& parser, const std::string& name, double fallback) {
-  if (!parser.Has(name)) return fallback;
-  const std::string text = parser.Get(name);
-  size_t used = 0;
-  double value = 0.0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !(value > 0.0) || !std::isfinite(value)) {
-    throw UsageError("--" + name + " needs a positive number, got '" + text + "'");
-  }
-  return value;
 }
 
 // Reads the views the arguments name. Left and right lists must have the same length.

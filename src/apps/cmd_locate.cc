@@ -53,9 +53,7 @@ constexpr int kExitNotFound = 3;
 struct LocateArgs {
   StereoInputPaths input;
   std::string sequence;
-  PalletSide side = PalletSide::kShort;
-  bool has_expected = false;
-  Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
+  FrameExpectation frame;  // --side, --expect-mm
   std::string truck_path;
   std::string json_path;
   std::string overlay_path;
@@ -83,14 +81,7 @@ LocateArgs ParseArgs(const Args& args) {
   }
   parsed.input.sbs_path = parser.Get("sbs", "");
   parsed.sequence = parser.Get("sequence", "");
-  const std::string side = parser.Get("side", "short");
-  if (!ParsePalletSide(side, &parsed.side)) {
-    throw UsageError("--side must be 'short' or 'long', got '" + side + "'");
-  }
-  if (parser.Has("expect-mm")) {
-    parsed.has_expected = true;
-    parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
-  }
+  parsed.frame = ParseFrameExpectation(parser);
   parsed.truck_path = parser.Get("truck-from-camera", "");
   parsed.json_path = parser.Get("json", "");
   parsed.overlay_path = parser.Get("overlay", "");
@@ -147,7 +138,7 @@ LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
   LocalizeResult r;
   r.status = Status::kBadInput;
   r.message = why;
-  r.side = args.side;
+  r.side = args.frame.side;
   r.expected_face_center_m = expected;
   return r;
 }
@@ -219,7 +210,7 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
     ++counts[ToString(r.status)];
   };
   auto localize = [&](const cv::Mat& left, const cv::Mat& right) {
-    return localizer.Localize(left, right, args.side, expected);
+    return localizer.Localize(left, right, args.frame.side, expected);
   };
   const fs::path path(args.sequence);
   std::error_code error;
@@ -284,14 +275,15 @@ int Run(const LocateArgs& args) {
     truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));
   const LocalizerOptions options;
   const Eigen::Vector3d expected =
-      args.has_expected ? args.expected_m
-                        : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.side);
+      args.frame.has_expected
+          ? args.frame.expected_m
+          : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.frame.side);
   const Localizer localizer(rig, options);
   if (!args.sequence.empty()) return RunSequence(args, rig, localizer, expected, truck.get());
 
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);
-  const LocalizeResult result = localizer.Localize(left, right, args.side, expected);
+  const LocalizeResult result = localizer.Localize(left, right, args.frame.side, expected);
   if (!args.json_path.empty()) WriteText(args.json_path, LocalizeJson(result, truck.get()) + "\n");
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,

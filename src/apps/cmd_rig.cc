@@ -28,12 +28,6 @@ const char kUsage[] =
     "              rectification (M1 D1 M2 D2 R T R1 R2 P1 P2 Q, T in metres)\n"
     "  show        print a rig file: intrinsics, extrinsics and the rectified camera\n";
 
-// A usage error: the message goes out with the usage text and exit code 2.
-class UsageError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
-
 // Puts "# ..." lines after the "%YAML:1.0" line of a file WriteStereoRig wrote, so the file
 // says where it came from; FileStorage skips comments on reading.
 void AddYamlComment(const std::string& path, const std::string& comment) {

@@ -50,9 +50,7 @@ struct StereoArgs {
   std::string right_path;
   std::string sbs_path;
   std::string out;
-  PalletSide side = PalletSide::kShort;
-  bool has_expected = false;
-  Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
+  FrameExpectation frame;  // --side, --expect-mm
 };
 
 StereoArgs ParseArgs(const Args& args) {
@@ -77,14 +75,7 @@ StereoArgs ParseArgs(const Args& args) {
   } else {
     parsed.sbs_path = parser.Get("sbs");
   }
-  const std::string side = parser.Get("side", "short");
-  if (!ParsePalletSide(side, &parsed.side)) {
-    throw UsageError("--side must be 'short' or 'long', got '" + side + "'");
-  }
-  if (parser.Has("expect-mm")) {
-    parsed.has_expected = true;
-    parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
-  }
+  parsed.frame = ParseFrameExpectation(parser);
   return parsed;
 }
 
@@ -216,10 +207,10 @@ int Run(const StereoArgs& args) {
 
   const StereoOptions options;
   const Eigen::Vector3d expected_m =
-      args.has_expected ? args.expected_m
-                        : DefaultExpectedFaceCenter(options.window.envelope, args.side);
+      args.frame.has_expected ? args.frame.expected_m
+                              : DefaultExpectedFaceCenter(options.window.envelope, args.frame.side);
   const StereoMatcher matcher(rig, options);
-  StereoResult result = matcher.Run(left, right, args.side, expected_m);
+  StereoResult result = matcher.Run(left, right, args.frame.side, expected_m);
   if (result.status == Status::kBadInput) {
     std::cerr << "pallet stereo: " << result.message << "\n";
     return 1;
@@ -245,11 +236,11 @@ int Run(const StereoArgs& args) {
   WriteCloud(args.out + "/cloud.pcd", result.cloud);
   const std::string json_path = args.out + "/stereo.json";
   std::ofstream json(json_path);
-  json << StereoJson(result, args.side, expected_m, image_size, valid_pixels);
+  json << StereoJson(result, args.frame.side, expected_m, image_size, valid_pixels);
   json.close();
   if (!json) throw InputError(json_path + ": cannot write");
 
-  PrintSummary(result, expected_m, args.side, valid_pixels, args.out);
+  PrintSummary(result, expected_m, args.frame.side, valid_pixels, args.out);
   return 0;
 }
 

@@ -33,6 +33,19 @@ Eigen::Vector3d ParseExpectMm(const std::string& text) {
   return Eigen::Vector3d(values[0], values[1], values[2]) * 1e-3;
 }
 
+FrameExpectation ParseFrameExpectation(const ArgParser& parser) {
+  FrameExpectation parsed;
+  const std::string side = parser.Get("side", "short");
+  if (!ParsePalletSide(side, &parsed.side)) {
+    throw UsageError("--side must be 'short' or 'long', got '" + side + "'");
+  }
+  if (parser.Has("expect-mm")) {
+    parsed.has_expected = true;
+    parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
+  }
+  return parsed;
+}
+
 std::string SizeText(cv::Size size) {
   return std::to_string(size.width) + "x" + std::to_string(size.height) + " px";
 }

@@ -8,18 +8,22 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "args.h"
 #include "pallet/core/stereo_rig.h"
+#include "pallet/model/eur_pallet.h"
 
 namespace pallet::apps {
 
-// A usage error: the message goes out with the usage text and exit code 2.
-class UsageError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
-
 // "X,Y,Z" in millimetres to metres; three finite numbers or a UsageError.
 Eigen::Vector3d ParseExpectMm(const std::string& text);
+
+// --side (default short) and --expect-mm of a frame command; UsageError for bad values.
+struct FrameExpectation {
+  PalletSide side = PalletSide::kShort;
+  bool has_expected = false;
+  Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
+};
+FrameExpectation ParseFrameExpectation(const ArgParser& parser);
 
 std::string SizeText(cv::Size size);
 // "8-bit grey", "16-bit colour", ...

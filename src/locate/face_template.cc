@@ -145,22 +145,6 @@ double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rec
   return total > 0 ? on / total : 0.0;
 }
 
-FaceRect Inset(const FaceRect& r, double d) {
-  FaceRect out = r;
-  out.x_min += d;
-  out.x_max -= d;
-  out.y_min += d;
-  out.y_max -= d;
-  return out;
-}
-
-// Sub-cell offset of a peak from its neighbours (parabola through three values).
-double PeakOffset(double left, double centre, double right) {
-  const double denominator = left - 2 * centre + right;
-  if (!(denominator < 0)) return 0.0;
-  return std::clamp(0.5 * (left - right) / denominator, -0.5, 0.5);
-}
-
 }  // namespace
 
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
@@ -258,8 +242,8 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
     j = std::clamp(j, 0, correlation.rows - 1);
     return static_cast<double>(correlation.at<float>(j, i));
   };
-  const double di = PeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
-  const double dj = PeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
+  const double di = ParabolaPeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
+  const double dj = ParabolaPeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
   peak += cv::Point(fi_lo, fj_lo);
   const cv::Point2d center((peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
                            (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m);
@@ -278,7 +262,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   double on = 0.0, total = 0.0;
   match.block_fill = 1.0;
   for (size_t k = 0; k < face.solid_rects.size(); ++k) {
-    const FaceRect rect = Inset(face.solid_rects[k], inset);
+    const FaceRect rect = face.solid_rects[k].Inset(inset);
     if (rect.Width() <= 0 || rect.Height() <= 0) continue;
     const double fill = Fill(occ, center, rect);
     on += fill * rect.Width() * rect.Height();
@@ -289,7 +273,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   }
   match.solid_fill = total > 0 ? on / total : 0.0;
   for (int p = 0; p < 2; ++p) {
-    match.pocket_fill[p] = Fill(occ, center, Inset(face.pockets[p], o.pocket_inset_mm / 1000.0));
+    match.pocket_fill[p] = Fill(occ, center, face.pockets[p].Inset(o.pocket_inset_mm / 1000.0));
   }
   match.matched = true;
   return match;
@@ -298,7 +282,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
 double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
                           const cv::Mat& left, const cv::Mat& right, cv::Range rows,
                           const Pose& camera_from_pallet, const FaceRect& pocket) {
-  const FaceRect core = Inset(pocket, o.pocket_inset_mm / 1000.0);
+  const FaceRect core = pocket.Inset(o.pocket_inset_mm / 1000.0);
   double u_min = 1e18, u_max = -1e18, v_min = 1e18, v_max = -1e18;
   for (double x : {core.x_min, core.x_max}) {
     for (double y : {core.y_min, core.y_max}) {

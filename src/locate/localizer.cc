@@ -15,12 +15,6 @@
 namespace pallet {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
 void Require(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -143,7 +137,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     const double px_per_m = camera.f / expected.z();
     const double face_pixels = solid_area * px_per_m * px_per_m;
 
-    auto start = Clock::now();
+    auto start = SteadyClock::now();
     locate::Plane plane;
     std::string why;
     const bool has_plane =
@@ -151,7 +145,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     result.timings.Add("plane", MsSince(start));
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
 
-    start = Clock::now();
+    start = SteadyClock::now();
     const locate::FaceMatch match = locate::MatchFaceTemplate(
         o.pockets, o.plane, o.stereo.window.envelope, face, camera, stereo.cloud, plane, expected);
     result.timings.Add("pockets", MsSince(start));
@@ -180,7 +174,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       return finish(Status::kNoPallet, message.str());
     }
 
-    start = Clock::now();
+    start = SteadyClock::now();
     const locate::Refinement refined =
         o.refinement.enabled
             ? locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
@@ -222,7 +216,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     estimate.offset_from_expected_m = estimate.camera_from_pallet.translation() - expected;
 
     // The pockets: closed at the face, or a surface close behind it.
-    start = Clock::now();
+    start = SteadyClock::now();
     std::vector<std::string> blocked;
     std::array<double, 2> blocked_shares{0.0, 0.0};
     cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
@@ -303,7 +297,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       return finish(Status::kLowConfidence, message.str());
     }
     message << "the " << side_name << " side of a EUR pallet at "
-            << Mm(off.z() / 1000.0 + expected.z());
+            << Mm(estimate.camera_from_pallet.translation().z());
     return finish(Status::kFound, message.str());
   } catch (const std::exception& e) {
     result.pallets.clear();

@@ -3,6 +3,7 @@
 // The localizer's stages, internal to the library: the face plane (the only translation unit
 // with PCL), the pockets and the coarse pose, the Ceres refinement.
 
+#include <algorithm>
 #include <array>
 #include <string>
 #include <vector>
@@ -18,6 +19,14 @@
 #include "pallet/stereo/search_window.h"
 
 namespace pallet::locate {
+
+// The sub-sample offset, in [-0.5, 0.5], of a peak at `centre` from its two neighbours
+// (the vertex of the parabola through the three values); 0 when they do not make a peak.
+inline double ParabolaPeakOffset(double left, double centre, double right) {
+  const double denominator = left - 2 * centre + right;
+  if (!(denominator < 0)) return 0.0;
+  return std::clamp(0.5 * (left - right) / denominator, -0.5, 0.5);
+}
 
 // A plane n . p = distance in the camera frame, n a unit vector pointing away from the camera.
 struct Plane {

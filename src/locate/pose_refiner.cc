@@ -95,15 +95,6 @@ float Bilinear(const cv::Mat& image, double x, double y) {
          ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
 }
 
-FaceRect Inset(const FaceRect& r, double d) {
-  FaceRect out = r;
-  out.x_min += d;
-  out.x_max -= d;
-  out.y_min += d;
-  out.y_max -= d;
-  return out;
-}
-
 // The disparity the face plane of `pose` predicts, affine in the pixel: a u + b v + c.
 struct PlaneDisparityModel {
   double a = 0, b = 0, c = 0;
@@ -140,7 +131,7 @@ class Refiner {
     const double m_per_px = z / camera_.f;
     cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
     for (const FaceRect& rect : face_.solid_rects) {
-      const FaceRect r = Inset(rect, 3 * m_per_px + 0.003);
+      const FaceRect r = rect.Inset(3 * m_per_px + 0.003);
       if (r.Width() <= 0 || r.Height() <= 0) continue;
       std::vector<cv::Point> polygon;
       for (const auto& corner :
@@ -256,11 +247,9 @@ class Refiner {
           }
           if (best <= lo || best >= hi) continue;  // the strongest step is at the search's end
           if (std::abs(derivative[best]) < 0.5 * o_.min_edge_step) continue;
-          const double a = std::abs(derivative[best - 1]), b = std::abs(derivative[best]),
-                       c = std::abs(derivative[best + 1]);
-          const double denominator = a - 2 * b + c;
           const double offset =
-              denominator < 0 ? std::clamp(0.5 * (a - c) / denominator, -0.5, 0.5) : 0.0;
+              ParabolaPeakOffset(std::abs(derivative[best - 1]), std::abs(derivative[best]),
+                                 std::abs(derivative[best + 1]));
           const double s_edge = (best - n_steps + offset) * step;
           const Eigen::Vector2d e = u0 + s_edge * g;
           // The disparity agrees: the face plane on the solid side, not on the other.

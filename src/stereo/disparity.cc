@@ -16,12 +16,6 @@
 namespace pallet {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
 void Require(bool ok, const char* message) {
   if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);
 }
@@ -696,7 +690,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     *error = "the disparity range is empty or negative";
     return false;
   }
-  auto start = Clock::now();
+  auto start = SteadyClock::now();
   map->roi_px = roi;
   map->timings = StageTimings();
 
@@ -736,7 +730,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
                                   cv::Point(work.br().x + r + 1, work.br().y + r + 1)) &
                          image;
   map->timings.Add("prepare", MsSince(start));
-  start = Clock::now();
+  start = SteadyClock::now();
   const cv::Rect work_in_strip = work - strip.tl();
   cv::Mat disparity, valid;
   if (o.matcher == DisparityOptions::Matcher::kGradientSad) {
@@ -819,7 +813,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   }
   map->timings.Add("match", MsSince(start));
 
-  start = Clock::now();
+  start = SteadyClock::now();
   // The work area's rows of the right image; work is in those rows' coordinates.
   WorkArea area;
   area.work = work - band.tl();
@@ -828,7 +822,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   RemoveFattening(o, area, disparity, &valid);
   map->timings.Add("edges", MsSince(start));
 
-  start = Clock::now();
+  start = SteadyClock::now();
   TileGrid grid;
   if (o.subpixel_refinement && o.refine_iterations > 0) {
     grid = RefineByTilePlanes(o, area, &disparity, &valid);
@@ -836,7 +830,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   map->timings.Add("refine", MsSince(start));
 
   // Face pixels lost at depth edges: tried at their tile's plane nearest to their neighbours.
-  start = Clock::now();
+  start = SteadyClock::now();
   auto hypothesis = [&grid, &o](int x, int y, float neighbours) {
     if (grid.planes.empty()) return neighbours;
     float best = std::numeric_limits<float>::quiet_NaN();
@@ -854,7 +848,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   map->timings.Add("grow", MsSince(start));
 
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
-  start = Clock::now();
+  start = SteadyClock::now();
   Validate(o, area, disparity, &valid);
   map->timings.Add("validate", MsSince(start));
 

@@ -10,15 +10,6 @@
 #include "pallet/core/image_io.h"
 
 namespace pallet {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-}  // namespace
 
 void StereoOptions::Check() const {
   window.Check();
@@ -70,7 +61,7 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
 
   // Grey float images of the rows the search reads, rectified where the rig needs it; the
   // other rows are left unset.
-  auto start = Clock::now();
+  auto start = SteadyClock::now();
   const cv::Range rows = RowsRead(options_.disparity, result.window.roi_px, rig_.image_size.height);
   const cv::Rect band(0, rows.start, rig_.image_size.width, rows.size());
   cv::Mat left_grey(rig_.image_size, CV_32F), right_grey(rig_.image_size, CV_32F);
@@ -98,7 +89,7 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   for (const auto& stage : result.disparity.timings.stages_ms)
     result.timings.Add(stage.first, stage.second);
 
-  start = Clock::now();
+  start = SteadyClock::now();
   result.cloud = MakeOrganizedCloud(result.disparity, rectification_);
   result.left_rectified = left_grey;
   result.right_rectified = right_grey;

@@ -23,12 +23,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+using pallet::testing::ReadText;
 using pallet::testing::RunPallet;
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
-}
 
 // The number after `"key": ` in a JSON text.
 double JsonNumber(const std::string& json, const std::string& key) {

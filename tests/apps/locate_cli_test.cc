@@ -27,12 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSource = PALLET_SOURCE_DIR;
 using pallet::testing::JsonNumbers;
+using pallet::testing::ReadText;
 using pallet::testing::RunPallet;
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
-}
 
 void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream file(path, std::ios::binary);

@@ -29,12 +29,8 @@ const std::string kSource = PALLET_SOURCE_DIR;
 
 using Result = pallet::testing::ProgramResult;
 using pallet::testing::JsonNumbers;
+using pallet::testing::ReadText;
 using pallet::testing::RunPallet;
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
-}
 
 // The nominal short side (HD720, f = 700 px, B = 120 mm, face at 950 mm) is rendered once for
 // the suite and written as left.png, right.png and rig.yaml.

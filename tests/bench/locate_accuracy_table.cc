@@ -37,6 +37,11 @@ double Rms(const std::vector<double>& v) {
   for (double e : v) s += e * e;
   return v.empty() ? 0.0 : std::sqrt(s / v.size());
 }
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double e : v) s += e;
+  return v.empty() ? 0.0 : s / v.size();
+}
 double MaxAbs(const std::vector<double>& v) {
   double m = 0;
   for (double e : v) m = std::max(m, std::abs(e));
@@ -104,15 +109,15 @@ void Run(const Scene& scene, uint64_t seed, const LocalizerOptions& options, boo
 void Report(const char* title, const Errors& e) {
   std::printf("%s: %d frames, found %d (%.2f%%), median Localize %.1f ms\n", title, e.frames,
               e.found, 100.0 * e.found / std::max(1, e.frames), Median(e.ms));
-  std::printf("  axis       rms      worst    within 2 sigma\n");
-  std::printf("  x (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.x), MaxAbs(e.x),
+  std::printf("  axis       rms      mean     worst    within 2 sigma\n");
+  std::printf("  x (mm)   %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.x), Mean(e.x), MaxAbs(e.x),
               Within2Sigma(e.x, e.sx));
-  std::printf("  y (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.y), MaxAbs(e.y),
+  std::printf("  y (mm)   %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.y), Mean(e.y), MaxAbs(e.y),
               Within2Sigma(e.y, e.sy));
-  std::printf("  z (mm)   %6.3f   %7.3f   %6.1f%%\n", Rms(e.z), MaxAbs(e.z),
+  std::printf("  z (mm)   %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.z), Mean(e.z), MaxAbs(e.z),
               Within2Sigma(e.z, e.sz));
-  std::printf("  yaw (deg)%6.4f   %7.4f   %6.1f%%\n", Rms(e.yaw), MaxAbs(e.yaw),
-              Within2Sigma(e.yaw, e.syaw));
+  std::printf("  yaw (deg)%6.4f  %+7.4f   %7.4f   %6.1f%%\n", Rms(e.yaw), Mean(e.yaw),
+              MaxAbs(e.yaw), Within2Sigma(e.yaw, e.syaw));
   for (const std::string& f : e.failures) std::printf("  not found: %s\n", f.c_str());
   std::printf("\n");
 }

@@ -4,9 +4,10 @@
 // that get a depth within 30 mm of the face. Face: truth-labelled face pixels whose 3x3
 // neighbourhood is all face; pockets: pixels more than 2 px inside the pockets' image rectangles
 // (the pixels nearer the edge mix face and void through the lens blur and the pixel's area).
-// Usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm]
+// Usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm] [--match-row-step 1|2]
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
@@ -107,6 +108,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--no-refinement")) {
       options.disparity.subpixel_refinement = false;
+    } else if (!std::strcmp(argv[i], "--match-row-step") && i + 1 < argc) {
+      options.disparity.match_row_step = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--matcher") && i + 1 < argc) {
       const std::string m = argv[++i];
       options.disparity.matcher = m == "sad"    ? DisparityOptions::Matcher::kGradientSad
@@ -114,7 +117,8 @@ int main(int argc, char** argv) {
                                                 : DisparityOptions::Matcher::kBlockMatching;
     } else {
       std::fprintf(stderr,
-                   "usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm]\n");
+                   "usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm] "
+                   "[--match-row-step 1|2]\n");
       return 2;
     }
   }

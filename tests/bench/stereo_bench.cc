@@ -34,9 +34,12 @@ const pallet::RenderedFrame& Frame(const std::string& scene_file) {
   return it->second;
 }
 
-void DepthStage(benchmark::State& state, const std::string& scene_file, pallet::PalletSide side) {
+void DepthStage(benchmark::State& state, const std::string& scene_file, pallet::PalletSide side,
+                int match_row_step = 1) {
   const pallet::RenderedFrame& frame = Frame(scene_file);
-  const pallet::StereoMatcher matcher(frame.rig, pallet::StereoOptions());
+  pallet::StereoOptions options;
+  options.disparity.match_row_step = match_row_step;
+  const pallet::StereoMatcher matcher(frame.rig, options);
   const Eigen::Vector3d expected =
       pallet::DefaultExpectedFaceCenter(pallet::EnvelopeOptions(), side);
   pallet::StereoResult result;
@@ -91,6 +94,10 @@ void BM_DepthStageShortHD720(benchmark::State& s) {
 void BM_DepthStageLongHD1080(benchmark::State& s) {
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong);
 }
+// The same, matching every other row (DisparityOptions::match_row_step, off by default).
+void BM_DepthStageLongHD1080RowStep2(benchmark::State& s) {
+  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong, 2);
+}
 void BM_LocalizeShortHD720(benchmark::State& s) {
   Localize(s, "short_nominal.yaml", pallet::PalletSide::kShort);
 }
@@ -103,6 +110,10 @@ void BM_SgbmFullFrame128HD1080(benchmark::State& s) { FullFrameSgbm(s, "long_nom
 BENCHMARK(BM_DepthStageShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_SgbmFullFrame128HD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_DepthStageLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_DepthStageLongHD1080RowStep2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
 BENCHMARK(BM_LocalizeShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_LocalizeLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_SgbmFullFrame128HD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);

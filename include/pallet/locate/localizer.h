@@ -17,7 +17,7 @@ namespace pallet {
 
 // The front face's plane: RANSAC (PCL) over a subsample of the window's points, for planes whose
 // normal is within max_tilt_deg of the optical axis (a vertical face turned towards the camera),
-// then a least-squares refit on every pixel within on_plane_mm of it.
+// then least-squares refits on the points near it (every other pixel along rows and columns).
 struct FacePlaneOptions {
   int sample_step_px = 3;  // every n-th pixel along rows and columns goes into RANSAC
   double ransac_distance_mm = 6.0;

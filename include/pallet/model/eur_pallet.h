@@ -64,6 +64,8 @@ struct FaceRect {
   double Width() const { return x_max - x_min; }
   double Height() const { return y_max - y_min; }
   Eigen::Vector2d Center() const { return {(x_min + x_max) / 2, (y_min + y_max) / 2}; }
+  // The rectangle shrunk by `d` on every side (grown for a negative d).
+  FaceRect Inset(double d) const { return {x_min + d, y_min + d, x_max - d, y_max - d}; }
   bool Contains(double x, double y) const {
     return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
   }

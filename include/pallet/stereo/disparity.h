@@ -29,9 +29,8 @@ struct DisparityOptions {
   int block_size_px = 9;
   // OpenCV matchers: match every n-th row only (1 or 2); the rows between take the mean of
   // their neighbours where those agree. The refinement and the checks after it work on every
-  // row. 2 halves the matching time (measured: 4.4 -> 2.6 ms short side, 13.6 -> 7.6 ms long
-  // side) but lets more of the face's disparity into the pockets: 1.02% of the long side's
-  // pocket pixels within 30 mm of the face, over the 1% limit (stereo_accuracy_table).
+  // row. 2 halves the matching time but lets more of the face's disparity into the pockets:
+  // over the 1% limit on the long side (docs/RESULTS.md, localizer speed).
   int match_row_step = 1;
   int uniqueness_ratio_percent = 10;
   // kGradientSad: the mean |dI/dx| over the block (grey levels per pixel) below which a block
