@@ -9,6 +9,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "../core/yaml_reader.h"
 #include "pallet/core/envelope.h"
 #include "pallet/core/error.h"
 #include "pallet/synth/scene.h"
@@ -17,6 +18,7 @@ namespace pallet {
 namespace {
 
 namespace fs = std::filesystem;
+using Reader = internal::YamlReader;
 
 // Which of the required fields a file (or its base) has set.
 struct SceneFields {
@@ -24,133 +26,6 @@ struct SceneFields {
   bool side = false;
   bool position = false;
   bool rack_position = false;
-};
-
-class Reader {
- public:
-  Reader(std::string source, std::string directory)
-      : source_(std::move(source)), directory_(std::move(directory)) {}
-
-  const std::string& source() const { return source_; }
-  const std::string& directory() const { return directory_; }
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key,
-                         const std::string& what) const {
-    std::ostringstream message;
-    message << source_;
-    if (node && node.Mark().line >= 0) {
-      message << ":" << node.Mark().line + 1 << ":" << node.Mark().column + 1;
-    }
-    message << ": key '" << key << "': " << what;
-    throw InputError(message.str());
-  }
-
-  [[noreturn]] void Missing(const YAML::Node& map, const std::string& key) const {
-    std::ostringstream message;
-    message << source_;
-    if (map && map.Mark().line >= 0)
-      message << ":" << map.Mark().line + 1 << ":" << map.Mark().column + 1;
-    message << ": key '" << key << "' is missing";
-    throw InputError(message.str());
-  }
-
-  void RequireMap(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsMap()) Fail(node, key, "expected a map of keys");
-  }
-
-  // Rejects keys that are not in `allowed`.
-  void CheckKeys(const YAML::Node& map, const std::string& path,
-                 const std::set<std::string>& allowed) const {
-    RequireMap(map, path.empty() ? "(top level)" : path);
-    std::set<std::string> seen;
-    for (const auto& entry : map) {
-      const std::string key = entry.first.Scalar();
-      if (!seen.insert(key).second) Fail(entry.first, Join(path, key), "the key appears twice");
-      if (!allowed.count(key)) {
-        std::string known;
-        for (const std::string& k : allowed) known += (known.empty() ? "" : ", ") + k;
-        Fail(entry.first, Join(path, key), "unknown key (known here: " + known + ")");
-      }
-    }
-  }
-
-  static std::string Join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-
-  double Number(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) Fail(node, key, "expected a number");
-    double value = 0.0;
-    try {
-      value = node.as<double>();
-    } catch (const YAML::Exception&) {
-      Fail(node, key, "expected a number, got '" + node.Scalar() + "'");
-    }
-    if (!std::isfinite(value))
-      Fail(node, key, "the number is not finite ('" + node.Scalar() + "')");
-    return value;
-  }
-
-  double Positive(const YAML::Node& node, const std::string& key) const {
-    const double value = Number(node, key);
-    if (value <= 0.0) Fail(node, key, "must be positive, got " + node.Scalar());
-    return value;
-  }
-
-  double NonNegative(const YAML::Node& node, const std::string& key) const {
-    const double value = Number(node, key);
-    if (value < 0.0) Fail(node, key, "must not be negative, got " + node.Scalar());
-    return value;
-  }
-
-  int Integer(const YAML::Node& node, const std::string& key) const {
-    const double value = Number(node, key);
-    if (value != std::floor(value) || std::abs(value) > 1e9) {
-      Fail(node, key, "expected an integer, got " + node.Scalar());
-    }
-    return static_cast<int>(value);
-  }
-
-  bool Bool(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) Fail(node, key, "expected true or false");
-    try {
-      return node.as<bool>();
-    } catch (const YAML::Exception&) {
-      Fail(node, key, "expected true or false, got '" + node.Scalar() + "'");
-    }
-  }
-
-  std::string String(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) Fail(node, key, "expected a string");
-    return node.Scalar();
-  }
-
-  std::vector<double> Numbers(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsSequence()) Fail(node, key, "expected a list of numbers");
-    std::vector<double> values;
-    for (size_t i = 0; i < node.size(); ++i) {
-      values.push_back(Number(node[i], key + "[" + std::to_string(i) + "]"));
-    }
-    return values;
-  }
-
-  Eigen::Vector3d Vector3(const YAML::Node& node, const std::string& key) const {
-    const std::vector<double> v = Numbers(node, key);
-    if (v.size() != 3)
-      Fail(node, key, "expected a list of 3 numbers, got " + std::to_string(v.size()));
-    return {v[0], v[1], v[2]};
-  }
-
-  // A path relative to the scene file.
-  std::string Path(const YAML::Node& node, const std::string& key) const {
-    const fs::path path(String(node, key));
-    return path.is_absolute() ? path.string()
-                              : (fs::path(directory_) / path).lexically_normal().string();
-  }
-
- private:
-  std::string source_;
-  std::string directory_;
 };
 
 // Applies `node`'s keys onto `*material`; a plain string names a preset.
@@ -479,29 +354,11 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
   }
 }
 
-YAML::Node ParseYaml(const std::string& text, const std::string& source) {
-  try {
-    return YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    std::ostringstream message;
-    message << source << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
-            << ": not valid YAML: " << e.msg;
-    throw InputError(message.str());
-  }
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw InputError(path + ": cannot open the scene file");
-  std::ostringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
-
 void ReadSceneFile(const std::string& path, Scene* scene, SceneFields* fields, int depth) {
   const std::string directory = fs::path(path).parent_path().string();
   const Reader reader(path, directory.empty() ? "." : directory);
-  ReadSceneNode(reader, ParseYaml(ReadText(path), path), scene, fields, depth);
+  ReadSceneNode(reader, internal::ParseYamlText(internal::ReadTextFile(path, "scene file"), path),
+                scene, fields, depth);
 }
 
 // Checks the required fields, places the rack by default, and checks what can be rendered.
@@ -560,7 +417,7 @@ Scene ParseScene(const std::string& yaml_text, const std::string& source_name,
   Scene scene;
   SceneFields fields;
   const Reader reader(source_name, directory);
-  ReadSceneNode(reader, ParseYaml(yaml_text, source_name), &scene, &fields, 0);
+  ReadSceneNode(reader, internal::ParseYamlText(yaml_text, source_name), &scene, &fields, 0);
   scene.source_path = source_name;
   FinishScene(source_name, fields, &scene);
   return scene;
