@@ -14,5 +14,6 @@ int RunRig(const Args& args);
 int RunStereo(const Args& args);
 int RunCalibrate(const Args& args);
 int RunLocate(const Args& args);
+int RunEval(const Args& args);
 
 }  // namespace pallet::apps

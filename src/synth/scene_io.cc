@@ -13,6 +13,7 @@
 #include "pallet/core/envelope.h"
 #include "pallet/core/error.h"
 #include "pallet/synth/scene.h"
+#include "scene_node.h"
 
 namespace pallet {
 namespace {
@@ -420,6 +421,17 @@ Scene ParseScene(const std::string& yaml_text, const std::string& source_name,
   ReadSceneNode(reader, internal::ParseYamlText(yaml_text, source_name), &scene, &fields, 0);
   scene.source_path = source_name;
   FinishScene(source_name, fields, &scene);
+  return scene;
+}
+
+Scene internal::ParseSceneNode(const YAML::Node& node, const std::string& source,
+                               const std::string& directory) {
+  Scene scene;
+  SceneFields fields;
+  const Reader reader(source, directory);
+  ReadSceneNode(reader, node, &scene, &fields, 0);
+  scene.source_path = source;
+  FinishScene(source, fields, &scene);
   return scene;
 }
 

@@ -1,0 +1,135 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pallet/core/status.h"
+#include "pallet/eval/suite.h"
+#include "pallet/locate/localizer.h"
+
+namespace pallet {
+
+// One frame of a suite, localised with one variant.
+struct FrameRecord {
+  int group = 0;  // index into Suite::groups
+  Variant variant = Variant::kFull;
+  int frame = 0;  // index within the group
+  std::string scene;
+  uint64_t noise_seed = 0;
+  uint64_t texture_seed = 0;
+  // The pallet's offset from the scene's pose (camera frame) and extra yaw of this frame.
+  Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();
+  double offset_yaw_deg = 0.0;
+  Status expected = Status::kFound;
+  // The localizer's status, or "error" with the message when the frame could not be made or
+  // localised at all (it still counts, as a frame that is not what was expected).
+  std::string status;
+  std::string message;
+  bool truth_present = false;
+  Eigen::Vector3d truth_mm = Eigen::Vector3d::Zero();  // pallet origin in the camera frame
+  YawPitchRoll truth_angles;
+  bool has_estimate = false;
+  Eigen::Vector3d estimate_mm = Eigen::Vector3d::Zero();
+  YawPitchRoll estimate_angles;
+  Eigen::Vector3d sigma_mm = Eigen::Vector3d::Zero();
+  double sigma_yaw_deg = 0.0;
+  double score = 0.0;
+  double render_ms = 0.0;
+  double localize_ms = 0.0;  // wall clock of Localize (timing groups: median of the repeats)
+  StageTimings stages;
+
+  bool Correct() const { return status == ToString(expected); }
+  bool Found() const { return status == ToString(Status::kFound); }
+  // estimate - truth; meaningful when found with a pallet in the truth.
+  Eigen::Vector3d ErrorMm() const { return estimate_mm - truth_mm; }
+  double YawErrorDeg() const { return estimate_angles.yaw_deg - truth_angles.yaw_deg; }
+};
+
+// Per-axis statistics of errors (x, y, z in mm, then yaw in deg).
+struct AxisStats {
+  int count = 0;
+  std::array<double, 4> rms{};
+  std::array<double, 4> mean{};
+  std::array<double, 4> worst{};  // largest magnitude
+  std::array<double, 4> std_dev{};
+};
+
+// What a group gave with one variant.
+struct GroupSummary {
+  int group = 0;
+  Variant variant = Variant::kFull;
+  int frames = 0;
+  int correct = 0;      // status as expected
+  int found = 0;        // status found
+  int false_found = 0;  // found where the truth has no usable pallet (expected is not found)
+  int errors = 0;       // frames that could not be made or localised
+  std::vector<std::pair<std::string, int>> status_counts;
+  // Found frames where found was expected: estimate - truth. For a repeatability group, the
+  // errors' std_dev is the spread of the estimates (the truth does not move).
+  AxisStats accuracy;
+  // Share of the axis errors (x, y, z, yaw pooled) within k reported sigma, k = 1, 2, 3.
+  std::array<double, 3> within_sigma{};
+  // Placement: the estimated change from the reference frame against the true change.
+  AxisStats change;
+  bool reference_found = false;
+  // Timing: the median and the 90th percentile of Localize, and each stage's median (ms).
+  double median_ms = 0.0;
+  double p90_ms = 0.0;
+  std::vector<std::pair<std::string, double>> stage_median_ms;
+  // The group's requirements (full variant only): one line per limit that is not met.
+  std::vector<std::string> failed_requirements;
+};
+
+struct EvaluationOptions {
+  int jobs = 1;  // frames rendered and localised at once (timing groups run alone)
+  LocalizerOptions localizer;
+};
+
+struct EvaluationProgress {
+  int done = 0;
+  int total = 0;
+  double elapsed_s = 0.0;
+  const FrameRecord* last = nullptr;  // the frame just finished (its first variant)
+};
+
+struct EvaluationResult {
+  Suite suite;
+  std::vector<FrameRecord> records;  // grouped by frame, then variant, in the suite's order
+  std::vector<GroupSummary> summaries;
+  double wall_s = 0.0;
+  bool RequirementsMet() const;
+};
+
+// Renders every frame of the suite, localises it with every variant, and summarises. Never
+// throws for a frame: a frame that fails is a record with status "error". `progress` (if set)
+// is called after every frame, from one thread at a time.
+EvaluationResult RunSuite(const Suite& suite, const EvaluationOptions& options,
+                          const std::function<void(const EvaluationProgress&)>& progress = {});
+
+// The number of frames RunSuite renders.
+int CountFrames(const Suite& suite);
+
+// The summaries of records (also checks the groups' requirements).
+std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameRecord>& records);
+
+// Outputs, into `directory` (created): frames.csv, frames.jsonl, summary.md, summary.json and
+// plots/*.png. `command` and `machine` are quoted in the summary. Throws InputError when it
+// cannot write.
+struct ReportContext {
+  std::string command;
+  std::string machine;
+  int jobs = 1;
+};
+void WriteEvaluation(const std::vector<EvaluationResult>& results, const ReportContext& context,
+                     const std::string& directory);
+
+// The Markdown summary of the results (what summary.md holds).
+std::string SummaryMarkdown(const std::vector<EvaluationResult>& results,
+                            const ReportContext& context);
+
+}  // namespace pallet
