@@ -67,11 +67,18 @@ groups:
     scenes:
       - {base: ../long_nominal.yaml, name: long_dim, sensor: {exposure_ms: 1.1}}
       - {base: ../long_nominal.yaml, name: long_exposure_16ms, sensor: {exposure_ms: 16}}
-      - {base: ../long_nominal.yaml, name: long_yaw_m5, pallet: {yaw_deg: -5}}
-      - {base: ../long_nominal.yaml, name: long_yaw_p5, pallet: {yaw_deg: 5}}
       - {base: ../long_nominal.yaml, name: long_painted, pallet: {material: painted}}
       - {base: ../long_nominal.yaml, name: long_textureless, pallet: {material: textureless}}
     expect: found
+    frames: 2
+    jitter_mm: [10, 10, 10]
+  # Beyond the envelope's +-3 deg (LocalizerOptions): reported as outside_envelope, with the pose.
+  - name: long_yaw
+    kind: detection
+    scenes:
+      - {base: ../long_nominal.yaml, name: long_yaw_m5, pallet: {yaw_deg: -5}}
+      - {base: ../long_nominal.yaml, name: long_yaw_p5, pallet: {yaw_deg: 5}}
+    expect: outside_envelope
     frames: 2
     jitter_mm: [10, 10, 10]
   - name: long_timing

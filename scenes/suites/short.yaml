@@ -77,6 +77,7 @@ groups:
     expect: found
     frames: 2
     jitter_mm: [10, 10, 10]
+  # Beyond the envelope's +-3 deg (LocalizerOptions): reported as outside_envelope, with the pose.
   - name: short_yaw
     kind: detection
     scenes:
@@ -84,7 +85,7 @@ groups:
       - {base: ../short_nominal.yaml, name: short_yaw_m4, pallet: {yaw_deg: -4}}
       - {base: ../short_nominal.yaml, name: short_yaw_p4, pallet: {yaw_deg: 4}}
       - {base: ../short_nominal.yaml, name: short_yaw_p5, pallet: {yaw_deg: 5}}
-    expect: found
+    expect: outside_envelope
     frames: 2
     jitter_mm: [10, 10, 10]
   - name: short_paint

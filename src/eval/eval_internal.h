@@ -12,9 +12,6 @@ namespace pallet::internal {
 std::vector<std::string> WriteEvaluationPlots(const std::vector<EvaluationResult>& results,
                                               const std::string& directory);
 
-// "short" or "long" groups of a result, for tables and plots per side.
-inline bool IsAccuracyRecord(const FrameRecord& r) {
-  return r.Found() && r.truth_present && r.expected == Status::kFound;
-}
+inline bool IsAccuracyRecord(const FrameRecord& r) { return r.CountsForAccuracy(); }
 
 }  // namespace pallet::internal

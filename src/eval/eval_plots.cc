@@ -103,7 +103,7 @@ void PlacementHeatMap(const EvaluationResult& result, int g, const std::string& 
   // Per cell: the mean norm of the change error over the cell's frames, or -1 when one is lost.
   std::vector<double> sum(xs.size() * ys.size(), 0.0);
   std::vector<int> count(sum.size(), 0), lost(sum.size(), 0);
-  const bool usable = reference && reference->Found() && reference->truth_present;
+  const bool usable = reference && reference->CountsForAccuracy();
   for (const FrameRecord& r : result.records) {
     if (r.group != g || r.variant != Variant::kFull || r.offset_mm.z() != 0.0) continue;
     const auto ix = std::find(xs.begin(), xs.end(), r.offset_mm.x());

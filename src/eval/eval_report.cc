@@ -247,7 +247,7 @@ Headline SideHeadline(const std::vector<EvaluationResult>& results, PalletSide s
           h.false_found += r.Found();
         }
       }
-      if (IsAccuracyRecord(r) &&
+      if (IsAccuracyRecord(r) && r.expected == Status::kFound &&
           (g.kind == GroupKind::kDetection || g.kind == GroupKind::kPlacement)) {
         const Eigen::Vector3d e = r.ErrorMm();
         for (int a = 0; a < 3; ++a) sum2[a] += e[a] * e[a];
@@ -395,6 +395,35 @@ void StageTable(const EvaluationResult& result, std::ostringstream& md) {
   }
 }
 
+// Each stage's worth: the same groups' RMS errors with every variant side by side.
+void AblationTable(const EvaluationResult& result, std::ostringstream& md) {
+  if (result.suite.variants.size() < 2) return;
+  md << "\nAblation (RMS x / y / z mm, yaw deg, of each variant's poses; a variant's pose counts "
+        "whatever its status):\n\n| group |";
+  for (Variant v : result.suite.variants) md << " " << ToString(v) << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < result.suite.variants.size(); ++i) md << "---|";
+  md << "\n";
+  for (size_t g = 0; g < result.suite.groups.size(); ++g) {
+    std::ostringstream row;
+    bool any = false;
+    row << "| " << result.suite.groups[g].name << " |";
+    for (Variant v : result.suite.variants) {
+      for (const GroupSummary& s : result.summaries) {
+        if (s.group != static_cast<int>(g) || s.variant != v) continue;
+        if (s.accuracy.count == 0) {
+          row << " - |";
+          continue;
+        }
+        any = true;
+        row << " " << Cell3(s.accuracy.rms, 3) << "; " << Fixed(s.accuracy.rms[3], 4) << " ("
+            << s.accuracy.count << ") |";
+      }
+    }
+    if (any) md << row.str() << "\n";
+  }
+}
+
 void Unexpected(const EvaluationResult& result, std::ostringstream& md) {
   int shown = 0, total = 0;
   std::ostringstream lines;
@@ -437,6 +466,7 @@ std::string SummaryMarkdown(const std::vector<EvaluationResult>& results,
     md << "\n### Suite " << result.suite.name << " (" << result.suite.source_path << ")\n\n";
     if (!result.suite.description.empty()) md << result.suite.description << "\n\n";
     GroupTable(result, md);
+    AblationTable(result, md);
     StageTable(result, md);
     Unexpected(result, md);
     md << "\nRequirements: ";

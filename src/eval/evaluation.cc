@@ -351,7 +351,7 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
             stage_ms[stage].push_back(ms);
           }
         }
-        if (r->Found() && r->truth_present && r->expected == Status::kFound) {
+        if (r->CountsForAccuracy()) {
           const Sample e = ErrorSample(*r);
           errors.push_back(e);
           const Sample sigma{r->sigma_mm.x(), r->sigma_mm.y(), r->sigma_mm.z(), r->sigma_yaw_deg};
@@ -369,12 +369,11 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
       for (int k = 0; k < 3; ++k) {
         s.within_sigma[k] = sigma_samples ? static_cast<double>(within[k]) / sigma_samples : 0.0;
       }
-      if (group.kind == GroupKind::kPlacement && reference && reference->Found() &&
-          reference->truth_present) {
+      if (group.kind == GroupKind::kPlacement && reference && reference->CountsForAccuracy()) {
         s.reference_found = true;
         std::vector<Sample> changes;
         for (const FrameRecord* r : mine) {
-          if (r == reference || !r->Found() || !r->truth_present) continue;
+          if (r == reference || !r->CountsForAccuracy()) continue;
           const Eigen::Vector3d est = r->estimate_mm - reference->estimate_mm;
           const Eigen::Vector3d truth = r->truth_mm - reference->truth_mm;
           const Eigen::Vector3d e = est - truth;

@@ -22,7 +22,8 @@ Scene ReadGroupScene(const YamlReader& r, const YAML::Node& node, const std::str
                      const std::string& fallback_name) {
   if (node.IsScalar()) {
     const std::string path = r.Path(node, key);
-    if (!fs::exists(path)) r.Fail(node, key, "no such scene file: " + path);
+    std::error_code error;  // a name too long for the file system is no such file, too
+    if (!fs::exists(path, error)) r.Fail(node, key, "no such scene file: " + path);
     return LoadScene(path);
   }
   if (!node.IsMap()) r.Fail(node, key, "expected a scene file or a scene written in place");

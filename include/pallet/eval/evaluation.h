@@ -45,6 +45,15 @@ struct FrameRecord {
 
   bool Correct() const { return status == ToString(expected); }
   bool Found() const { return status == ToString(Status::kFound); }
+  // Whether the frame's error counts in the accuracy: a pose was expected (found, or
+  // outside_envelope, which reports the pose) and the truth has the pallet; the full product
+  // must give the expected status, an ablation variant's pose counts whatever its status (the
+  // coarse pose alone is low_confidence by design).
+  bool CountsForAccuracy() const {
+    const bool pose_expected = expected == Status::kFound || expected == Status::kOutsideEnvelope;
+    return truth_present && pose_expected && has_estimate &&
+           (Correct() || variant != Variant::kFull);
+  }
   // estimate - truth; meaningful when found with a pallet in the truth.
   Eigen::Vector3d ErrorMm() const { return estimate_mm - truth_mm; }
   double YawErrorDeg() const { return estimate_angles.yaw_deg - truth_angles.yaw_deg; }
@@ -69,7 +78,7 @@ struct GroupSummary {
   int false_found = 0;  // found where the truth has no usable pallet (expected is not found)
   int errors = 0;       // frames that could not be made or localised
   std::vector<std::pair<std::string, int>> status_counts;
-  // Found frames where found was expected: estimate - truth. For a repeatability group, the
+  // Frames that CountsForAccuracy: estimate - truth. For a repeatability group, the
   // errors' std_dev is the spread of the estimates (the truth does not move).
   AxisStats accuracy;
   // Share of the axis errors (x, y, z, yaw pooled) within k reported sigma, k = 1, 2, 3.

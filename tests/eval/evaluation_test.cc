@@ -1,0 +1,219 @@
+// The evaluation harness on a small suite rendered in memory: every frame is recorded (a failing
+// one too), the statistics come from the truth, the requirements are checked, the outputs are
+// written.
+#include "pallet/eval/evaluation.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "../apps/run_pallet.h"
+#include "pallet/eval/suite.h"
+
+namespace pallet {
+namespace {
+
+namespace fs = std::filesystem;
+using pallet::testing::ReadText;
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+// A nominal scene at one sample per pixel, so the test renders quickly.
+const char kSuite[] = R"(
+name: tiny
+seed: 3
+variants: [full, coarse_only]
+groups:
+  - name: faces
+    kind: detection
+    scene: {base: short_nominal.yaml, name: fast, camera: {supersampling: 1}}
+    frames: 2
+    jitter_mm: [20, 15, 15]
+    jitter_yaw_deg: 2
+    require: {min_detection_rate: 1, max_rms_mm: 0.5}
+  - name: dark
+    kind: detection
+    scene: {base: short_nominal.yaml, name: dark, camera: {supersampling: 1}, lights: [],
+            ambient: 0}
+    require: {min_detection_rate: 1}
+  - name: grid
+    kind: placement
+    scene: {base: short_nominal.yaml, name: fast, camera: {supersampling: 1}}
+    lateral_mm: [0, 20]
+    require: {max_change_rms_mm: 0.5}
+)";
+
+class EvaluationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    suite_ = new Suite(ParseSuite(kSuite, "tiny.yaml", kScenes));
+    EvaluationOptions options;
+    options.jobs = 2;
+    result_ = new EvaluationResult(RunSuite(*suite_, options, [](const EvaluationProgress& p) {
+      EXPECT_LE(p.done, p.total);
+      ++progress_calls_;
+    }));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete suite_;
+  }
+  static const GroupSummary& Summary(int group, Variant variant) {
+    for (const GroupSummary& s : result_->summaries) {
+      if (s.group == group && s.variant == variant) return s;
+    }
+    ADD_FAILURE() << "no summary";
+    return result_->summaries.front();
+  }
+  static Suite* suite_;
+  static EvaluationResult* result_;
+  static int progress_calls_;
+};
+Suite* EvaluationTest::suite_ = nullptr;
+EvaluationResult* EvaluationTest::result_ = nullptr;
+int EvaluationTest::progress_calls_ = 0;
+
+TEST_F(EvaluationTest, EveryFrameIsRecordedWithEveryVariant) {
+  EXPECT_EQ(CountFrames(*suite_), 2 + 1 + 2);
+  EXPECT_EQ(progress_calls_, 5);
+  ASSERT_EQ(result_->records.size(), 10u);
+  for (const FrameRecord& r : result_->records) EXPECT_FALSE(r.status.empty());
+  // In the suite's order, the variants of a frame together.
+  EXPECT_EQ(result_->records[0].group, 0);
+  EXPECT_EQ(result_->records[0].variant, Variant::kFull);
+  EXPECT_EQ(result_->records[1].variant, Variant::kCoarseOnly);
+  EXPECT_EQ(result_->records[9].group, 2);
+}
+
+TEST_F(EvaluationTest, TheJitteredPoseIsTheTruth) {
+  const Eigen::Vector3d nominal(0, 0, 950);
+  for (const FrameRecord& r : result_->records) {
+    if (r.group != 0) continue;
+    EXPECT_FALSE(r.offset_mm.isZero());
+    EXPECT_LE(r.offset_mm.cwiseAbs().maxCoeff(), 20.0);
+    EXPECT_NEAR((r.truth_mm - nominal - r.offset_mm).norm(), 0.0, 1e-6);
+    EXPECT_NEAR(r.truth_angles.yaw_deg, r.offset_yaw_deg, 1e-6);
+  }
+  // The two frames differ in placement, texture and noise.
+  EXPECT_NE(result_->records[0].offset_mm, result_->records[2].offset_mm);
+  EXPECT_NE(result_->records[0].texture_seed, result_->records[2].texture_seed);
+  EXPECT_NE(result_->records[0].noise_seed, result_->records[2].noise_seed);
+}
+
+TEST_F(EvaluationTest, AccuracyComesFromTheTruth) {
+  const GroupSummary& full = Summary(0, Variant::kFull);
+  EXPECT_EQ(full.frames, 2);
+  EXPECT_EQ(full.correct, 2);
+  ASSERT_EQ(full.accuracy.count, 2);
+  for (int a = 0; a < 3; ++a) EXPECT_LT(full.accuracy.rms[a], 0.5) << a;
+  // The RMS is that of the records' own errors.
+  double sum2 = 0;
+  for (const FrameRecord& r : result_->records) {
+    if (r.group == 0 && r.variant == Variant::kFull) sum2 += r.ErrorMm().x() * r.ErrorMm().x();
+  }
+  EXPECT_NEAR(full.accuracy.rms[0], std::sqrt(sum2 / 2), 1e-9);
+  // The coarse pose alone is no product result (low_confidence) but its error still counts in
+  // the ablation, and it is worse than the refined one.
+  const GroupSummary& coarse = Summary(0, Variant::kCoarseOnly);
+  EXPECT_EQ(coarse.correct, 0);
+  ASSERT_EQ(coarse.accuracy.count, 2);
+  EXPECT_LT(coarse.accuracy.rms[2], 5.0);
+  EXPECT_GT(coarse.accuracy.rms.at(0) + coarse.accuracy.rms[1] + coarse.accuracy.rms[2],
+            full.accuracy.rms[0] + full.accuracy.rms[1] + full.accuracy.rms[2]);
+  EXPECT_TRUE(full.failed_requirements.empty());
+}
+
+TEST_F(EvaluationTest, AFailingFrameCountsAgainstTheGroup) {
+  const GroupSummary& dark = Summary(1, Variant::kFull);
+  EXPECT_EQ(dark.frames, 1);
+  EXPECT_EQ(dark.correct, 0);
+  EXPECT_EQ(dark.accuracy.count, 0);
+  const FrameRecord& r = result_->records[4];
+  ASSERT_EQ(r.group, 1);
+  EXPECT_EQ(r.status, "bad_input");
+  EXPECT_FALSE(r.message.empty());
+  ASSERT_EQ(dark.failed_requirements.size(), 1u);
+  EXPECT_NE(dark.failed_requirements[0].find("detection rate 0.000 < 1.000"), std::string::npos);
+  EXPECT_FALSE(result_->RequirementsMet());
+}
+
+TEST_F(EvaluationTest, PlacementMeasuresTheChangeFromTheReference) {
+  const GroupSummary& grid = Summary(2, Variant::kFull);
+  EXPECT_TRUE(grid.reference_found);
+  ASSERT_EQ(grid.change.count, 1);
+  for (int a = 0; a < 3; ++a) EXPECT_LT(grid.change.rms[a], 0.5);
+  const FrameRecord* reference = nullptr;
+  const FrameRecord* moved = nullptr;
+  for (const FrameRecord& r : result_->records) {
+    if (r.group == 2 && r.variant == Variant::kFull)
+      (r.offset_mm.isZero() ? reference : moved) = &r;
+  }
+  ASSERT_TRUE(reference && moved);
+  EXPECT_NEAR(moved->truth_mm.x() - reference->truth_mm.x(), 20.0, 1e-6);
+  const double change_error = (moved->estimate_mm.x() - reference->estimate_mm.x()) - 20.0;
+  EXPECT_NEAR(grid.change.rms[0], std::abs(change_error), 1e-6);
+}
+
+TEST_F(EvaluationTest, WritesFramesSummaryAndPlots) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("eval_" + std::to_string(getpid()));
+  ReportContext context;
+  context.command = "pallet eval tiny.yaml";
+  context.machine = "test machine";
+  WriteEvaluation({*result_}, context, dir.string());
+  const std::string csv = ReadText((dir / "frames.csv").string());
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 10);
+  EXPECT_NE(csv.find("tiny,dark,detection,short,full,0,\"dark\""), std::string::npos);
+  const std::string jsonl = ReadText((dir / "frames.jsonl").string());
+  EXPECT_EQ(std::count(jsonl.begin(), jsonl.end(), '\n'), 10);
+  const std::string md = ReadText((dir / "summary.md").string());
+  EXPECT_NE(md.find("`pallet eval tiny.yaml`"), std::string::npos);
+  EXPECT_NE(md.find("test machine"), std::string::npos);
+  EXPECT_NE(md.find("| faces | detection | short | coarse_only |"), std::string::npos);
+  EXPECT_NE(md.find("FAILED dark: detection rate"), std::string::npos);
+  EXPECT_NE(md.find("expected found, got bad_input"), std::string::npos);
+  EXPECT_NE(ReadText((dir / "summary.json").string()).find("\"requirements_met\": false"),
+            std::string::npos);
+  for (const char* plot : {"placement_tiny_grid.png", "errors_short.png", "detection_matrix.png",
+                           "sigma_coverage.png", "stage_timings.png"}) {
+    EXPECT_GT(fs::file_size(dir / "plots" / plot), 1000u) << plot;
+  }
+  fs::remove_all(dir);
+}
+
+// Summaries of made-up records: the counts and limits do not depend on rendering.
+TEST(Summarise, CountsErrorsAndFalsePositivesAndChecksLimits) {
+  Suite suite = ParseSuite(
+      "groups:\n  - {name: neg, kind: detection, scene: short_empty_slot.yaml, expect: no_pallet,"
+      " require: {max_false_found: 0, min_detection_rate: 0.5}}\n",
+      "s.yaml", kScenes);
+  std::vector<FrameRecord> records(4);
+  records[0].status = "no_pallet";
+  records[1].status = "found";
+  records[1].has_estimate = true;
+  records[2].status = "error";
+  records[2].message = "the frame could not be rendered";
+  records[3].status = "no_pallet";
+  for (int i = 0; i < 4; ++i) {
+    records[i].frame = i;
+    records[i].expected = Status::kNoPallet;
+  }
+  const std::vector<GroupSummary> summaries = Summarise(suite, records);
+  ASSERT_EQ(summaries.size(), 1u);
+  const GroupSummary& s = summaries[0];
+  EXPECT_EQ(s.frames, 4);
+  EXPECT_EQ(s.correct, 2);
+  EXPECT_EQ(s.false_found, 1);
+  EXPECT_EQ(s.errors, 1);
+  EXPECT_EQ(s.accuracy.count, 0);  // no pallet in the truth
+  ASSERT_EQ(s.failed_requirements.size(), 1u);
+  EXPECT_NE(s.failed_requirements[0].find("found on 1 frames"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pallet
