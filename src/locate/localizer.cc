@@ -32,6 +32,38 @@ std::string Mm(double metres) {
   return s.str();
 }
 
+// Why a window is too dark or too bright to tell whether a pallet is there ("" when it is
+// exposed well enough). `window` is in the input's grey units, `depth` the input's depth.
+std::string ExposureProblem(const LocalizerOptions& o, const cv::Mat& window, int depth) {
+  if (window.empty()) return "";
+  double max_value = 0.0;
+  cv::minMaxLoc(window, nullptr, &max_value);
+  double full_scale = 255.0;
+  if (depth == CV_16U) {
+    full_scale = 65535.0;
+    for (int bits = 10; bits <= 16; ++bits) {
+      if (max_value <= (1 << bits) - 1) {
+        full_scale = (1 << bits) - 1;
+        break;
+      }
+    }
+  }
+  const double mean = cv::mean(window)[0] * 255.0 / full_scale;
+  const double saturated =
+      static_cast<double>(cv::countNonZero(window >= 0.995 * full_scale)) / window.total();
+  std::ostringstream why;
+  why.setf(std::ios::fixed);
+  why.precision(1);
+  if (mean < o.min_mean_grey) {
+    why << "the search window is underexposed (mean grey level " << mean << " of 255, at least "
+        << o.min_mean_grey << " needed)";
+  } else if (saturated > o.max_saturated_share) {
+    why << "the search window is overexposed (" << saturated * 100 << "% of its pixels saturated, "
+        << "at most " << o.max_saturated_share * 100 << "%)";
+  }
+  return why.str();
+}
+
 }  // namespace
 
 void FacePlaneOptions::Check() const {
@@ -99,6 +131,9 @@ void LocalizerOptions::Check() const {
           "localizer: envelope tolerances must not be negative");
   Require(Share(min_found_score), "localizer: min_found_score must be in [0, 1]");
   Require(Positive(max_sigma_mm), "localizer: max_sigma_mm must be positive");
+  Require(std::isfinite(min_mean_grey) && min_mean_grey >= 0 && min_mean_grey < 255,
+          "localizer: min_mean_grey must be in [0, 255)");
+  Require(Share(max_saturated_share), "localizer: max_saturated_share must be in [0, 1]");
 }
 
 Localizer::Localizer(const StereoRig& rig, const LocalizerOptions& options)
@@ -117,9 +152,15 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   LocalizeResult result;
   result.side = side;
   result.expected_face_center_m = expected;
-  auto finish = [&result](Status status, const std::string& message) {
+  std::string exposure_problem;
+  auto finish = [&](Status status, const std::string& message) {
     result.status = status;
     result.message = message;
+    if (status == Status::kNoPallet && !exposure_problem.empty()) {
+      result.status = Status::kBadInput;
+      result.message =
+          exposure_problem + ": cannot tell whether a pallet is there (" + message + ")";
+    }
     return result;
   };
   try {
@@ -128,6 +169,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     result.window = stereo.window;
     if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
     result.disparity_px = stereo.disparity.disparity_px;
+    exposure_problem = ExposureProblem(options_, stereo.left_rectified_roi, left.depth());
 
     const LocalizerOptions& o = options_;
     const PalletFace& face = StandardEurPallet().Face(side);

@@ -188,6 +188,29 @@ TEST(LocalizerTest, BadInputGetsAStatusNotAnException) {
   EXPECT_EQ(r.status, Status::kBadInput);
 }
 
+// Too dark or too bright to tell an empty slot from a pallet: bad_input with the reason, never
+// no_pallet (the truck must not conclude that the slot is empty) and never a pose.
+TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
+  struct Case {
+    const char* yaml;
+    const char* reason;
+  };
+  const Case cases[] = {
+      {"base: short_dim.yaml\n", "underexposed"},
+      {"base: short_empty_slot.yaml\nsensor: {exposure_ms: 1.1}\n", "underexposed"},
+      {"base: short_nominal.yaml\nsensor: {exposure_ms: 16}\n", "overexposed"},
+      {"base: short_overexposed.yaml\n", "overexposed"},
+  };
+  for (const Case& c : cases) {
+    const RenderedFrame frame = Render(c.yaml);
+    const LocalizeResult r = Localizer(frame.rig).Localize(frame.left, frame.right, frame.side);
+    EXPECT_EQ(r.status, Status::kBadInput) << c.yaml << r.message;
+    EXPECT_NE(r.message.find(c.reason), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("cannot tell whether a pallet is there"), std::string::npos);
+    EXPECT_TRUE(r.pallets.empty());
+  }
+}
+
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
   options.pockets.cell_mm = 0.0;

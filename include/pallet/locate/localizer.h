@@ -121,6 +121,13 @@ struct LocalizerOptions {
   // max_sigma_mm; otherwise low_confidence.
   double min_found_score = 0.5;
   double max_sigma_mm = 2.0;
+  // Exposure: a window that shows no pallet but is underexposed (mean grey level below
+  // min_mean_grey on the 8-bit scale) or overexposed (more than max_saturated_share of its
+  // pixels saturated) is bad_input, not no_pallet: such a frame cannot tell an empty slot from a
+  // pallet whose texture is lost (docs/RESULTS.md, lighting groups). 16-bit input is read on the
+  // scale of the smallest 2^n - 1 (n = 10 ... 16) that holds its window.
+  double min_mean_grey = 16.0;
+  double max_saturated_share = 0.02;
   void Check() const;  // throws std::invalid_argument
 };
 
