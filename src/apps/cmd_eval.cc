@@ -20,13 +20,16 @@ namespace {
 
 const char kUsage[] =
     "usage: pallet eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N]\n"
-    "                   [--variants full,coarse_only,no_subpixel] [--list]\n"
+    "                   [--variants full,coarse_only,no_subpixel] [--frames-dir DIR] [--list]\n"
     "  renders every frame of the suites, localises each with every variant, compares with\n"
     "  the ground truth, and writes DIR/frames.csv, frames.jsonl, summary.md, summary.json and\n"
     "  plots/*.png\n"
     "  --jobs      frames rendered and localised at once (default 1; timing groups run alone)\n"
     "  --variants  replaces the suites' variants: full (the product), coarse_only (no Ceres\n"
     "              refinement), no_subpixel (no sub-pixel disparity refinement)\n"
+    "  --frames-dir  keeps every frame there (left/right/rig/truth, as `pallet render` writes\n"
+    "              them) and reads it back instead of rendering when it is there from a run of\n"
+    "              the same suite, group, scene, seeds and placement\n"
     "  --list      reads the suites and prints their groups and frame counts, renders nothing\n"
     "exit status: 0 every group's requirements met, 3 a requirement not met, 1 bad input\n"
     "  (a suite or scene file: the message names the file and the key), 2 usage\n";
@@ -39,17 +42,19 @@ struct EvalArgs {
   int jobs = 1;
   std::vector<Variant> variants;  // empty: the suites' own
   bool list = false;
+  std::string frames_dir;
   std::string command;
 };
 
 EvalArgs ParseArgs(const Args& args) {
-  const ArgParser parser(args, {"out", "jobs", "variants"}, {"list"});
+  const ArgParser parser(args, {"out", "jobs", "variants", "frames-dir"}, {"list"});
   EvalArgs parsed;
   parsed.suites = parser.Positional();
   if (parsed.suites.empty()) throw UsageError("give at least one suite file");
   parsed.list = parser.Has("list");
   if (!parsed.list) parsed.out = parser.Get("out");
   parsed.jobs = parser.GetInt("jobs", 1);
+  parsed.frames_dir = parser.Get("frames-dir", "");
   if (parsed.jobs < 1 || parsed.jobs > 64) throw UsageError("--jobs must be in [1, 64]");
   if (parser.Has("variants")) {
     std::stringstream list(parser.Get("variants"));
@@ -139,6 +144,7 @@ int Run(const EvalArgs& args) {
   }
   EvaluationOptions options;
   options.jobs = args.jobs;
+  options.frames_directory = args.frames_dir;
   std::vector<EvaluationResult> results;
   for (const Suite& suite : suites) {
     ProgressPrinter printer(suite.name);

@@ -63,7 +63,7 @@ std::string Csv(const std::vector<EvaluationResult>& results) {
          "truth_z_mm,truth_yaw_deg,truth_pitch_deg,truth_roll_deg,estimate_x_mm,estimate_y_mm,"
          "estimate_z_mm,estimate_yaw_deg,estimate_pitch_deg,estimate_roll_deg,error_x_mm,"
          "error_y_mm,error_z_mm,error_yaw_deg,sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,"
-         "score,render_ms,localize_ms";
+         "score,frame_read,render_ms,localize_ms";
   for (const std::string& s : stages) out << ",stage_" << s << "_ms";
   out << ",message\n";
   auto num = [](double v, int d) { return std::isfinite(v) ? Fixed(v, d) : std::string(); };
@@ -103,7 +103,8 @@ std::string Csv(const std::vector<EvaluationResult>& results) {
       } else {
         out << ",,,,,";
       }
-      out << ',' << num(r.render_ms, 1) << ',' << num(r.localize_ms, 2);
+      out << ',' << (r.frame_read ? 1 : 0) << ',' << num(r.render_ms, 1) << ','
+          << num(r.localize_ms, 2);
       for (const std::string& s : stages) {
         out << ',';
         for (const auto& stage : r.stages.stages_ms) {
@@ -165,7 +166,8 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
       } else {
         json.Null();
       }
-      json.Key("render_ms").Value(r.render_ms).Key("localize_ms").Value(r.localize_ms);
+      json.Key("frame_read").Value(r.frame_read).Key("render_ms").Value(r.render_ms);
+      json.Key("localize_ms").Value(r.localize_ms);
       json.Key("stages_ms").BeginObject();
       for (const auto& [stage, ms] : r.stages.stages_ms) json.Key(stage).Value(ms);
       json.EndObject().EndObject();

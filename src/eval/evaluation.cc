@@ -4,7 +4,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
@@ -15,6 +19,8 @@
 
 namespace pallet {
 namespace {
+
+namespace fs = std::filesystem;
 
 // One frame to render: which scene, where the pallet goes, which seeds.
 struct FrameJob {
@@ -104,6 +110,30 @@ Scene JobScene(const Scene& base, const FrameJob& job) {
   return scene;
 }
 
+// What a kept frame was made from: it is reused only for the same.
+std::string JobKey(const Scene& scene, const FrameJob& job) {
+  std::ostringstream key;
+  key.precision(17);
+  key << "scene " << scene.name << " from " << scene.source_path << "\nnoise_seed "
+      << job.noise_seed << "\ntexture_seed " << job.texture_seed << "\noffset_mm "
+      << job.offset_mm.x() << " " << job.offset_mm.y() << " " << job.offset_mm.z()
+      << "\noffset_yaw_deg " << job.offset_yaw_deg << "\n";
+  return key.str();
+}
+
+std::string ReadKey(const fs::path& directory) {
+  std::ifstream file(directory / "eval_key.txt", std::ios::binary);
+  std::ostringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+std::string Slug(const std::string& text) {
+  std::string out;
+  for (char c : text) out += std::isalnum(static_cast<unsigned char>(c)) || c == '-' ? c : '_';
+  return out;
+}
+
 LocalizerOptions VariantOptions(const LocalizerOptions& base, Variant variant) {
   LocalizerOptions options = base;
   if (variant == Variant::kCoarseOnly) options.refinement.enabled = false;
@@ -160,12 +190,30 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
   RenderedFrame frame;
   try {
     const SteadyClock::time_point start = SteadyClock::now();
-    frame = RenderStereoFrame(JobScene(group.scenes[job.scene], job), job.noise_seed);
+    const Scene& scene = group.scenes[job.scene];
+    const std::string key = JobKey(scene, job);
+    fs::path kept;
+    if (!options.frames_directory.empty()) {
+      char frame_name[32];
+      std::snprintf(frame_name, sizeof(frame_name), "%04d", job.frame);
+      kept = fs::path(options.frames_directory) / Slug(suite.name) / Slug(group.name) / frame_name;
+      if (ReadKey(kept) == key) {
+        frame = ReadRenderedFrame(kept.string());
+        base.frame_read = true;
+      }
+    }
+    if (!base.frame_read) {
+      frame = RenderStereoFrame(JobScene(scene, job), job.noise_seed);
+      if (!kept.empty()) {
+        WriteRenderedFrame(frame, kept.string());
+        std::ofstream(kept / "eval_key.txt") << key;
+      }
+    }
     base.render_ms = MsSince(start);
   } catch (const std::exception& e) {
     for (FrameRecord& r : records) {
       r.status = "error";
-      r.message = std::string("the frame could not be rendered: ") + e.what();
+      r.message = std::string("the frame could not be made: ") + e.what();
     }
     return records;
   }

@@ -8,7 +8,9 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../core/yaml_reader.h"
 #include "pallet/core/error.h"
+#include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
 #include "scene_geometry.h"
 
@@ -164,6 +166,46 @@ RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_ind
   // The truth is on the rectified left grid: the same P1 whichever images were written.
   RenderTruth(caster, frame.rectification, scene.rig.image_size, &frame);
   FillPoseTruth(scene, &frame);
+  return frame;
+}
+
+RenderedFrame ReadRenderedFrame(const std::string& directory) {
+  RenderedFrame frame;
+  frame.left = ReadImage(directory + "/left.png");
+  frame.right = ReadImage(directory + "/right.png");
+  frame.rig = ReadStereoRig(directory + "/rig.yaml");
+  frame.rectification = frame.rig.ComputeRectification();
+  const std::string path = directory + "/truth.json";
+  const YAML::Node truth =
+      internal::ParseYamlText(internal::ReadTextFile(path, "truth file"), path);
+  const internal::YamlReader r(path, directory);
+  r.CheckKeys(truth, "",
+              {"scene", "seed", "frame", "pallet_present", "side", "camera_from_pallet",
+               "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "rectified", "face_corners_px",
+               "face_corners_camera_m", "pockets"});
+  if (const YAML::Node n = truth["scene"]) frame.scene_name = r.String(n, "scene");
+  if (const YAML::Node n = truth["seed"]) frame.seed = static_cast<uint64_t>(r.Number(n, "seed"));
+  if (const YAML::Node n = truth["frame"]) frame.frame_index = r.Integer(n, "frame");
+  if (!truth["pallet_present"]) r.Missing(truth, "pallet_present");
+  frame.pallet_present = r.Bool(truth["pallet_present"], "pallet_present");
+  if (!truth["side"]) r.Missing(truth, "side");
+  if (!ParsePalletSide(r.String(truth["side"], "side"), &frame.side)) {
+    r.Fail(truth["side"], "side", "expected short or long");
+  }
+  if (frame.pallet_present) {
+    const YAML::Node m = truth["camera_from_pallet"];
+    if (!m || !m.IsSequence() || m.size() != 4) {
+      r.Fail(m, "camera_from_pallet", "expected 4 rows of 4 numbers");
+    }
+    Eigen::Matrix4d matrix;
+    for (int row = 0; row < 4; ++row) {
+      const std::vector<double> values =
+          r.Numbers(m[row], "camera_from_pallet[" + std::to_string(row) + "]");
+      if (values.size() != 4) r.Fail(m[row], "camera_from_pallet", "expected 4 rows of 4 numbers");
+      for (int col = 0; col < 4; ++col) matrix(row, col) = values[col];
+    }
+    frame.camera_from_pallet.matrix() = matrix;
+  }
   return frame;
 }
 

@@ -186,6 +186,33 @@ TEST_F(EvaluationTest, WritesFramesSummaryAndPlots) {
   fs::remove_all(dir);
 }
 
+// Frames kept in a folder are read back by the next run (the same images, so the same
+// estimates), and made again when the suite asks for something else.
+TEST(FramesDirectory, KeptFramesAreReadBack) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("frames_" + std::to_string(getpid()));
+  const char kOne[] =
+      "name: kept\ngroups:\n  - {name: one, kind: detection, frames: 1, jitter_mm: [10, 10, 10],\n"
+      "     scene: {base: short_nominal.yaml, name: fast, camera: {supersampling: 1}}}\n";
+  EvaluationOptions options;
+  options.frames_directory = dir.string();
+  const EvaluationResult first = RunSuite(ParseSuite(kOne, "kept.yaml", kScenes), options);
+  ASSERT_EQ(first.records.size(), 1u);
+  EXPECT_FALSE(first.records[0].frame_read);
+  EXPECT_TRUE(fs::exists(dir / "kept" / "one" / "0000" / "left.png"));
+  const EvaluationResult second = RunSuite(ParseSuite(kOne, "kept.yaml", kScenes), options);
+  EXPECT_TRUE(second.records[0].frame_read);
+  EXPECT_EQ(second.records[0].status, "found");
+  // truth.json and rig.yaml keep 10 significant digits.
+  EXPECT_LT((second.records[0].truth_mm - first.records[0].truth_mm).norm(), 1e-5);
+  EXPECT_LT((second.records[0].estimate_mm - first.records[0].estimate_mm).norm(), 1e-3);
+  // Another seed: another placement and noise, so the kept frame does not fit.
+  const std::string other = std::string(kOne).replace(0, 11, "name: kept\nseed: 9\n");
+  const EvaluationResult third = RunSuite(ParseSuite(other, "kept.yaml", kScenes), options);
+  EXPECT_FALSE(third.records[0].frame_read);
+  EXPECT_GT((third.records[0].truth_mm - first.records[0].truth_mm).norm(), 1e-3);
+  fs::remove_all(dir);
+}
+
 // Summaries of made-up records: the counts and limits do not depend on rendering.
 TEST(Summarise, CountsErrorsAndFalsePositivesAndChecksLimits) {
   Suite suite = ParseSuite(

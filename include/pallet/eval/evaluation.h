@@ -39,6 +39,7 @@ struct FrameRecord {
   Eigen::Vector3d sigma_mm = Eigen::Vector3d::Zero();
   double sigma_yaw_deg = 0.0;
   double score = 0.0;
+  bool frame_read = false;  // read from EvaluationOptions::frames_directory, not rendered
   double render_ms = 0.0;
   double localize_ms = 0.0;  // wall clock of Localize (timing groups: median of the repeats)
   StageTimings stages;
@@ -97,6 +98,11 @@ struct GroupSummary {
 struct EvaluationOptions {
   int jobs = 1;  // frames rendered and localised at once (timing groups run alone)
   LocalizerOptions localizer;
+  // When set, each frame is kept in <frames_directory>/<suite>/<group>/<frame> as
+  // WriteRenderedFrame writes it, and read from there instead of rendered when it is there and
+  // was made for the same scene name, seeds and placement (eval_key.txt). Clear the folder when
+  // a scene file changes.
+  std::string frames_directory;
 };
 
 struct EvaluationProgress {

@@ -70,6 +70,11 @@ RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_ind
 // it cannot write.
 void WriteRenderedFrame(const RenderedFrame& frame, const std::string& directory);
 
+// Reads what WriteRenderedFrame wrote: the images, the rig, and from truth.json the scene name,
+// seed, frame, side, whether a pallet is there and its pose (the truth maps are not read).
+// Throws InputError naming the file and what is wrong.
+RenderedFrame ReadRenderedFrame(const std::string& directory);
+
 // truth.json's text for a frame.
 std::string TruthJson(const RenderedFrame& frame);
 
