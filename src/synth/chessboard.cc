@@ -66,17 +66,19 @@ StereoImages RenderChessboardView(const StereoRig& rig, const ChessboardSpec& bo
   right.K = rig.right.K;
   right.distortion = rig.right.distortion;
 
+  const synth::SampleGrid sample_grid =
+      options.rotated_sample_grid ? synth::SampleGrid::kRotated : synth::SampleGrid::kRegular;
   StereoImages images;
   const uint64_t stream = 0x100000000ULL + static_cast<uint64_t>(view_index) * 2;
   images.left = ApplySensor(
       options.sensor,
       synth::RenderPhotons(caster, geometry.shaders, lighting, left, options.supersampling,
-                           options.sensor.exposure_ms, options.lens_blur_sigma_px),
+                           options.sensor.exposure_ms, options.lens_blur_sigma_px, sample_grid),
       seed, stream);
   images.right = ApplySensor(
       options.sensor,
       synth::RenderPhotons(caster, geometry.shaders, lighting, right, options.supersampling,
-                           options.sensor.exposure_ms, options.lens_blur_sigma_px),
+                           options.sensor.exposure_ms, options.lens_blur_sigma_px, sample_grid),
       seed, stream + 1);
   return images;
 }

@@ -207,7 +207,7 @@ Eigen::Vector2d Undistort(const std::vector<double>& d, const Eigen::Vector2d& d
 
 cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shaders,
                       const Lighting& lighting, const ViewCamera& view, int supersampling,
-                      double exposure_ms, double lens_blur_sigma_px) {
+                      double exposure_ms, double lens_blur_sigma_px, SampleGrid sample_grid) {
   const std::vector<Primitive>& prims = caster.primitives();
   const bool distorted = std::any_of(view.distortion.begin(), view.distortion.end(),
                                      [](double c) { return c != 0.0; });
@@ -224,8 +224,9 @@ cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shader
   // The grid looks pixels up as if K had no skew; skewed cameras test all boxes.
   const bool use_grid = std::abs(skew) < 1e-9;
   // Without distortion or skew, a sample's normalised x depends on its column only and y on its
-  // row only.
-  const bool pinhole = use_grid && !distorted;
+  // row only (on the regular grid).
+  const bool rotated = sample_grid == SampleGrid::kRotated;
+  const bool pinhole = use_grid && !distorted && !rotated;
   std::vector<float> column_x(static_cast<size_t>(view.size.width) * supersampling);
   std::vector<float> row_y(static_cast<size_t>(view.size.height) * supersampling);
   for (size_t i = 0; i < column_x.size(); ++i) {
@@ -257,9 +258,11 @@ cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shader
         for (int sy = 0; sy < n; ++sy) {
           float* out = fine.ptr<float>(v * n + sy) + u * n;
           for (int sx = 0; sx < n; ++sx) {
-            // Pixel centres are at integer coordinates; samples fill the pixel's square.
-            const double pu = u - 0.5 + (sx + 0.5) / n;
-            const double pv = v - 0.5 + (sy + 0.5) / n;
+            // Pixel centres are at integer coordinates; samples fill the pixel's square (their
+            // mean offset is the centre on both grids).
+            const double pu = u - 0.5 + (rotated ? (sx + (sy + 0.5) / n) / n : (sx + 0.5) / n);
+            const double pv =
+                v - 0.5 + (rotated ? (sy + (n - 1 - sx + 0.5) / n) / n : (sy + 0.5) / n);
             Candidates candidates;
             Eigen::Vector3f direction;
             if (pinhole) {

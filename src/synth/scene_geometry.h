@@ -39,10 +39,19 @@ struct Lighting {
   double background = 0.0;
 };
 
+// Where a pixel's n x n rays go. kRegular: an n x n grid, so an edge parallel to the pixel rows
+// or columns moves in steps of 1/n pixel. kRotated: the grid rotated (RGSS, n-rooks) so that each
+// ray has its own column and row offset, which cuts those steps to 1/n^2 pixel at the same cost
+// and keeps the diagonals apart too (the lens blur still treats the rays as the regular grid). The
+// chessboard renders use it: on the regular grid a board held square to the image has its corners
+// up to 1/(2n) pixel off.
+enum class SampleGrid { kRegular, kRotated };
+
 // The mean photon count of every pixel: `supersampling`^2 rays per pixel, Lambertian shading
 // with shadows, then the lens blur. CV_32F.
 cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shaders,
                       const Lighting& lighting, const ViewCamera& view, int supersampling,
-                      double exposure_ms, double lens_blur_sigma_px);
+                      double exposure_ms, double lens_blur_sigma_px,
+                      SampleGrid sample_grid = SampleGrid::kRegular);
 
 }  // namespace pallet::synth

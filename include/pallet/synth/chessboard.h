@@ -31,6 +31,11 @@ std::vector<cv::Point3f> ChessboardCorners(const ChessboardSpec& board);
 struct ChessboardRenderOptions {
   SensorOptions sensor;
   int supersampling = 3;
+  // Each of a pixel's rays in its own column and row of the pixel (n-rooks). On the regular n x n
+  // grid an edge square to the image moves in steps of 1/n pixel, so a board held square to the
+  // camera has its corners up to 1/(2n) pixel off: at n = 2 that alone shifts the calibrated
+  // principal points by about a pixel. A real sensor integrates its pixels' area, with no steps.
+  bool rotated_sample_grid = true;
   double lens_blur_sigma_px = 0.5;
   // Uniform light, and a lamp beside the camera (camera frame), as in Scene.
   double ambient = 1200.0;
