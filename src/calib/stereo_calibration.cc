@@ -277,21 +277,49 @@ bool SolvePair(const StereoCalibrationOptions& options, const std::vector<cv::Po
       if (D2.empty()) D2 = cv::Mat::zeros(1, 5, CV_64F);
       result->left_rms_px = result->right_rms_px = kNaN;
     } else {
+      // With joint refinement the rational model starts from the plumb-bob cameras (k4..k6 at
+      // 0) and is fitted in the joint solve only: each camera's own rational fit tends to nearly
+      // cancelling coefficients (k1 and k4 above 1) that the pair's pose search cannot undistort
+      // through, and the pair then lands tens of pixels off.
+      const int camera_flags = options.joint_refinement ? 0 : model_flags;
       std::vector<cv::Mat> rvecs, tvecs;
       result->left_rms_px = cv::calibrateCamera(object_points, left_points, image_size, K1, D1,
-                                                rvecs, tvecs, model_flags, criteria);
+                                                rvecs, tvecs, camera_flags, criteria);
       result->right_rms_px = cv::calibrateCamera(object_points, right_points, image_size, K2, D2,
-                                                 rvecs, tvecs, model_flags, criteria);
+                                                 rvecs, tvecs, camera_flags, criteria);
     }
     cv::Mat R, T, E, F, per_view;
     result->rms_px =
         cv::stereoCalibrate(object_points, left_points, right_points, K1, D1, K2, D2, image_size, R,
                             T, E, F, per_view, cv::CALIB_FIX_INTRINSIC, criteria);
     if (options.joint_refinement && !options.fix_intrinsics) {
-      result->rms_px = cv::stereoCalibrate(
-          object_points, left_points, right_points, K1, D1, K2, D2, image_size, R, T, E, F,
-          per_view, cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_USE_EXTRINSIC_GUESS | model_flags,
-          criteria);
+      // The joint solve starts at the pair above, so it can only lower the error; where it does
+      // not (the rational model's nearly cancelling coefficients can send it far off), the pair
+      // with each camera's own intrinsics is kept.
+      cv::Mat joint_K1 = K1.clone(), joint_D1 = D1.clone(), joint_K2 = K2.clone(),
+              joint_D2 = D2.clone(), joint_R = R.clone(), joint_T = T.clone(), joint_E, joint_F,
+              joint_per_view;
+      if (model_flags & cv::CALIB_RATIONAL_MODEL) {
+        joint_D1 = cv::Mat::zeros(1, 8, CV_64F);
+        joint_D2 = cv::Mat::zeros(1, 8, CV_64F);
+        D1.reshape(1, 1).colRange(0, 5).copyTo(joint_D1.colRange(0, 5));
+        D2.reshape(1, 1).colRange(0, 5).copyTo(joint_D2.colRange(0, 5));
+      }
+      const double joint_rms_px = cv::stereoCalibrate(
+          object_points, left_points, right_points, joint_K1, joint_D1, joint_K2, joint_D2,
+          image_size, joint_R, joint_T, joint_E, joint_F, joint_per_view,
+          cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_USE_EXTRINSIC_GUESS | model_flags, criteria);
+      if (joint_rms_px <= result->rms_px && IsFinite(joint_K1) && IsFinite(joint_K2) &&
+          IsFinite(joint_D1) && IsFinite(joint_D2) && IsFinite(joint_R) && IsFinite(joint_T)) {
+        result->rms_px = joint_rms_px;
+        K1 = joint_K1;
+        D1 = joint_D1;
+        K2 = joint_K2;
+        D2 = joint_D2;
+        R = joint_R;
+        T = joint_T;
+        per_view = joint_per_view;
+      }
     }
     if (!std::isfinite(result->rms_px) || !IsFinite(K1) || !IsFinite(K2) || !IsFinite(D1) ||
         !IsFinite(D2) || !IsFinite(R) || !IsFinite(T)) {

@@ -3,6 +3,7 @@
 // rig, and the expected failures.
 #include "pallet/calib/stereo_calibration.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -28,12 +29,17 @@ namespace {
 
 const std::string kCalib = std::string(PALLET_SOURCE_DIR) + "/calib";
 
-// The issue's full run (PALLET_CALIB_FULL=1): views rendered with 3x3 supersampling, HD1080 too,
-// and the epipolar limit of 0.1 px; it takes minutes on two cores. The default run renders HD720
-// with 2x2 supersampling, whose aliasing alone moves the corners by about 0.1 px (noise off gives
-// the same errors), so its epipolar limit is 0.2 px.
+// The issue's full run (PALLET_CALIB_FULL=1): views rendered with 3x3 supersampling and HD1080
+// too; it takes minutes on two cores. The default run renders HD720 with 2x2 supersampling (on the
+// rotated sample grid, as every chessboard render), whose aliasing alone moves the corners by
+// about 0.08 px RMS; both runs hold the issue's epipolar limit of 0.1 px.
 bool FullRun() { return std::getenv("PALLET_CALIB_FULL") != nullptr; }
-double EpipolarLimitPx() { return FullRun() ? 0.1 : 0.2; }
+constexpr double kEpipolarLimitPx = 0.1;
+// Tolerances on the intrinsics, in percent of the true value, over what the default run measures
+// (focal lengths -0.08%, principal points within 0.03%). The principal point's matters most to the
+// localizer: 0.05% of cx is 0.32 px, 0.46 mm sideways at 1 m.
+constexpr double kFocalLimitPercent = 0.12;
+constexpr double kPrincipalPointLimitPercent = 0.05;
 
 // A board pose by where its centre appears in the left image (fractions of the width and
 // height), its distance and its yaw/pitch/roll.
@@ -192,7 +198,8 @@ class StereoCalibrationTest : public ::testing::Test {
       for (int i = 0; i < 4; ++i) {
         const double error_percent = 100.0 * (est[i] - tru[i]) / tru[i];
         std::printf(" %s %.3f (%+.4f%%)", names[i], est[i], error_percent);
-        EXPECT_LE(std::abs(error_percent), 0.2) << names[i] << " camera " << camera;
+        EXPECT_LE(std::abs(error_percent), i < 2 ? kFocalLimitPercent : kPrincipalPointLimitPercent)
+            << names[i] << " camera " << camera;
       }
       std::printf("\n");
     }
@@ -200,7 +207,7 @@ class StereoCalibrationTest : public ::testing::Test {
       std::printf("[ warning  ] %s\n", warning.c_str());
     }
     EXPECT_LE(result.rms_px, 0.2);
-    EXPECT_LE(result.epipolar_rms_px, EpipolarLimitPx());
+    EXPECT_LE(result.epipolar_rms_px, kEpipolarLimitPx);
     EXPECT_LE(std::abs(baseline_error_mm), 0.2);
     EXPECT_LE(rotation_deg, 0.02);
     EXPECT_EQ(result.views.size(), set.views.size());
@@ -210,6 +217,69 @@ class StereoCalibrationTest : public ::testing::Test {
     ::testing::Test::RecordProperty("rotation_error_deg", std::to_string(rotation_deg));
   }
 };
+
+// The detected corners of every rendered view against the true rig's projection of the board's
+// corners: no offset in x or y (a common one would go straight into the principal points) and a
+// small scatter, in the views square to the image as well (rolls of 0 and 90 degrees), where a
+// regular sample grid put them up to 0.25 px off.
+TEST_F(StereoCalibrationTest, DetectedCornersMatchTheTrueProjection) {
+  const Set& set = GetSet("zed_hd720");
+  const ChessboardSpec board;
+  const CornerDetectionOptions detection;
+  const CalibrationBoard calibration_board;
+  const std::vector<cv::Point3f> object = ChessboardCorners(board);
+  double sum_x = 0.0, sum_y = 0.0, sum_squared = 0.0, worst_view_rms = 0.0;
+  size_t count = 0;
+  for (size_t i = 0; i < set.views.size(); ++i) {
+    const Pose left_from_board = PlaceBoard(set.rig, board, kPlacements[i]);
+    cv::Matx33d rotation;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotation(r, c) = left_from_board.linear()(r, c);
+    const Eigen::Vector3d t = left_from_board.translation();
+    cv::Vec3d translation(t.x(), t.y(), t.z());
+    for (int camera = 0; camera < 2; ++camera) {
+      const CameraIntrinsics& intrinsics = camera == 0 ? set.rig.left : set.rig.right;
+      cv::Matx33d camera_rotation = rotation;
+      cv::Vec3d camera_translation = translation;
+      if (camera == 1) {
+        camera_rotation = set.rig.R * rotation;
+        camera_translation = set.rig.R * translation + set.rig.T;
+      }
+      cv::Vec3d rvec;
+      cv::Rodrigues(camera_rotation, rvec);
+      std::vector<cv::Point2f> truth, found;
+      cv::projectPoints(object, rvec, camera_translation, intrinsics.K, intrinsics.distortion,
+                        truth);
+      ASSERT_TRUE(FindBoardCorners(detection, calibration_board,
+                                   camera == 0 ? set.views[i].left : set.views[i].right, &found))
+          << "view " << i << " camera " << camera;
+      // OpenCV may start the list at either end of the board.
+      if (cv::norm(found.front() - truth.front()) > cv::norm(found.front() - truth.back())) {
+        std::reverse(found.begin(), found.end());
+      }
+      double view_squared = 0.0;
+      for (size_t k = 0; k < found.size(); ++k) {
+        const cv::Point2f d = found[k] - truth[k];
+        sum_x += d.x;
+        sum_y += d.y;
+        view_squared += d.dot(d);
+      }
+      sum_squared += view_squared;
+      count += found.size();
+      worst_view_rms = std::max(worst_view_rms, std::sqrt(view_squared / found.size()));
+    }
+  }
+  const double mean_x = sum_x / count, mean_y = sum_y / count;
+  const double rms = std::sqrt(sum_squared / count);
+  std::printf(
+      "[ figures  ] corners against the true projection: mean x %+.4f px, y %+.4f px, RMS %.4f "
+      "px, worst view %.4f px\n",
+      mean_x, mean_y, rms, worst_view_rms);
+  EXPECT_LE(std::abs(mean_x), 0.01);
+  EXPECT_LE(std::abs(mean_y), 0.01);
+  EXPECT_LE(rms, 0.1);
+  EXPECT_LE(worst_view_rms, 0.16);
+}
 
 TEST_F(StereoCalibrationTest, Hd720MeetsTheTolerances) {
   ExpectAccurate("zed_hd720", StereoCalibrationOptions());
@@ -229,10 +299,10 @@ TEST_F(StereoCalibrationTest, RationalModelMeetsTheTolerances) {
 // The rig from the 20 rendered views in place of the true one: the localizer on the nominal
 // short side, rendered raw through the true rig (lens distortion, the cameras' rotation). Both
 // poses are compared in the raw left camera's frame: each rig's rectified frame is that camera
-// turned by its own R1. Issue 5 asks for at most 0.5 mm lost; measured 1.4-1.6 mm, almost all
-// lateral, from the estimated principal points' -1.14 px in x (both cameras; the rendered
-// corners agree with cv::projectPoints of the true rig within 0.04 px, so the bias is the
-// calibration's). The test holds the loss to what is measured now, 2 mm, until that is fixed.
+// turned by its own R1. Issue 5 asks for at most 0.5 mm lost. It was 1.5 mm, sideways, while the
+// chessboard renders sampled their pixels on a regular 2x2 grid: the corners of a board held
+// square to the image were then up to 0.25 px off, which moved both principal points by -1.14 px.
+// Now 0.25-0.41 mm, mostly depth from the focal lengths' -0.08%.
 TEST_F(StereoCalibrationTest, LocalizerWithTheEstimatedRigLosesLittleAccuracy) {
   const Set& set = GetSet("zed_hd720");
   const StereoCalibrationResult calibrated = CalibrateStereo(StereoCalibrationOptions(), set.views);
@@ -272,7 +342,7 @@ TEST_F(StereoCalibrationTest, LocalizerWithTheEstimatedRigLosesLittleAccuracy) {
         "[ figures  ] localizer position error, true rig %.3f mm, estimated rig %.3f mm (x %+.3f "
         "y %+.3f z %+.3f)\n",
         error_true, error_estimated, axes.x(), axes.y(), axes.z());
-    EXPECT_LE(error_estimated - error_true, 2.0);
+    EXPECT_LE(error_estimated - error_true, 0.5);
   }
 }
 

@@ -21,10 +21,13 @@ struct CalibrationBoard {
 
 // How the inner corners of a board are found in one image: cv::findChessboardCorners on a copy
 // no wider than `detection_max_width_px` (large frames are scaled down for speed), then
-// cv::cornerSubPix at full resolution with a window that fits inside the smallest square seen.
+// cv::cornerSubPix at full resolution with a window that fits inside the smallest square seen, at
+// most 2 * `max_subpixel_half_window_px` + 1 wide: on large squares a longer stretch of each edge
+// averages out more of the pixels' sampling and noise (10 against 7 takes the corners' RMS error
+// on the rendered HD720 views from 0.083 to 0.080 px).
 struct CornerDetectionOptions {
   int detection_max_width_px = 1280;
-  int max_subpixel_half_window_px = 7;
+  int max_subpixel_half_window_px = 10;
   int subpixel_max_iterations = 100;
   double subpixel_epsilon_px = 1e-4;
 
@@ -131,7 +134,7 @@ struct StereoCalibrationResult {
   std::string message;
   StereoRig rig;
   double rms_px = 0.0;       // the pair's RMS reprojection error (cv::stereoCalibrate)
-  double left_rms_px = 0.0;  // each camera's own calibration
+  double left_rms_px = 0.0;  // each camera's own calibration (plumb-bob when jointly refined)
   double right_rms_px = 0.0;
   double epipolar_rms_px = 0.0;  // vertical disparity of corresponding corners after rectifying
   double baseline_m = 0.0;
