@@ -9,6 +9,7 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "file_storage.h"
 #include "pallet/core/error.h"
 
 namespace pallet {
@@ -94,39 +95,31 @@ cv::Matx34d ProjectionOf(const cv::Matx33d& K, double tx_px) {
 
 // --- Reading -------------------------------------------------------------------------------
 
+// No matrix of a rig file has more rows or columns (distortion vectors have up to 14).
+constexpr int kMaxMatrixSide = 16;
+// A rig file is a few kilobytes.
+constexpr size_t kMaxRigFileBytes = 1 << 20;
+
 class RigFileReader {
  public:
-  RigFileReader(const cv::FileStorage& storage, const std::string& path)
-      : storage_(storage), path_(path) {}
+  RigFileReader(const YAML::Node& root, const std::string& path) : root_(root), path_(path) {}
 
   // `what` continues the sentence "<file>: key '<key>'", e.g. " is missing" or ": expected ...".
   [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
     throw InputError(path_ + ": key '" + key + "'" + what);
   }
 
-  cv::FileNode Node(const std::string& key) const {
-    cv::FileNode node = storage_[key];
-    if (node.empty() || node.isNone()) Fail(key, " is missing");
+  YAML::Node Node(const std::string& key) const {
+    const YAML::Node node = root_[key];
+    if (!node || node.IsNull()) Fail(key, " is missing");
     return node;
   }
 
   // A matrix of doubles, written as an !!opencv-matrix map (rows, cols, dt, data).
   cv::Mat Matrix(const std::string& key) const {
-    const cv::FileNode node = Node(key);
-    if (!node.isMap()) Fail(key, ": expected an !!opencv-matrix with rows, cols, dt and data");
     cv::Mat mat;
-    try {
-      node >> mat;
-    } catch (const cv::Exception& e) {
-      Fail(key, ": expected an !!opencv-matrix, got a malformed one (" + e.err + ")");
-    }
-    if (mat.channels() != 1) Fail(key, ": expected a single-channel matrix");
-    if (!mat.empty()) mat.convertTo(mat, CV_64F);
-    for (int r = 0; r < mat.rows; ++r) {
-      for (int c = 0; c < mat.cols; ++c) {
-        if (!std::isfinite(mat.at<double>(r, c))) Fail(key, " holds a non-finite number");
-      }
-    }
+    std::string why;
+    if (!internal::ReadStorageMatrix(Node(key), kMaxMatrixSide, &mat, &why)) Fail(key, why);
     return mat;
   }
 
@@ -161,9 +154,8 @@ class RigFileReader {
   }
 
   int PositiveInt(const std::string& key) const {
-    const cv::FileNode node = Node(key);
-    if (!node.isInt() && !node.isReal()) Fail(key, ": expected a positive integer");
-    const double value = node.real();
+    double value = 0.0;
+    if (!internal::ReadStorageNumber(Node(key), &value)) Fail(key, ": expected a positive integer");
     if (!std::isfinite(value)) Fail(key, " holds a non-finite number");
     if (value != std::floor(value) || value < 1.0 || value > 1e6) {
       Fail(key, ": expected a positive integer, got " + Describe(value));
@@ -172,24 +164,9 @@ class RigFileReader {
   }
 
  private:
-  const cv::FileStorage& storage_;
+  const YAML::Node& root_;
   const std::string& path_;
 };
-
-// The useful part of an OpenCV exception: for a YAML/XML/JSON parse error the position and
-// the reason ("line 3: Missing , between the elements"), else the failed condition.
-std::string DescribeCvError(const cv::Exception& e, const std::string& path) {
-  if (e.code == cv::Error::StsParseError && !e.func.empty()) {
-    std::string where = e.func;
-    if (where.rfind(path + "(", 0) == 0) {
-      where = "line " + where.substr(path.size() + 1);
-      const size_t close = where.find(')');
-      if (close != std::string::npos) where.erase(close, 1);
-    }
-    return where;
-  }
-  return e.err;
-}
 
 cv::Mat RowOf(const std::vector<double>& values) {
   if (values.empty()) return cv::Mat();
@@ -299,39 +276,29 @@ StereoRig RectifiedRigOf(const StereoRig& rig) {
 }
 
 StereoRig ReadStereoRig(const std::string& path) {
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(path, error)) {
-    throw InputError(
-        path + ": " +
-        (std::filesystem::exists(path, error) ? "is not a regular file" : "no such file"));
+  return ParseStereoRig(internal::ReadSmallFile(path, kMaxRigFileBytes), path);
+}
+
+StereoRig ParseStereoRig(const std::string& text, const std::string& source_name) {
+  const YAML::Node root = internal::ParseStorageText(text, source_name);
+  if (!root.IsMap()) {
+    throw InputError(source_name +
+                     ": expected a map of keys (image_width, M1, D1, ...) at the top");
   }
-  if (std::filesystem::file_size(path, error) == 0) throw InputError(path + ": the file is empty");
+  const RigFileReader reader(root, source_name);
   StereoRig rig;
-  try {
-    cv::FileStorage storage(path, cv::FileStorage::READ);
-    if (!storage.isOpened()) {
-      throw InputError(path + ": cannot be read as OpenCV FileStorage (YAML, XML or JSON)");
-    }
-    if (!storage.root().isMap()) {
-      throw InputError(path + ": expected a map of keys (image_width, M1, D1, ...) at the top");
-    }
-    const RigFileReader reader(storage, path);
-    rig.image_size.width = reader.PositiveInt("image_width");
-    rig.image_size.height = reader.PositiveInt("image_height");
-    rig.left.K = reader.Matrix33("M1");
-    rig.left.distortion = reader.Distortion("D1");
-    rig.right.K = reader.Matrix33("M2");
-    rig.right.distortion = reader.Distortion("D2");
-    rig.R = reader.Matrix33("R");
-    rig.T = reader.Vector3("T");
-  } catch (const cv::Exception& e) {
-    throw InputError(path + ": not a valid OpenCV FileStorage file (YAML with a first line " +
-                     "%YAML:1.0, XML or JSON): " + DescribeCvError(e, path));
-  }
+  rig.image_size.width = reader.PositiveInt("image_width");
+  rig.image_size.height = reader.PositiveInt("image_height");
+  rig.left.K = reader.Matrix33("M1");
+  rig.left.distortion = reader.Distortion("D1");
+  rig.right.K = reader.Matrix33("M2");
+  rig.right.distortion = reader.Distortion("D2");
+  rig.R = reader.Matrix33("R");
+  rig.T = reader.Vector3("T");
   try {
     rig.Check();
   } catch (const std::invalid_argument& e) {
-    throw InputError(path + ": the rig cannot be used: " + e.what());
+    throw InputError(source_name + ": the rig cannot be used: " + e.what());
   }
   return rig;
 }

@@ -7,6 +7,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/file_storage.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
@@ -38,37 +39,34 @@ ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const Pallet
 }
 
 Pose ReadTruckFromCamera(const std::string& path) {
-  cv::FileStorage storage;
-  try {
-    if (!storage.open(path, cv::FileStorage::READ)) {
-      throw InputError(path + ": cannot be opened as a YAML, XML or JSON file");
-    }
-  } catch (const cv::Exception& e) {
-    throw InputError(path + ": cannot be parsed: " + e.err);
+  constexpr size_t kMaxFileBytes = 1 << 20;  // the file is a few hundred bytes
+  return ParseTruckFromCamera(internal::ReadSmallFile(path, kMaxFileBytes), path);
+}
+
+Pose ParseTruckFromCamera(const std::string& text, const std::string& source_name) {
+  const YAML::Node root = internal::ParseStorageText(text, source_name);
+  if (!root.IsMap() || !root["truck_from_camera"]) {
+    throw InputError(source_name + ": no key 'truck_from_camera' (a 4x4 matrix)");
   }
-  const cv::FileNode node = storage["truck_from_camera"];
-  if (node.empty()) throw InputError(path + ": no key 'truck_from_camera' (a 4x4 matrix)");
+  const YAML::Node node = root["truck_from_camera"];
   cv::Mat m;
-  try {
-    node >> m;
-  } catch (const cv::Exception& e) {
-    throw InputError(path + ": truck_from_camera: not a matrix: " + e.err);
+  std::string why;
+  if (!internal::ReadStorageMatrix(node, 4, &m, &why)) {
+    throw InputError(source_name + ": key 'truck_from_camera'" + why);
   }
-  if (m.rows != 4 || m.cols != 4 || m.channels() != 1) {
-    throw InputError(path + ": truck_from_camera must be a 4x4 matrix");
+  if (m.rows != 4 || m.cols != 4) {
+    throw InputError(source_name + ": truck_from_camera must be a 4x4 matrix");
   }
-  m.convertTo(m, CV_64F);
-  if (!cv::checkRange(m)) throw InputError(path + ": truck_from_camera has a non-finite number");
   Eigen::Matrix4d e;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) e(r, c) = m.at<double>(r, c);
   const Eigen::Matrix3d rotation = e.topLeftCorner<3, 3>();
   if ((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
       rotation.determinant() < 0) {
-    throw InputError(path + ": truck_from_camera's rotation is not orthonormal");
+    throw InputError(source_name + ": truck_from_camera's rotation is not orthonormal");
   }
   if (e.row(3).head<3>().norm() > 1e-9 || std::abs(e(3, 3) - 1.0) > 1e-9) {
-    throw InputError(path + ": truck_from_camera's last row must be 0 0 0 1");
+    throw InputError(source_name + ": truck_from_camera's last row must be 0 0 0 1");
   }
   Pose pose = Pose::Identity();
   pose.linear() = rotation;

@@ -294,6 +294,68 @@ TEST(StereoRigIo, UnwritablePathIsAnInputError) {
   ExpectInputError([&] { WriteStereoRig(path, RawRig()); }, {path});
 }
 
+TEST(StereoRigIo, TextParsesLikeTheFile) {
+  const StereoRig rig = ParseStereoRig(RigYaml({}), "text.yaml");
+  EXPECT_EQ(rig.image_size, cv::Size(1280, 720));
+  EXPECT_EQ(rig.T, cv::Vec3d(-0.12, 0.0, 0.0));
+  ExpectInputError(
+      [] {
+        ParseStereoRig(RigYaml({{"T", ""}}), "text.yaml");
+      },
+      {"text.yaml", "key 'T' is missing"});
+  // JSON as FileStorage writes it reads too; XML is refused by name.
+  const StereoRig json = ParseStereoRig(
+      R"({"image_width": 1280, "image_height": 720,
+          "M1": {"type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",
+                 "data": [700.0, 0.0, 640.0, 0.0, 700.0, 360.0, 0.0, 0.0, 1.0]},
+          "D1": {"type_id": "opencv-matrix", "rows": 0, "cols": 0, "dt": "u", "data": []},
+          "M2": {"type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",
+                 "data": [700.0, 0.0, 640.0, 0.0, 700.0, 360.0, 0.0, 0.0, 1.0]},
+          "D2": {"type_id": "opencv-matrix", "rows": 0, "cols": 0, "dt": "u", "data": []},
+          "R": {"type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",
+                "data": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]},
+          "T": {"type_id": "opencv-matrix", "rows": 3, "cols": 1, "dt": "d",
+                "data": [-0.12, 0.0, 0.0]}})",
+      "rig.json");
+  EXPECT_TRUE(json.IsRectified());
+  ExpectInputError([] { ParseStereoRig("<?xml version=\"1.0\"?>\n<opencv_storage/>\n", "r.xml"); },
+                   {"r.xml", "XML"});
+}
+
+// Found by tests/fuzz/stereo_rig_fuzz.cc: OpenCV's FileStorage (4.6) allocated what a matrix's
+// rows and cols claim before it read the data (48 GB for this one), ...
+TEST(StereoRigIo, FuzzMatrixClaimingHugeSizeIsAnInputError) {
+  ExpectInputError(
+      [] {
+        ParseStereoRig(RigYaml({{"M1",
+                                 "!!opencv-matrix\n   rows: s\n   cols: 3\n   dt: d\n   data: "
+                                 "[ 700., 0., 640., 0., 700., 360., 0., 0., 1. ]"}}),
+                       "fuzz.yaml");
+      },
+      {"fuzz.yaml", "key 'M1'", "integer rows and cols"});
+  ExpectInputError(
+      [] {
+        ParseStereoRig(RigYaml({{"R",
+                                 "!!opencv-matrix\n   rows: 100000000\n   cols: 100000000\n   "
+                                 "dt: d\n   data: [ 1. ]"}}),
+                       "fuzz.yaml");
+      },
+      {"fuzz.yaml", "key 'R'", "at most 16"});
+}
+
+// ... hung on this text (its YAML parser never returned) ...
+TEST(StereoRigIo, FuzzTextThatHungOpenCvIsAnInputError) {
+  ExpectInputError([] { ParseStereoRig("%YAML:1.\n c:3\nmag-\n.", "fuzz.yaml"); }, {"fuzz.yaml"});
+  const std::string path = TempPath("hang.yaml");
+  WriteText(path, "%YAML:1.0\n c:3\nmag-\n.");
+  ExpectInputError([&] { ReadStereoRig(path); }, {path});
+}
+
+// ... and let std::length_error out for this one.
+TEST(StereoRigIo, FuzzTextThatThrewLengthErrorIsAnInputError) {
+  ExpectInputError([] { ParseStereoRig("%YAML:1.\n s:3\n :", "fuzz.yaml"); }, {"fuzz.yaml"});
+}
+
 // --- Rectification ---------------------------------------------------------------------------
 
 TEST(StereoRigRectification, RectifiedRigGetsTheIdentity) {

@@ -64,11 +64,14 @@ StereoRig MakeRectifiedRig(cv::Size image_size, double focal_px, double baseline
 // Images rendered or remapped into the rectified frame go with this rig.
 StereoRig RectifiedRigOf(const StereoRig& rig);
 
-// Reads a rig from OpenCV FileStorage YAML (or XML/JSON) with the keys OpenCV's stereo
-// calibration sample writes: M1 D1 M2 D2 R T (T in metres), plus image_width and image_height.
-// R1 R2 P1 P2 Q may be present and are ignored on reading (they are recomputed). Throws
-// InputError naming the file, the key and what is wrong.
+// Reads a rig from a YAML (or JSON) file as OpenCV's FileStorage writes it, with the keys
+// OpenCV's stereo calibration sample writes: M1 D1 M2 D2 R T (T in metres), plus image_width and
+// image_height. R1 R2 P1 P2 Q may be present and are ignored on reading (they are recomputed).
+// XML is not read. Throws InputError naming the file, the key and what is wrong.
 StereoRig ReadStereoRig(const std::string& path);
+
+// The same from the text of a rig file; `source_name` names it in error messages.
+StereoRig ParseStereoRig(const std::string& text, const std::string& source_name);
 
 // Writes `rig` in the format ReadStereoRig reads, with R1 R2 P1 P2 Q of its rectification.
 // Throws InputError when the file cannot be written.

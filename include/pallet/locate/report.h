@@ -24,11 +24,14 @@ struct ForkAdjustment {
 
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
 
-// Reads truck_from_camera from an OpenCV FileStorage file (YAML, XML or JSON): the key
-// `truck_from_camera`, a 4x4 matrix (metres, row-major, last row 0 0 0 1). Throws InputError
-// naming the file and what is wrong (missing key, wrong size, non-finite numbers, a rotation
-// that is not orthonormal).
+// Reads truck_from_camera from a YAML or JSON file as OpenCV's FileStorage writes them: the key
+// `truck_from_camera`, a 4x4 matrix (metres, row-major, last row 0 0 0 1). XML is not read.
+// Throws InputError naming the file and what is wrong (missing key, wrong size, non-finite
+// numbers, a rotation that is not orthonormal).
 Pose ReadTruckFromCamera(const std::string& path);
+
+// The same from the text of such a file; `source_name` names it in error messages.
+Pose ParseTruckFromCamera(const std::string& text, const std::string& source_name);
 
 // The result as the product's JSON (one line, no newline): status, message, pallets (pose,
 // position, angles, sigma, score, pockets, fork_adjustment when `truck_from_camera` is given),
