@@ -95,7 +95,10 @@ void ReadBool(const Reader& r, const YAML::Node& map, const std::string& path, c
 void ReadRig(const Reader& r, const YAML::Node& node, Scene* scene) {
   if (node.IsScalar()) {
     scene->rig_path = r.Path(node, "rig");
-    if (!fs::exists(scene->rig_path)) r.Fail(node, "rig", "no such file: " + scene->rig_path);
+    std::error_code error;  // a name too long for the file system is no such file, too
+    if (!fs::exists(scene->rig_path, error)) {
+      r.Fail(node, "rig", "no such file: " + scene->rig_path);
+    }
     try {
       scene->rig = ReadStereoRig(scene->rig_path);
     } catch (const InputError& e) {
@@ -201,7 +204,8 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
        "rack", "neighbours", "forks", "lights", "ambient", "background", "boxes"});
   if (const YAML::Node n = root["base"]) {
     const std::string base = r.Path(n, "base");
-    if (!fs::exists(base)) r.Fail(n, "base", "no such file: " + base);
+    std::error_code error;  // a name too long for the file system is no such file, too
+    if (!fs::exists(base, error)) r.Fail(n, "base", "no such file: " + base);
     if (depth > 8) r.Fail(n, "base", "bases nest more than 8 deep (a cycle?)");
     ReadSceneFile(base, scene, fields, depth + 1);
   }

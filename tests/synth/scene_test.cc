@@ -148,6 +148,27 @@ TEST(SceneFile, WrongTypesAndValuesAreNamed) {
   }
 }
 
+// Found by tests/fuzz/scene_fuzz.cc: a base (or rig) whose name is too long for the file system
+// let std::filesystem_error out of the reader.
+TEST(SceneFile, FuzzFileNameTooLongIsNoSuchFile) {
+  const std::string name(300, 'x');
+  const std::string base = ErrorOf(Minimal("", "base: sho" + name + "rt_nominal.yaml\n"));
+  EXPECT_NE(base.find("'base'"), std::string::npos) << base;
+  EXPECT_NE(base.find("no such file"), std::string::npos) << base;
+  const std::string rig =
+      ErrorOf("rig: " + name + ".yaml\npallet: {side: short, position_mm: [0, 0, 950]}\n");
+  EXPECT_NE(rig.find("'rig'"), std::string::npos) << rig;
+  EXPECT_NE(rig.find("no such file"), std::string::npos) << rig;
+}
+
+// A base that names a device or a folder is refused before it is read: /dev/zero would never end.
+TEST(SceneFile, BaseThatIsNotARegularFileIsAnError) {
+  for (const char* base : {"/dev/zero", "/dev/null", "."}) {
+    const std::string error = ErrorOf(Minimal("", std::string("base: ") + base + "\n"));
+    EXPECT_NE(error.find("not a regular file"), std::string::npos) << base << " -> " << error;
+  }
+}
+
 TEST(SceneFile, MalformedYamlAndMissingFilesAreErrors) {
   const std::string error = ErrorOf("pallet: {side: short\n");
   EXPECT_NE(error.find("bad.yaml:"), std::string::npos) << error;
