@@ -1,4 +1,4 @@
-# Smoke suite: a few frames of each kind, about a minute on 2 cores; CI runs it (tests/eval) and
+# Smoke suite: a few frames of each kind, under a minute on 2 cores; CI runs it (tests/eval) and
 # fails when a requirement is not met. The limits sit well above the full suites' figures
 # (docs/RESULTS.md) and far below what a broken stage gives (the coarse pose alone is off by
 # millimetres, a broken detector finds nothing or finds the negatives).
@@ -10,10 +10,13 @@ groups:
     kind: detection
     scenes: [../short_nominal.yaml, ../short_dirty.yaml]
     expect: found
-    frames: 2
+    frames: 4
     jitter_mm: [20, 15, 15]
     jitter_yaw_deg: 2
-    require: {min_detection_rate: 1, max_rms_mm: 0.4, max_worst_mm: 0.8, max_rms_yaw_deg: 0.06}
+    # Without the sub-pixel disparity refinement the depth RMS is about 0.2 mm; without the
+    # Ceres refinement y is about 0.5 mm and the status low_confidence.
+    require: {min_detection_rate: 1, max_rms_mm: [0.3, 0.3, 0.15], max_worst_mm: 0.8,
+              max_rms_yaw_deg: 0.06}
   - name: short_negatives
     kind: detection
     scenes: [../short_empty_slot.yaml, ../short_fake_face.yaml]
@@ -41,8 +44,9 @@ groups:
     kind: detection
     scene: ../long_nominal.yaml
     expect: found
+    frames: 2
     jitter_mm: [20, 15, 15]
-    require: {min_detection_rate: 1, max_rms_mm: 0.4}
+    require: {min_detection_rate: 1, max_rms_mm: [0.3, 0.3, 0.12]}
   - name: short_timing
     kind: timing
     scene: ../short_nominal.yaml

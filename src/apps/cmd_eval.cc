@@ -159,9 +159,9 @@ int Run(const EvalArgs& args) {
   for (const EvaluationResult& result : results) {
     for (const GroupSummary& s : result.summaries) {
       const SuiteGroup& g = result.suite.groups[s.group];
-      if (s.variant != Variant::kFull) continue;
-      std::printf("%s/%s: %d frames, %d as expected (%s)", result.suite.name.c_str(),
-                  g.name.c_str(), s.frames, s.correct, ToString(g.expected));
+      if (s.variant != Variant::kFull && result.suite.variants.size() > 1) continue;
+      std::printf("%s/%s (%s): %d frames, %d as expected (%s)", result.suite.name.c_str(),
+                  g.name.c_str(), ToString(s.variant), s.frames, s.correct, ToString(g.expected));
       if (s.accuracy.count > 0) {
         std::printf(", RMS %.3f / %.3f / %.3f mm, yaw %.4f deg", s.accuracy.rms[0],
                     s.accuracy.rms[1], s.accuracy.rms[2], s.accuracy.rms[3]);

@@ -304,16 +304,17 @@ void CheckRequirements(const SuiteGroup& group, GroupSummary* s) {
     failed.push_back(Format("found on %.0f frames without a usable pallet (at most %.0f)",
                             s->false_found, q.max_false_found));
   }
-  const bool need_accuracy = !std::isnan(q.max_rms_mm) || !std::isnan(q.max_worst_mm) ||
+  const bool need_accuracy = !std::isnan(q.max_rms_mm[0]) || !std::isnan(q.max_rms_mm[1]) ||
+                             !std::isnan(q.max_rms_mm[2]) || !std::isnan(q.max_worst_mm) ||
                              !std::isnan(q.max_rms_yaw_deg) || !std::isnan(q.min_within_2sigma) ||
                              !std::isnan(q.max_std_mm);
   if (need_accuracy && s->accuracy.count == 0) {
     failed.push_back("no frame was found, so its accuracy cannot be measured");
   }
   for (int a = 0; a < 3 && s->accuracy.count > 0; ++a) {
-    if (!std::isnan(q.max_rms_mm) && s->accuracy.rms[a] > q.max_rms_mm) {
+    if (!std::isnan(q.max_rms_mm[a]) && s->accuracy.rms[a] > q.max_rms_mm[a]) {
       failed.push_back(std::string(kAxis[a]) +
-                       Format(" RMS error %.3f mm > %.3f mm", s->accuracy.rms[a], q.max_rms_mm));
+                       Format(" RMS error %.3f mm > %.3f mm", s->accuracy.rms[a], q.max_rms_mm[a]));
     }
     if (!std::isnan(q.max_worst_mm) && s->accuracy.worst[a] > q.max_worst_mm) {
       failed.push_back(std::string(kAxis[a]) + Format(" worst error %.3f mm > %.3f mm",
@@ -436,7 +437,8 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
       for (const std::string& stage : stage_order) {
         s.stage_median_ms.emplace_back(stage, Median(stage_ms[stage]));
       }
-      if (variant == Variant::kFull) CheckRequirements(group, &s);
+      // The product is judged; a run of one variant (an ablation on its own) is judged too.
+      if (variant == Variant::kFull || suite.variants.size() == 1) CheckRequirements(group, &s);
       summaries.push_back(std::move(s));
     }
   }

@@ -77,7 +77,17 @@ void ReadRequirements(const YamlReader& r, const YAML::Node& map, const std::str
   };
   share("min_detection_rate", &q->min_detection_rate);
   share("min_within_2sigma", &q->min_within_2sigma);
-  positive("max_rms_mm", &q->max_rms_mm);
+  if (const YAML::Node n = map["max_rms_mm"]) {
+    const std::string k = key + ".max_rms_mm";
+    if (n.IsSequence()) {
+      const Eigen::Vector3d v = r.Vector3(n, k);
+      if (v.minCoeff() <= 0) r.Fail(n, k, "each must be positive");
+      q->max_rms_mm = {v.x(), v.y(), v.z()};
+    } else {
+      const double v = r.Positive(n, k);
+      q->max_rms_mm = {v, v, v};
+    }
+  }
   positive("max_worst_mm", &q->max_worst_mm);
   positive("max_rms_yaw_deg", &q->max_rms_yaw_deg);
   positive("max_std_mm", &q->max_std_mm);

@@ -24,18 +24,37 @@ fs::path TempDir(const std::string& name) {
   return fs::path(::testing::TempDir()) / (name + "_" + std::to_string(getpid()));
 }
 
-TEST(EvalCli, TheSmokeSuiteMeetsItsRequirements) {
+// The smoke suite's limits hold for the product and fail without either refinement: the
+// ablations alone (on the same frames, kept in a folder) do not meet them.
+TEST(EvalCli, TheSmokeSuiteMeetsItsRequirementsAndABrokenStageDoesNot) {
   const fs::path out = TempDir("eval_smoke");
-  const auto run = RunPallet("eval " + kSuites + "/smoke.yaml --out " + out.string() + " --jobs 2");
+  const std::string frames = " --frames-dir " + (out / "frames").string();
+  auto run = RunPallet("eval " + kSuites + "/smoke.yaml --out " + (out / "full").string() + frames +
+                       " --jobs 2");
   EXPECT_EQ(run.exit_code, 0) << run.output;
   EXPECT_EQ(run.output.find("requirement not met"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("smoke: 16/16 frames"), std::string::npos) << run.output;
-  const std::string md = ReadText((out / "summary.md").string());
+  EXPECT_NE(run.output.find("smoke: 21/21 frames"), std::string::npos) << run.output;
+  const std::string md = ReadText((out / "full" / "summary.md").string());
   EXPECT_NE(md.find("Requirements: all met."), std::string::npos) << md;
   EXPECT_NE(md.find("Frames not as expected (full variant): 0"), std::string::npos) << md;
-  const std::string csv = ReadText((out / "frames.csv").string());
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 16);
-  EXPECT_TRUE(fs::exists(out / "plots" / "placement_smoke_short_placement.png"));
+  const std::string csv = ReadText((out / "full" / "frames.csv").string());
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 21);
+  EXPECT_TRUE(fs::exists(out / "full" / "plots" / "placement_smoke_short_placement.png"));
+
+  run = RunPallet("eval " + kSuites + "/smoke.yaml --out " + (out / "coarse").string() + frames +
+                  " --variants coarse_only");
+  EXPECT_EQ(run.exit_code, 3) << run.output;
+  EXPECT_NE(run.output.find("short_faces (coarse_only): 8 frames, 0 as expected"),
+            std::string::npos)
+      << run.output;
+  run = RunPallet("eval " + kSuites + "/smoke.yaml --out " + (out / "no_subpixel").string() +
+                  frames + " --variants no_subpixel");
+  EXPECT_EQ(run.exit_code, 3) << run.output;
+  EXPECT_NE(run.output.find("requirement not met: z RMS error"), std::string::npos) << run.output;
+  // The ablations read the frames the first run kept.
+  const std::string lines = ReadText((out / "no_subpixel" / "frames.jsonl").string());
+  EXPECT_NE(lines.find("\"frame_read\": true"), std::string::npos);
+  EXPECT_EQ(lines.find("\"frame_read\": false"), std::string::npos);
   fs::remove_all(out);
 }
 
@@ -71,7 +90,7 @@ TEST(EvalCli, BadSuitesAndUsage) {
   run = RunPallet("eval " + kSuites + "/smoke.yaml --list");
   EXPECT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("smoke ("), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("16 frames"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("21 frames"), std::string::npos) << run.output;
   fs::remove_all(dir);
 }
 

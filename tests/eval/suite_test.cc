@@ -50,6 +50,7 @@ TEST(Suite, ReadsGroupsScenesAndRequirements) {
   EXPECT_EQ(faces.expected, Status::kFound);
   EXPECT_DOUBLE_EQ(faces.jitter_mm.y(), 20.0);
   EXPECT_DOUBLE_EQ(faces.require.min_detection_rate, 0.9);
+  EXPECT_DOUBLE_EQ(faces.require.max_rms_mm[2], 0.5);
   EXPECT_EQ(faces.require.max_false_found, 0);
   EXPECT_TRUE(std::isnan(faces.require.max_std_mm));
   EXPECT_TRUE(faces.vary_texture);
@@ -97,6 +98,9 @@ TEST(Suite, ErrorsNameTheFileTheLineAndTheKey) {
       {"groups:\n  - {name: a, kind: detection, scene: short_nominal.yaml,\n"
        "     require: {max_rms_mm: .nan}}\n",
        "key 'groups[0].require.max_rms_mm': the number is not finite"},
+      {"groups:\n  - {name: a, kind: detection, scene: short_nominal.yaml,\n"
+       "     require: {max_rms_mm: [1, 2]}}\n",
+       "key 'groups[0].require.max_rms_mm': expected a list of 3 numbers, got 2"},
       {"groups:\n  - {name: a, kind: placement, scene: short_nominal.yaml}\n",
        "key 'groups[0].lateral_mm' is missing"},
       {"groups:\n  - {name: a, kind: detection, scene: short_nominal.yaml, lateral_mm: [1]}\n",

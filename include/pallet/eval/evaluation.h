@@ -91,7 +91,7 @@ struct GroupSummary {
   double median_ms = 0.0;
   double p90_ms = 0.0;
   std::vector<std::pair<std::string, double>> stage_median_ms;
-  // The group's requirements (full variant only): one line per limit that is not met.
+  // The group's requirements (see GroupRequirements): one line per limit that is not met.
   std::vector<std::string> failed_requirements;
 };
 

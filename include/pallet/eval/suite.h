@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -34,13 +35,16 @@ enum class Variant {
 // "full", "coarse_only", "no_subpixel".
 const char* ToString(Variant variant);
 
-// Limits a group must meet (checked on the full variant); NaN or a negative count: not checked.
+// Limits a group must meet, checked on the full variant (or on the only variant of a run of
+// one, so an ablation alone shows what a broken stage gives); NaN or a negative count: not
+// checked.
 struct GroupRequirements {
   static constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
   double min_detection_rate = kUnset;  // share of frames whose status is the expected one
   int max_false_found = -1;            // frames reported found where the truth says otherwise
-  double max_rms_mm = kUnset;          // RMS error of each position axis
-  double max_worst_mm = kUnset;        // largest error of any position axis
+  // RMS error of the position axes x, y, z (a suite gives one number for all or a list of 3).
+  std::array<double, 3> max_rms_mm{kUnset, kUnset, kUnset};
+  double max_worst_mm = kUnset;  // largest error of any position axis
   double max_rms_yaw_deg = kUnset;
   double min_within_2sigma = kUnset;  // share of axis errors within 2 reported sigma
   double max_std_mm = kUnset;         // repeatability: standard deviation of each axis
@@ -97,7 +101,7 @@ struct Suite {
 //       vertical_mm: [-20, 0, 20]
 //       depth_mm: [-20, 20]
 //       timing_repeats: 5
-//       require: {min_detection_rate: 1, max_false_found: 0, max_rms_mm: 0.5, ...}
+//       require: {min_detection_rate: 1, max_false_found: 0, max_rms_mm: [0.3, 0.3, 0.15], ...}
 // A scene is a scene file relative to the suite, or a scene written in place (its `base:` and
 // rig relative to the suite). Throws InputError naming the file, the line and the key.
 Suite LoadSuite(const std::string& path);
