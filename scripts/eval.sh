@@ -15,7 +15,9 @@ case "$mode" in
   *) echo "usage: scripts/eval.sh [full|smoke]" >&2; exit 2 ;;
 esac
 scripts/setup.sh
-scripts/build.sh >/dev/null
+# Only the program is needed (the tests and benchmarks are not built here).
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$(nproc)" --target pallet_cli >/dev/null
 jobs=${JOBS:-$(nproc)}
 status=0
 build/bin/pallet eval "${suites[@]}" --out "$out" --jobs "$jobs" || status=$?
