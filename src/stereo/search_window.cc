@@ -1,6 +1,9 @@
 #include "pallet/stereo/search_window.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,6 +19,18 @@ void SearchWindowOptions::Check() const {
   }
   if (roi_override_px.width < 0 || roi_override_px.height < 0) {
     throw std::invalid_argument("search window: the region override has a negative size");
+  }
+  // Far beyond any image, and small enough that the override's corners fit an int.
+  constexpr int kMaxOverridePx = 1 << 24;
+  if (std::abs(static_cast<int64_t>(roi_override_px.x)) > kMaxOverridePx ||
+      std::abs(static_cast<int64_t>(roi_override_px.y)) > kMaxOverridePx ||
+      roi_override_px.width > kMaxOverridePx || roi_override_px.height > kMaxOverridePx) {
+    throw std::invalid_argument("search window: the region override lies more than " +
+                                std::to_string(kMaxOverridePx) + " px from the image");
+  }
+  if (max_window_px < 1 || !(std::isfinite(max_disparity_range_px) && max_disparity_range_px > 0)) {
+    throw std::invalid_argument(
+        "search window: max_window_px and max_disparity_range_px must be positive");
   }
 }
 
@@ -54,7 +69,7 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
   // The image region: the envelope's corners at the nearest and the furthest depth.
   cv::Rect roi = options.roi_override_px;
   cv::Rect full_roi;
-  if (roi.area() == 0) {
+  if (roi.empty()) {  // no override (its area may not fit an int)
     double u_min = 1e18, u_max = -1e18, v_min = 1e18, v_max = -1e18;
     for (double z : {window->min_depth_m, window->max_depth_m}) {
       for (double dx : {-half_width, half_width}) {
@@ -68,18 +83,36 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
         }
       }
     }
-    full_roi = cv::Rect(
-        cv::Point(static_cast<int>(std::floor(u_min)), static_cast<int>(std::floor(v_min))),
-        cv::Point(static_cast<int>(std::ceil(u_max)) + 1, static_cast<int>(std::ceil(v_max)) + 1));
+    // A focal length or an expected centre far off the image can project the corners anywhere
+    // (or to NaN): kept to where an int holds them, such a window fails the check below.
+    auto pixel = [](double coordinate) {
+      constexpr double kLimit = 1 << 24;
+      return static_cast<int>(std::isnan(coordinate) ? kLimit
+                                                     : std::clamp(coordinate, -kLimit, kLimit));
+    };
+    full_roi = cv::Rect(cv::Point(pixel(std::floor(u_min)), pixel(std::floor(v_min))),
+                        cv::Point(pixel(std::ceil(u_max)) + 1, pixel(std::ceil(v_max)) + 1));
   } else {
     full_roi = roi;
   }
   roi = full_roi & cv::Rect(cv::Point(0, 0), image_size);
-  // Most of the window must be in the image; a face half outside cannot be localised.
-  if (roi.area() < full_roi.area() / 2 || roi.width < 16 || roi.height < 16) {
+  // Most of the window must be in the image; a face half outside cannot be localised. (Areas in
+  // double: a window's may not fit an int.)
+  const double full_area = static_cast<double>(full_roi.width) * full_roi.height;
+  if (static_cast<double>(roi.width) * roi.height < full_area / 2 || roi.width < 16 ||
+      roi.height < 16) {
     message << "the search window [x " << full_roi.x << ", y " << full_roi.y << ", "
             << full_roi.width << " x " << full_roi.height << " px] lies outside the "
             << image_size.width << "x" << image_size.height << " image";
+    *error = message.str();
+    return false;
+  }
+  if (static_cast<double>(roi.width) * roi.height > options.max_window_px) {
+    message << "the search window [x " << roi.x << ", y " << roi.y << ", " << roi.width << " x "
+            << roi.height << " px] has more than max_window_px (" << options.max_window_px
+            << ") pixels: the face at z = " << expected.z() * 1000.0
+            << " mm with a focal length of " << f
+            << " px would be far larger than the product's cameras see it";
     *error = message.str();
     return false;
   }
@@ -101,6 +134,13 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
     }
     window->max_depth_m = fb / window->min_disparity_px;
     window->min_depth_m = fb / window->max_disparity_px;
+  }
+  if (window->max_disparity_px - window->min_disparity_px > options.max_disparity_range_px) {
+    message << "the disparity range [" << window->min_disparity_px << ", "
+            << window->max_disparity_px << "] px is wider than max_disparity_range_px ("
+            << options.max_disparity_range_px << ")";
+    *error = message.str();
+    return false;
   }
   if (window->max_disparity_px >= roi.x + roi.width) {
     message << "the largest disparity " << window->max_disparity_px

@@ -3,6 +3,8 @@
 #include "pallet/stereo/stereo_matcher.h"
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -193,6 +195,50 @@ TEST(StereoMatcher, SearchWindowHoldsEveryEnvelopeCorner) {
       }
     }
   }
+}
+
+// The message ComputeSearchWindow gives for a face expected at `expected` (empty when it fits).
+std::string SearchWindowError(const SearchWindowOptions& options, const StereoRig& rig,
+                              const Eigen::Vector3d& expected) {
+  SearchWindow window;
+  std::string error;
+  const bool fits = ComputeSearchWindow(options, rig.ComputeRectification(), rig.image_size,
+                                        PalletSide::kShort, expected, &window, &error);
+  EXPECT_EQ(fits, error.empty()) << error;
+  return error;
+}
+
+// Found by tests/fuzz/localize_fuzz.cc: a finite but far-off expected centre (or focal length)
+// projected the window's corners beyond an int, and the conversion was undefined behaviour.
+TEST(StereoMatcher, FuzzFarOffWindowIsOutsideTheImage) {
+  const StereoRig rig = MakeRectifiedRig({1280, 720}, 700, 0.12);
+  for (const Eigen::Vector3d& expected :
+       {Eigen::Vector3d(1e30, 0, 0.95), Eigen::Vector3d(0, -1e30, 0.95),
+        Eigen::Vector3d(-1e300, 1e300, 0.95)}) {
+    EXPECT_NE(SearchWindowError({}, rig, expected).find("outside"), std::string::npos);
+  }
+  const StereoRig telephoto = MakeRectifiedRig({1280, 720}, 1e300, 0.12);
+  EXPECT_NE(SearchWindowError({}, telephoto, {0, 0, 0.95}).find("outside"), std::string::npos);
+}
+
+// The work a frame asks for is bounded: a window of more than max_window_px pixels or a
+// disparity range wider than max_disparity_range_px is bad input, not a frame that takes
+// seconds; a region override far off any image is refused by the options' check.
+TEST(StereoMatcher, WindowAndDisparityRangeBeyondTheLimitsAreBadInput) {
+  const StereoRig big = MakeRectifiedRig({4000, 3000}, 3000, 0.12);  // a 2.3 Mpx window
+  EXPECT_NE(SearchWindowError({}, big, {0, 0, 0.95}).find("max_window_px"), std::string::npos);
+  SearchWindowOptions wide;
+  wide.roi_override_px = cv::Rect(400, 200, 480, 160);
+  wide.min_disparity_override_px = 10;
+  wide.max_disparity_override_px = 100;
+  const StereoRig rig = MakeRectifiedRig({1280, 720}, 700, 0.12);
+  EXPECT_NE(SearchWindowError(wide, rig, {0, 0, 0.95}).find("max_disparity_range_px"),
+            std::string::npos);
+  wide.max_disparity_range_px = 128;
+  EXPECT_EQ(SearchWindowError(wide, rig, {0, 0, 0.95}), "");
+  SearchWindowOptions far;
+  far.roi_override_px = cv::Rect(std::numeric_limits<int>::max() - 5, 0, 100, 100);
+  EXPECT_THROW(far.Check(), std::invalid_argument);
 }
 
 TEST(StereoMatcher, BadInputGetsASpecificStatus) {

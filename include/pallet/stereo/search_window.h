@@ -22,6 +22,11 @@ struct SearchWindowOptions {
   cv::Rect roi_override_px;
   double min_disparity_override_px = 0.0;
   double max_disparity_override_px = 0.0;
+  // The most work a frame may ask for: the window's area and the width of its disparity range
+  // (larger is bad input). The envelope asks for at most about 0.5 Mpx and 27 px (the short
+  // side at 880 mm with a ZED's 1400 px focal length at FHD or 2K).
+  int max_window_px = 1000000;
+  double max_disparity_range_px = 64.0;
 
   void Check() const;  // throws std::invalid_argument
 };
@@ -36,8 +41,8 @@ struct SearchWindow {
 
 // The search window for a face of `side` expected at `expected_face_center_m` (camera frame).
 // Returns false with a sentence in `*error` when the window does not fit: the expected face is
-// behind the camera, the window lies outside the image, or the disparity range cannot hold the
-// expected depth.
+// behind the camera, the window lies outside the image, the disparity range cannot hold the
+// expected depth, or the window or its disparity range exceeds the options' limits.
 bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification& rectification,
                          cv::Size image_size, PalletSide side,
                          const Eigen::Vector3d& expected_face_center_m, SearchWindow* window,
