@@ -14,6 +14,9 @@ endif()
 
 option(PALLET_BUILD_TESTS "Build the tests and benchmarks" ON)
 option(PALLET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets of tests/fuzz (clang only, scripts/fuzz.sh): the library and the program are
+# built with coverage for the fuzzer and with ASan and UBSan, the targets link libFuzzer.
+option(PALLET_FUZZ "Build the libFuzzer targets (clang; with ASan and UBSan)" OFF)
 option(BUILD_SHARED_LIBS "Build libpallet as a shared library" ON)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -28,9 +31,16 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
-if(PALLET_SANITIZE)
+if(PALLET_SANITIZE OR PALLET_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(PALLET_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PALLET_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage instrumentation for the fuzzer everywhere; only the fuzz targets link its main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
@@ -88,4 +98,7 @@ install(FILES ${PROJECT_BINARY_DIR}/PalletLocalizerConfig.cmake
 if(PALLET_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(PALLET_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -6,6 +6,7 @@ PACKAGES=(
   build-essential cmake pkg-config ccache clang-format python3
   libopencv-dev libpcl-dev libceres-dev libeigen3-dev libflann-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev  # scripts/fuzz.sh: clang and libFuzzer's runtime
 )
 
 missing=()
