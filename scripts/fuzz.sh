@@ -84,6 +84,7 @@ case $target in
     done
     ;;
   scene) cp scenes/*.yaml "$corpus/" ;;
+  suite) cp scenes/suites/*.yaml "$corpus/" ;;
   truck_from_camera)
     cp calib/*.yaml "$corpus/"
     cat >"$corpus/seed_truck_from_camera.yaml" <<'EOF'

@@ -15,6 +15,8 @@ namespace {
 namespace fs = std::filesystem;
 using internal::YamlReader;
 
+constexpr int kMaxGroupFrames = 100000;
+
 std::string Index(const std::string& key, size_t i) { return key + "[" + std::to_string(i) + "]"; }
 
 // A scene: a file relative to the suite, or a scene written in place.
@@ -180,6 +182,17 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
     }
   }
   if (const YAML::Node n = map["require"]) ReadRequirements(r, n, key + ".require", &g.require);
+  // What a run will render, bounded before anything is made of it.
+  const double points = g.kind == GroupKind::kPlacement
+                            ? 1.0 +
+                                  static_cast<double>(g.lateral_mm.size()) * g.vertical_mm.size() +
+                                  g.depth_mm.size()
+                            : static_cast<double>(g.scenes.size());
+  if (points * g.frames > kMaxGroupFrames) {
+    r.Fail(map, key,
+           "the group asks for " + std::to_string(static_cast<long long>(points * g.frames)) +
+               " frames, at most " + std::to_string(kMaxGroupFrames));
+  }
   return g;
 }
 

@@ -118,6 +118,10 @@ TEST(Suite, ErrorsNameTheFileTheLineAndTheKey) {
        "            pallet: {colour: red}}\n",
        "suite.yaml:5:22: key 'pallet.colour': unknown key"},
       {"groups: [\n", "suite.yaml:2:1: not valid YAML"},
+      {"groups:\n  - {name: a, kind: placement, scene: short_nominal.yaml, frames: 1000,\n"
+       "     lateral_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10], vertical_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, "
+       "10]}\n",
+       "the group asks for 101000 frames, at most 100000"},
   };
   for (const Case& c : cases) {
     const std::string error = ErrorOf(c.text);
