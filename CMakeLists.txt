@@ -31,9 +31,12 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# float-cast-overflow is not part of GCC's "undefined" (it is of clang's): a double too large for
+# an int is undefined behaviour the tests must see too.
 if(PALLET_SANITIZE OR PALLET_FUZZ)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(PALLET_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

@@ -14,7 +14,9 @@ endforeach()
 # A sanitized library needs a sanitized program.
 set(flags "")
 if(SANITIZE)
-  set(flags "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined" "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined")
+  set(sanitizers "address,undefined,float-cast-overflow")  # as the top CMakeLists.txt has them
+  set(flags "-DCMAKE_CXX_FLAGS=-fsanitize=${sanitizers}"
+            "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${sanitizers}")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/tests/install/consumer"
                 -B "${WORK_DIR}/consumer" -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix
