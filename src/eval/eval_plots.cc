@@ -298,16 +298,18 @@ void SigmaCoverage(const std::vector<EvaluationResult>& results, const std::stri
   curve([](double k) { return std::erf(k / std::sqrt(2.0)); }, kGrey);
   Text(image, "Gaussian", {440, 70}, 0.42, kGrey);
   int legend = 90;
-  for (auto& [side, v] : ratios) {
+  for (auto& entry : ratios) {
+    // Not a structured binding: clang 14 (the fuzzing build) cannot capture one in a lambda.
+    std::vector<double>& v = entry.second;
     std::sort(v.begin(), v.end());
-    const cv::Scalar colour = side == PalletSide::kShort ? kBlue : kRed;
+    const cv::Scalar colour = entry.first == PalletSide::kShort ? kBlue : kRed;
     curve(
         [&](double k) {
           return static_cast<double>(std::upper_bound(v.begin(), v.end(), k) - v.begin()) /
                  v.size();
         },
         colour);
-    Text(image, std::string(ToString(side)) + " side", {440, legend}, 0.42, colour);
+    Text(image, std::string(ToString(entry.first)) + " side", {440, legend}, 0.42, colour);
     legend += 20;
   }
   Save(image, directory, "sigma_coverage.png", written);
