@@ -27,7 +27,11 @@ foreach(test_source ${PALLET_TEST_SOURCES})
   endif()
 endforeach()
 
-add_subdirectory(bench)
+# The benchmarks and accuracy tables are programs run by hand on the release build; under the
+# sanitizers they would measure nothing and only lengthen the build.
+if(NOT PALLET_SANITIZE)
+  add_subdirectory(bench)
+endif()
 
 # The installed CMake package works for a project outside this tree.
 add_test(NAME install/find_package_consumer

@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -452,143 +453,225 @@ void WarpRight(const WorkArea& a, const cv::Mat& disparity, cv::Mat* warped) {
   cv::remap(a.right, *warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
 }
 
+// The block-matching kernels below are compiled twice on x86-64 with GCC, for AVX2 and for the
+// baseline, and the loader picks one for the processor (the loops are plain array loops that
+// the compiler vectorises: 16 lanes of 16 bits with AVX2, 8 without).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define PALLET_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PALLET_VECTOR_CLONES
+#endif
+
+// One band of rows of MatchGradientSad: for every disparity index k, the sums over the block's
+// rows of the absolute differences (span columns), and those differences for each of the
+// block's rows (a ring of `block` rows), so a row that leaves the block is subtracted without
+// being computed again.
+struct SadBand {
+  int num_d = 0, span = 0, width = 0, block = 0;
+  std::vector<uint16_t> vertical;          // num_d x span
+  std::vector<uint8_t> ring;               // block x num_d x span
+  std::vector<uint16_t> costs;             // num_d x width: the block sums of the current row
+  std::vector<uint16_t> doubled, scratch;  // span
+  std::vector<uint16_t> best, second, best_k;
+  // The right view's winners, indexed by x - k + num_d (the right pixel of left x at index k).
+  std::vector<uint16_t> right_best, right_k;
+
+  SadBand(int num_d_, int span_, int width_, int block_)
+      : num_d(num_d_),
+        span(span_),
+        width(width_),
+        block(block_),
+        vertical(static_cast<size_t>(num_d) * span),
+        ring(static_cast<size_t>(block) * num_d * span),
+        costs(static_cast<size_t>(num_d) * width),
+        doubled(span),
+        scratch(span),
+        best(width),
+        second(width),
+        best_k(width),
+        right_best(width + num_d),
+        right_k(width + num_d) {}
+};
+
+// Puts the absolute differences between left row `l` and right row `r` (at index k: r shifted by
+// num_d - k) into ring slot `slot` and adds them to the vertical sums; with `replace`, the slot's
+// old differences are subtracted first.
+PALLET_VECTOR_CLONES
+void SadPutRow(SadBand* band, const uint8_t* __restrict__ l, const uint8_t* r, int slot,
+               bool replace) {
+  const int span = band->span;
+  for (int k = 0; k < band->num_d; ++k) {
+    const uint8_t* __restrict__ rr = r + band->num_d - k;
+    uint8_t* __restrict__ ad =
+        &band->ring[(static_cast<size_t>(slot) * band->num_d + k) * static_cast<size_t>(span)];
+    uint16_t* __restrict__ v = &band->vertical[static_cast<size_t>(k) * span];
+    if (replace) {
+      for (int c = 0; c < span; ++c) {
+        const uint8_t a = l[c] > rr[c] ? l[c] - rr[c] : rr[c] - l[c];
+        v[c] = static_cast<uint16_t>(v[c] - ad[c] + a);
+        ad[c] = a;
+      }
+    } else {
+      for (int c = 0; c < span; ++c) {
+        const uint8_t a = l[c] > rr[c] ? l[c] - rr[c] : rr[c] - l[c];
+        v[c] = static_cast<uint16_t>(v[c] + a);
+        ad[c] = a;
+      }
+    }
+  }
+}
+
+// The block sums of the current row at every disparity (the vertical sums boxed over `block`
+// columns by doubling: sums of 1, 2, 4, 8 ... columns, added for the bits of `block`), the
+// winner of each left pixel and of each right pixel, and each left pixel's best cost away from
+// its winner's neighbours.
+PALLET_VECTOR_CLONES
+void SadRowWinners(SadBand* band) {
+  const int width = band->width, span = band->span, num_d = band->num_d;
+  std::fill(band->best.begin(), band->best.end(), UINT16_MAX);
+  std::fill(band->second.begin(), band->second.end(), UINT16_MAX);
+  std::fill(band->best_k.begin(), band->best_k.end(), 0);
+  std::fill(band->right_best.begin(), band->right_best.end(), UINT16_MAX);
+  std::fill(band->right_k.begin(), band->right_k.end(), 0);
+  for (int k = 0; k < num_d; ++k) {
+    const uint16_t* v = &band->vertical[static_cast<size_t>(k) * span];
+    uint16_t* __restrict__ cost = &band->costs[static_cast<size_t>(k) * width];
+    // window[x] holds the sum of `run` columns from x, valid for x + run <= span.
+    const uint16_t* window = v;
+    int run = 1, offset = 0;
+    bool started = false;
+    uint16_t* buffers[2] = {band->doubled.data(), band->scratch.data()};
+    int next = 0;
+    for (int bit = 1; bit <= band->block; bit <<= 1) {
+      if (band->block & bit) {
+        const uint16_t* __restrict__ w = window + offset;
+        if (!started) {
+          for (int x = 0; x < width; ++x) cost[x] = w[x];
+          started = true;
+        } else {
+          for (int x = 0; x < width; ++x) cost[x] = static_cast<uint16_t>(cost[x] + w[x]);
+        }
+        offset += bit;
+      }
+      if ((bit << 1) > band->block) break;
+      uint16_t* __restrict__ wider = buffers[next];
+      next ^= 1;
+      const int valid = span - 2 * run + 1;
+      for (int x = 0; x < valid; ++x) wider[x] = static_cast<uint16_t>(window[x] + window[x + run]);
+      window = wider;
+      run *= 2;
+    }
+    uint16_t* __restrict__ b = band->best.data();
+    uint16_t* __restrict__ bk = band->best_k.data();
+    uint16_t* __restrict__ rb = band->right_best.data() + num_d - k;
+    uint16_t* __restrict__ rk = band->right_k.data() + num_d - k;
+    const uint16_t kk = static_cast<uint16_t>(k);
+    for (int x = 0; x < width; ++x) {
+      const uint16_t c = cost[x];
+      const bool better = c < b[x];
+      b[x] = better ? c : b[x];
+      bk[x] = better ? kk : bk[x];
+    }
+    for (int x = 0; x < width; ++x) {
+      const uint16_t c = cost[x];
+      const bool better = c < rb[x];
+      rb[x] = better ? c : rb[x];
+      rk[x] = better ? kk : rk[x];
+    }
+  }
+  for (int k = 0; k < num_d; ++k) {
+    const uint16_t* __restrict__ cost = &band->costs[static_cast<size_t>(k) * width];
+    const uint16_t* __restrict__ bk = band->best_k.data();
+    uint16_t* __restrict__ s = band->second.data();
+    // |best_k - k| > 1 as one unsigned 16-bit comparison and a mask (so the loop vectorises).
+    const uint16_t k_minus_one = static_cast<uint16_t>(k - 1);
+    for (int x = 0; x < width; ++x) {
+      const uint16_t from_neighbour = static_cast<uint16_t>(bk[x] - k_minus_one);
+      const uint16_t neighbour = static_cast<uint16_t>(-static_cast<int16_t>(from_neighbour <= 2));
+      const uint16_t candidate = static_cast<uint16_t>(cost[x] | neighbour);  // all ones: none
+      s[x] = s[x] < candidate ? s[x] : candidate;
+    }
+  }
+}
+
 // Block matching by sums of absolute differences of x gradients (clamped like StereoBM's
-// prefilter), for the disparities [min_d, min_d + num_d) only, winner takes all with a
+// prefilter) over the disparities [min_d, min_d + num_d) only: winner takes all with a
 // uniqueness ratio, a left-right check and a parabola through the three costs around the
-// winner. `left` and `right` are strips (CV_32F, 8-bit scale) and `out` the region of the strip
-// to match; returns disparities (CV_32F, NaN where invalid) of out's size. The cost volume is
-// kept one row at a time with the disparities innermost, so the loops vectorise.
+// winner. `left` and `right` are strips (CV_8U) and `out` the region of the strip to match;
+// returns disparities (CV_32F, NaN where invalid) of out's size. The disparity is the outer
+// loop of the kernels above, and the range need not be a multiple of 16 as StereoBM's is.
 void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
                       int min_d, int num_d, const cv::Rect& out, cv::Mat* disparity,
                       cv::Mat* valid) {
   constexpr int kCap = 31;
-  auto prefilter = [](const cv::Mat& image) {
-    cv::Mat image8, g16, g8;
-    image.convertTo(image8, CV_8U);
-    cv::Sobel(image8, g16, CV_16S, 1, 0, 3, 1.0, 0, cv::BORDER_REPLICATE);
-    g16 = cv::max(cv::min(g16, 2 * kCap), -2 * kCap);
-    g16.convertTo(g8, CV_8U, 0.5, kCap + 1);  // 1 .. 2 kCap + 1
-    return g8;
-  };
-  const cv::Mat gl = prefilter(left), gr = prefilter(right);
+  constexpr uint8_t kFlat = kCap + 1;  // a zero gradient
   const int r = o.block_size_px / 2;
+  const int block = 2 * r + 1;
+  // x gradients, clamped and offset to 1 .. 2 kCap + 1, padded so that every block at every
+  // disparity reads inside: the left one by r all round, the right one by r and, on the left,
+  // by the largest disparity too. Padding is a zero gradient.
+  auto prefilter = [&](const cv::Mat& image8, int pad_left) {
+    cv::Mat g16, g8, padded;
+    cv::Sobel(image8, g16, CV_16S, 1, 0, 3, 1.0, 0, cv::BORDER_REPLICATE);
+    g16 = cv::max(cv::min(g16, kCap), -kCap);
+    g16.convertTo(g8, CV_8U, 1.0, kFlat);
+    cv::copyMakeBorder(g8, padded, r, r, pad_left, r, cv::BORDER_CONSTANT, cv::Scalar(kFlat));
+    return padded;
+  };
+  const cv::Mat gl = prefilter(left, r), gr = prefilter(right, min_d + num_d + r);
   const int width = out.width;
-  // Texture: the block's mean |gradient|, in the prefilter's units (half grey levels per pixel).
+  const int span = width + 2 * r;  // the columns of the vertical sums: out's and a block's reach
+  // Texture: the block's mean |gradient| (prefilter units).
   cv::Mat magnitude, texture;
-  cv::absdiff(gl, cv::Scalar(kCap + 1), magnitude);
-  cv::boxFilter(magnitude, texture, CV_32F, {o.block_size_px, o.block_size_px}, {-1, -1}, true,
-                cv::BORDER_REPLICATE);
+  cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat), magnitude);
+  cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true, cv::BORDER_CONSTANT);
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const int columns = width + 2 * r;   // out's columns and the block's reach on both sides
-  const int first_column = out.x - r;  // in the strip
-  const int bands = std::max(1, std::min(8, out.height / 16));
+  const int bands = std::max(1, std::min(cv::getNumThreads(), out.height / 32));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
-    std::vector<uint16_t> column_sums(static_cast<size_t>(columns) * num_d);
-    std::vector<uint16_t> costs(static_cast<size_t>(width) * num_d);
-    std::vector<uint32_t> running(num_d);
-    std::vector<int> right_best(width);
-    std::vector<uint8_t> window(num_d);
-    // Adds (sign +1) or removes (-1) strip row `y` to the column sums.
-    auto accumulate = [&](int y, int sign) {
-      if (y < 0 || y >= gl.rows) return;
-      const uint8_t* l = gl.ptr<uint8_t>(y);
-      const uint8_t* rr = gr.ptr<uint8_t>(y);
-      for (int c = 0; c < columns; ++c) {
-        const int x = first_column + c;
-        const int lv = (x >= 0 && x < gl.cols) ? l[x] : kCap + 1;
-        // The right values of this column at k = 0 .. num_d - 1, in order.
-        const int x0 = x - min_d;
-        if (x0 - (num_d - 1) >= 0 && x0 < gr.cols) {
-          for (int k = 0; k < num_d; ++k) window[k] = rr[x0 - k];
-        } else {
-          for (int k = 0; k < num_d; ++k) {
-            const int xr = x0 - k;
-            window[k] = (xr >= 0 && xr < gr.cols) ? rr[xr] : 0;
-          }
-        }
-        uint16_t* v = &column_sums[static_cast<size_t>(c) * num_d];
-        const uint8_t* w = window.data();
-        if (sign > 0) {
-          for (int k = 0; k < num_d; ++k) v[k] = static_cast<uint16_t>(v[k] + std::abs(lv - w[k]));
-        } else {
-          for (int k = 0; k < num_d; ++k) v[k] = static_cast<uint16_t>(v[k] - std::abs(lv - w[k]));
-        }
+    SadBand sad(num_d, span, width, block);
+    for (int b = range.start; b < range.end; ++b) {
+      const int y_begin = out.height * b / bands, y_end = out.height * (b + 1) / bands;
+      std::fill(sad.vertical.begin(), sad.vertical.end(), 0);
+      // Padded row out.y + y is the top row of output row y's block.
+      auto left_row = [&](int p) { return gl.ptr<uint8_t>(p) + out.x; };
+      auto right_row = [&](int p) { return gr.ptr<uint8_t>(p) + out.x; };
+      for (int i = 0; i < block; ++i) {
+        const int p = out.y + y_begin + i;
+        SadPutRow(&sad, left_row(p), right_row(p), i, false);
       }
-    };
-    for (int band = range.start; band < range.end; ++band) {
-      const int y_begin = out.height * band / bands, y_end = out.height * (band + 1) / bands;
-      std::fill(column_sums.begin(), column_sums.end(), 0);
-      for (int y = y_begin - r; y <= y_begin + r; ++y) accumulate(out.y + y, +1);
       for (int y = y_begin; y < y_end; ++y) {
-        // Block sums along the row: a running sum over the column sums.
-        std::fill(running.begin(), running.end(), 0u);
-        for (int c = 0; c < 2 * r; ++c) {
-          for (int k = 0; k < num_d; ++k)
-            running[k] += column_sums[static_cast<size_t>(c) * num_d + k];
-        }
-        for (int x = 0; x < width; ++x) {
-          const uint16_t* add = &column_sums[static_cast<size_t>(x + 2 * r) * num_d];
-          uint16_t* cost = &costs[static_cast<size_t>(x) * num_d];
-          for (int k = 0; k < num_d; ++k) {
-            running[k] += add[k];
-            cost[k] = static_cast<uint16_t>(running[k]);
-          }
-          const uint16_t* drop = &column_sums[static_cast<size_t>(x) * num_d];
-          for (int k = 0; k < num_d; ++k) running[k] -= drop[k];
-        }
-        // The right view's winners: right pixel xr (out's column indexing) is left column
-        // xr + min_d + k at disparity index k.
-        for (int xr = 0; xr < width; ++xr) {
-          int best = 1 << 30, arg = -1;
-          for (int k = 0; k < num_d; ++k) {
-            const int x = xr + min_d + k;
-            if (x >= width) break;
-            const int c = costs[static_cast<size_t>(x) * num_d + k];
-            if (c < best) {
-              best = c;
-              arg = k;
-            }
-          }
-          right_best[xr] = arg;
-        }
+        SadRowWinners(&sad);
         float* d_out = disparity->ptr<float>(y);
         uint8_t* v_out = valid->ptr<uint8_t>(y);
-        const float* t = texture.ptr<float>(out.y + y) + out.x;
+        const float* t = texture.ptr<float>(y + r) + r;
         for (int x = 0; x < width; ++x) {
-          const uint16_t* cost = &costs[static_cast<size_t>(x) * num_d];
-          int best = 1 << 30, arg = 0;
-          for (int k = 0; k < num_d; ++k) {
-            if (cost[k] < best) {
-              best = cost[k];
-              arg = k;
-            }
-          }
-          int second = 1 << 30;
-          for (int k = 0; k < num_d; ++k) {
-            if (k < arg - 1 || k > arg + 1) second = std::min<int>(second, cost[k]);
-          }
-          const int xr = x - min_d - arg;
-          const bool reaches = first_column + r + x - min_d - (num_d - 1) - r >= 0;
-          bool ok = reaches && arg > 0 && arg < num_d - 1 && t[x] * 2.0f >= o.min_texture &&
-                    second >= best * uniqueness && xr >= 0 && right_best[xr] >= 0 &&
-                    std::abs(right_best[xr] - arg) <= o.left_right_max_diff_px;
+          const int k = sad.best_k[x];
+          // The block at the largest disparity lies in the strip.
+          const bool reaches = out.x + x - r - (min_d + num_d - 1) >= 0;
+          const int right = x - k + num_d;
+          const bool ok = reaches && k > 0 && k < num_d - 1 && t[x] >= o.min_texture &&
+                          sad.second[x] >= sad.best[x] * uniqueness &&
+                          std::abs(sad.right_k[right] - k) <= o.left_right_max_diff_px;
           if (!ok) {
             d_out[x] = nan;
             v_out[x] = 0;
             continue;
           }
-          const float a = cost[arg - 1], b = cost[arg], e = cost[arg + 1];
-          const float denominator = a - 2 * b + e;
+          const float a = sad.costs[static_cast<size_t>(k - 1) * width + x], c = sad.best[x],
+                      e = sad.costs[static_cast<size_t>(k + 1) * width + x];
+          const float denominator = a - 2 * c + e;
           const float offset = denominator > 0 ? 0.5f * (a - e) / denominator : 0.0f;
-          d_out[x] = static_cast<float>(min_d + arg) + std::clamp(offset, -0.5f, 0.5f);
+          d_out[x] = static_cast<float>(min_d + k) + std::clamp(offset, -0.5f, 0.5f);
           v_out[x] = 255;
         }
-        // Slide the block down a row.
-        accumulate(out.y + y - r, -1);
-        accumulate(out.y + y + r + 1, +1);
+        // Slide the block down a row: the incoming row takes the leaving row's slot.
+        if (y + 1 < y_end) {
+          const int p = out.y + y + block;
+          SadPutRow(&sad, left_row(p), right_row(p), (y - y_begin) % block, true);
+        }
       }
     }
   });
@@ -635,6 +718,31 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
   });
 }
 
+// Removes the connected regions of fewer than speckle_window_px valid pixels whose neighbours
+// differ by at most speckle_range_px (as StereoBM's filter does: with its 1/16 px that also takes
+// out slanted surfaces such as the pockets' side walls, whose pixels would otherwise pull the
+// face's tile planes at the pockets' edges). The two halves of the rows are done side by side; a
+// region that crosses the middle counts as two.
+void RemoveSpeckles(const DisparityOptions& o, cv::Mat* disparity, cv::Mat* valid) {
+  if (o.speckle_window_px <= 0) return;
+  constexpr int16_t kInvalid = -1;
+  const int halves = disparity->rows >= 64 ? 2 : 1;
+  cv::parallel_for_(cv::Range(0, halves), [&](const cv::Range& range) {
+    for (int half = range.start; half < range.end; ++half) {
+      const int y0 = disparity->rows * half / halves, y1 = disparity->rows * (half + 1) / halves;
+      const cv::Rect rows(0, y0, disparity->cols, y1 - y0);
+      cv::Mat fixed;  // 1/16 px, as cv::filterSpeckles works
+      (*disparity)(rows).convertTo(fixed, CV_16S, 16.0);
+      fixed.setTo(kInvalid, (*valid)(rows) == 0);
+      cv::filterSpeckles(fixed, kInvalid, o.speckle_window_px,
+                         static_cast<int>(std::lround(16.0 * o.speckle_range_px)));
+      cv::Mat removed = fixed == kInvalid;
+      (*valid)(rows).setTo(0, removed);
+      (*disparity)(rows).setTo(std::numeric_limits<float>::quiet_NaN(), removed);
+    }
+  });
+}
+
 // How far the work area reaches beyond the search window.
 int WorkMargin(const DisparityOptions& o) {
   return std::max(o.refine_window_px / 2, o.arm_max_length_px) + 1;
@@ -649,6 +757,8 @@ cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_row
 
 void DisparityOptions::Check() const {
   Require(match_row_step == 1 || match_row_step == 2, "disparity: match_row_step must be 1 or 2");
+  Require(match_row_step == 1 || matcher != Matcher::kGradientSad,
+          "match_row_step 2 is for the OpenCV matchers (kBlockMatching, kSemiGlobal)");
   Require(block_size_px >= 5 && block_size_px <= 21 && block_size_px % 2 == 1,
           "block_size_px must be odd, 5..21");
   Require(uniqueness_ratio_percent >= 0 && uniqueness_ratio_percent <= 100,
@@ -734,10 +844,13 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   const cv::Rect work_in_strip = work - strip.tl();
   cv::Mat disparity, valid;
   if (o.matcher == DisparityOptions::Matcher::kGradientSad) {
-    cv::Mat left_strip, right_strip;
-    left(strip).convertTo(left_strip, CV_32F, scale);
-    right(strip).convertTo(right_strip, CV_32F, scale);
-    MatchGradientSad(o, left_strip, right_strip, min_d, num_d, work_in_strip, &disparity, &valid);
+    // The exact range, with the pixel of slack at each end that a winner must not sit on.
+    const int sad_num_d = static_cast<int>(std::ceil(window.max_disparity_px)) + 2 - min_d;
+    cv::Mat left8, right8;
+    left(strip).convertTo(left8, CV_8U, scale);
+    right(strip).convertTo(right8, CV_8U, scale);
+    MatchGradientSad(o, left8, right8, min_d, sad_num_d, work_in_strip, &disparity, &valid);
+    RemoveSpeckles(o, &disparity, &valid);
   } else {
     cv::Mat full_left8, full_right8;
     left(strip).convertTo(full_left8, CV_8U, scale);
@@ -765,7 +878,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
           bm->setUniquenessRatio(o.uniqueness_ratio_percent);
           bm->setTextureThreshold(static_cast<int>(o.min_texture));
           bm->setSpeckleWindowSize(o.speckle_window_px);
-          bm->setSpeckleRange(static_cast<int>(std::ceil(o.speckle_range_px)));
+          bm->setSpeckleRange(static_cast<int>(std::lround(16.0 * o.speckle_range_px)));
           bm->setDisp12MaxDiff(o.left_right_max_diff_px);
           bm->compute(left8(rows), right8(rows), part);
         } else {
@@ -773,6 +886,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
           cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
               min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px, 63,
               o.uniqueness_ratio_percent, o.speckle_window_px,
+              // SGBM takes whole pixels (it multiplies by 16 itself), StereoBM 1/16 px.
               static_cast<int>(std::ceil(o.speckle_range_px)), cv::StereoSGBM::MODE_SGBM_3WAY);
           sgbm->compute(left8(rows), right8(rows), part);
         }

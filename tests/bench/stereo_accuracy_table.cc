@@ -3,14 +3,21 @@
 // truth, the per-pixel error RMS and mean (bias) over the face, and the share of pocket pixels
 // that get a depth within 30 mm of the face. Face: truth-labelled face pixels whose 3x3
 // neighbourhood is all face; pockets: pixels more than 2 px inside the pockets' image rectangles
-// (the pixels nearer the edge mix face and void through the lens blur and the pixel's area).
+// (the pixels nearer the edge mix face and void through the lens blur and the pixel's area)
+// whose truth is more than 30 mm behind the face: the void, not the blocks' inner side faces,
+// which the camera sees in perspective, from the face's depth backwards.
 // Usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm] [--match-row-step 1|2]
+//                              [--dump DIR]
+// --dump writes each frame's disparity (TIFF, full size, NaN where invalid) and a picture of the
+// pocket pixels that got the face's depth (red) and of the face pixels off by more than 1 px
+// (red) or 0.3 px (yellow), both on the search window, into DIR.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pallet/stereo/stereo_matcher.h"
@@ -24,12 +31,19 @@ struct Row {
   double valid = 0, within = 0, rms = 0, bias = 0, pocket = 0;
 };
 
+// Where the pocket pixels that got the face's depth are (red), over the left image, for --dump.
+cv::Mat g_pocket_leaks;
+cv::Mat g_face_errors;  // face pixels off by more than 1 px (red) or 0.3 px (yellow), for --dump
+
 Row Measure(const RenderedFrame& frame, const StereoResult& r) {
   const cv::Rect roi = r.window.roi_px;
   cv::Mat face = frame.truth_labels == static_cast<uint8_t>(SurfaceLabel::kPalletFace);
   cv::erode(face, face, cv::Mat::ones(3, 3, CV_8U));
   int n = 0, valid = 0, within = 0;
   double sum = 0, sum2 = 0;
+  cv::Mat grey;
+  frame.left.convertTo(grey, CV_8U, 0.5);
+  cv::cvtColor(grey, g_face_errors, cv::COLOR_GRAY2BGR);
   for (int y = roi.y; y < roi.br().y; ++y) {
     for (int x = roi.x; x < roi.br().x; ++x) {
       if (!face.at<uint8_t>(y, x)) continue;
@@ -39,6 +53,10 @@ Row Measure(const RenderedFrame& frame, const StereoResult& r) {
       ++valid;
       const double e = d - frame.truth_disparity_px.at<float>(y, x);
       within += std::abs(e) < 1.0;
+      if (std::abs(e) >= 0.3) {
+        g_face_errors.at<cv::Vec3b>(y, x) =
+            std::abs(e) >= 1.0 ? cv::Vec3b(0, 0, 255) : cv::Vec3b(0, 255, 255);
+      }
       sum += e;
       sum2 += e * e;
     }
@@ -46,14 +64,22 @@ Row Measure(const RenderedFrame& frame, const StereoResult& r) {
   const double fb = frame.rectification.FocalPx() * frame.rectification.BaselineM();
   const double face_z = frame.camera_from_pallet.translation().z();
   int pocket = 0, at_face = 0;
+  cv::cvtColor(grey, g_pocket_leaks, cv::COLOR_GRAY2BGR);
   for (const PocketTruth& p : frame.pockets) {
     const cv::Rect2d& b = p.bounding_box_px;
     for (int y = static_cast<int>(std::ceil(b.y + 2)); y < b.br().y - 2; ++y) {
       for (int x = static_cast<int>(std::ceil(b.x + 2)); x < b.br().x - 2; ++x) {
-        if (!roi.contains({x, y}) || face.at<uint8_t>(y, x)) continue;
+        // A pocket pixel sees the void: more than 30 mm behind the face. (The pockets' side
+        // walls, the blocks' inner faces, are seen in perspective near the face's depth.)
+        if (!roi.contains({x, y}) || face.at<uint8_t>(y, x) ||
+            !(frame.truth_depth_m.at<float>(y, x) > face_z + 0.030)) {
+          continue;
+        }
         ++pocket;
         const float d = r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x);
-        at_face += std::isfinite(d) && std::abs(fb / d - face_z) < 0.030;
+        const bool leak = std::isfinite(d) && std::abs(fb / d - face_z) < 0.030;
+        at_face += leak;
+        if (leak) g_pocket_leaks.at<cv::Vec3b>(y, x) = {0, 0, 255};
       }
     }
   }
@@ -67,7 +93,7 @@ Row Measure(const RenderedFrame& frame, const StereoResult& r) {
 }
 
 void Sweep(const char* base, PalletSide side, double z0_mm, int poses, double step_mm,
-           const StereoOptions& options) {
+           const StereoOptions& options, const std::string& dump_dir) {
   std::printf("%s (%s side)\n", base, ToString(side));
   std::printf("  z_mm  truth_d_px  valid_%%  within_1px_%%  rms_px  bias_px  pocket_at_face_%%\n");
   Row worst;
@@ -87,6 +113,14 @@ void Sweep(const char* base, PalletSide side, double z0_mm, int poses, double st
       continue;
     }
     const Row row = Measure(frame, r);
+    if (!dump_dir.empty()) {
+      const std::string name = dump_dir + "/" + ToString(side) + "_" + std::to_string(i);
+      cv::Mat disparity(frame.left.size(), CV_32F, cv::Scalar(std::nan("")));
+      r.disparity.disparity_px.copyTo(disparity(r.window.roi_px));
+      cv::imwrite(name + "_disparity.tiff", disparity);
+      cv::imwrite(name + "_pocket_leaks.png", g_pocket_leaks(r.window.roi_px));
+      cv::imwrite(name + "_face_errors.png", g_face_errors(r.window.roi_px));
+    }
     const double fb = frame.rectification.FocalPx() * frame.rectification.BaselineM();
     std::printf("  %6.1f  %8.3f  %7.2f  %11.2f  %6.3f  %+7.4f  %8.2f\n", z, fb / (z / 1000),
                 row.valid, row.within, row.rms, row.bias, row.pocket);
@@ -105,11 +139,14 @@ void Sweep(const char* base, PalletSide side, double z0_mm, int poses, double st
 
 int main(int argc, char** argv) {
   StereoOptions options;
+  std::string dump_dir;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--no-refinement")) {
       options.disparity.subpixel_refinement = false;
     } else if (!std::strcmp(argv[i], "--match-row-step") && i + 1 < argc) {
       options.disparity.match_row_step = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) {
+      dump_dir = argv[++i];
     } else if (!std::strcmp(argv[i], "--matcher") && i + 1 < argc) {
       const std::string m = argv[++i];
       options.disparity.matcher = m == "sad"    ? DisparityOptions::Matcher::kGradientSad
@@ -118,13 +155,13 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm] "
-                   "[--match-row-step 1|2]\n");
+                   "[--match-row-step 1|2] [--dump DIR]\n");
       return 2;
     }
   }
   // 84000 / z: 1 mm of depth is about 0.093 px at 950 mm; 11 mm cover a whole pixel. At 1350 mm
   // on HD1080 (f B = 168000 px mm) 1 mm is 0.092 px.
-  Sweep("short_nominal.yaml", PalletSide::kShort, 950.0, 11, 1.0, options);
-  Sweep("long_nominal.yaml", PalletSide::kLong, 1350.0, 6, 2.0, options);
+  Sweep("short_nominal.yaml", PalletSide::kShort, 950.0, 11, 1.0, options, dump_dir);
+  Sweep("long_nominal.yaml", PalletSide::kLong, 1350.0, 6, 2.0, options, dump_dir);
   return 0;
 }

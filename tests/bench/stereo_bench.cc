@@ -35,10 +35,10 @@ const pallet::RenderedFrame& Frame(const std::string& scene_file) {
 }
 
 void DepthStage(benchmark::State& state, const std::string& scene_file, pallet::PalletSide side,
-                int match_row_step = 1) {
+                const pallet::DisparityOptions& disparity = pallet::DisparityOptions()) {
   const pallet::RenderedFrame& frame = Frame(scene_file);
   pallet::StereoOptions options;
-  options.disparity.match_row_step = match_row_step;
+  options.disparity = disparity;
   const pallet::StereoMatcher matcher(frame.rig, options);
   const Eigen::Vector3d expected =
       pallet::DefaultExpectedFaceCenter(pallet::EnvelopeOptions(), side);
@@ -94,9 +94,34 @@ void BM_DepthStageShortHD720(benchmark::State& s) {
 void BM_DepthStageLongHD1080(benchmark::State& s) {
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong);
 }
-// The same, matching every other row (DisparityOptions::match_row_step, off by default).
+// StereoBM matching every other row (DisparityOptions::match_row_step, off by default).
 void BM_DepthStageLongHD1080RowStep2(benchmark::State& s) {
-  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong, 2);
+  pallet::DisparityOptions disparity;
+  disparity.matcher = pallet::DisparityOptions::Matcher::kBlockMatching;
+  disparity.match_row_step = 2;
+  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong, disparity);
+}
+// The same with each matcher (DisparityOptions::matcher).
+pallet::DisparityOptions WithMatcher(pallet::DisparityOptions::Matcher matcher) {
+  pallet::DisparityOptions disparity;
+  disparity.matcher = matcher;
+  return disparity;
+}
+void BM_DepthStageShortHD720StereoBM(benchmark::State& s) {
+  DepthStage(s, "short_nominal.yaml", pallet::PalletSide::kShort,
+             WithMatcher(pallet::DisparityOptions::Matcher::kBlockMatching));
+}
+void BM_DepthStageLongHD1080StereoBM(benchmark::State& s) {
+  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong,
+             WithMatcher(pallet::DisparityOptions::Matcher::kBlockMatching));
+}
+void BM_DepthStageShortHD720GradientSad(benchmark::State& s) {
+  DepthStage(s, "short_nominal.yaml", pallet::PalletSide::kShort,
+             WithMatcher(pallet::DisparityOptions::Matcher::kGradientSad));
+}
+void BM_DepthStageLongHD1080GradientSad(benchmark::State& s) {
+  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong,
+             WithMatcher(pallet::DisparityOptions::Matcher::kGradientSad));
 }
 void BM_LocalizeShortHD720(benchmark::State& s) {
   Localize(s, "short_nominal.yaml", pallet::PalletSide::kShort);
@@ -111,6 +136,22 @@ BENCHMARK(BM_DepthStageShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()
 BENCHMARK(BM_SgbmFullFrame128HD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_DepthStageLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_DepthStageLongHD1080RowStep2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_DepthStageShortHD720StereoBM)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_DepthStageLongHD1080StereoBM)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_DepthStageShortHD720GradientSad)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_DepthStageLongHD1080GradientSad)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);

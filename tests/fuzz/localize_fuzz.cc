@@ -116,12 +116,16 @@ pallet::LocalizerOptions MakeOptions(FuzzedDataProvider& input, cv::Size size) {
       disparity.matcher = pallet::DisparityOptions::Matcher::kSemiGlobal;
       break;
     case 2:
-      disparity.matcher = pallet::DisparityOptions::Matcher::kGradientSad;
+      disparity.matcher = pallet::DisparityOptions::Matcher::kBlockMatching;
       break;
     default:
       break;
   }
-  disparity.match_row_step = input.ConsumeBool() ? 2 : 1;
+  // Every other row is for the OpenCV matchers (the constructor refuses it for the default).
+  const bool every_other_row = input.ConsumeBool();
+  if (disparity.matcher != pallet::DisparityOptions::Matcher::kGradientSad && every_other_row) {
+    disparity.match_row_step = 2;
+  }
   disparity.subpixel_refinement = !input.ConsumeBool();
   options.refinement.enabled = !input.ConsumeBool();
   return options;

@@ -28,7 +28,8 @@ struct FaceStats {
 
 // Face: truth-labelled face pixels whose 3x3 neighbourhood is all face (the others mix face and
 // background through the lens blur and the pixel's area). Pockets: pixels more than 2 px inside
-// the pockets' image rectangles that do not see the face.
+// the pockets' image rectangles whose truth is more than 30 mm behind the face (the void, not the
+// blocks' inner side faces that the camera sees in perspective near the face's depth).
 FaceStats Measure(const RenderedFrame& frame, const StereoResult& r) {
   FaceStats s;
   const cv::Rect roi = r.window.roi_px;
@@ -56,7 +57,12 @@ FaceStats Measure(const RenderedFrame& frame, const StereoResult& r) {
     const cv::Rect2d& b = pocket.bounding_box_px;
     for (int y = static_cast<int>(std::ceil(b.y + 2)); y < b.br().y - 2; ++y) {
       for (int x = static_cast<int>(std::ceil(b.x + 2)); x < b.br().x - 2; ++x) {
-        if (!roi.contains({x, y}) || face.at<uint8_t>(y, x)) continue;
+        // A pocket pixel sees the void: more than 30 mm behind the face. (The pockets' side
+        // walls, the blocks' inner faces, are seen in perspective near the face's depth.)
+        if (!roi.contains({x, y}) || face.at<uint8_t>(y, x) ||
+            !(frame.truth_depth_m.at<float>(y, x) > face_z + 0.030)) {
+          continue;
+        }
         ++s.pocket;
         const float d = r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x);
         if (std::isfinite(d) && std::abs(fb / d - face_z) < 0.030) ++s.pocket_at_face;
@@ -105,13 +111,15 @@ TEST(StereoMatcher, LongSideAtHd1080) {
   EXPECT_LE(s.rms, 0.10);
 }
 
-// Matching every other row (an option, off by default): the rows between take their
+// OpenCV's StereoBM (an option) matching every other row (another): the rows between take their
 // neighbours' mean, and the refinement on every row keeps the face's accuracy.
 TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
   const RenderedFrame frame =
       Render("base: short_nominal.yaml\npallet: {position_mm: [-7, 5, 954]}\n");
   StereoOptions options;
   options.disparity.match_row_step = 2;
+  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);  // not for kGradientSad
+  options.disparity.matcher = DisparityOptions::Matcher::kBlockMatching;
   const StereoResult r = Match(frame, PalletSide::kShort, options);
   ASSERT_EQ(r.status, Status::kOk) << r.message;
   const FaceStats s = Measure(frame, r);

@@ -16,28 +16,31 @@ namespace pallet {
 // voids are not filled with the face's disparity by window fattening, and face pixels lost at
 // depth edges are recovered.
 struct DisparityOptions {
-  // kBlockMatching (the default) / kSemiGlobal: OpenCV's StereoBM / StereoSGBM (3-way), run in
-  // two row bands side by side, with the block size, uniqueness, speckle and left-right settings
-  // below. kGradientSad: sums of absolute differences of x gradients over the block, winner
-  // takes all with a uniqueness ratio and a left-right check, no speckle filter; not vectorised
-  // yet: on the default scene it ran slower than StereoBM and left more face pixels invalid.
-  enum class Matcher {
-    kGradientSad,
-    kBlockMatching,
-    kSemiGlobal
-  } matcher = Matcher::kBlockMatching;
+  // kGradientSad (the default): sums of absolute differences of x gradients (StereoBM's
+  // prefilter) over the block, for the search window's disparity range only (StereoBM's must be
+  // a multiple of 16), winner takes all with the uniqueness, texture and left-right settings
+  // below, a parabola for the sub-pixel value, then the speckle filter; vectorised (AVX2 where
+  // the processor has it) and run in row bands side by side. kBlockMatching / kSemiGlobal:
+  // OpenCV's StereoBM / StereoSGBM (3-way), run in two row bands side by side, with the same
+  // settings. docs/RESULTS.md compares them.
+  enum class Matcher { kGradientSad, kBlockMatching, kSemiGlobal } matcher = Matcher::kGradientSad;
   int block_size_px = 9;
-  // OpenCV matchers: match every n-th row only (1 or 2); the rows between take the mean of
+  // OpenCV matchers only: match every n-th row (1 or 2); the rows between take the mean of
   // their neighbours where those agree. The refinement and the checks after it work on every
-  // row. 2 halves the matching time but lets more of the face's disparity into the pockets:
-  // over the 1% limit on the long side (docs/RESULTS.md, localizer speed).
+  // row. 2 halves StereoBM's matching time but lets more of the face's disparity into the
+  // pockets (docs/RESULTS.md).
   int match_row_step = 1;
   int uniqueness_ratio_percent = 10;
-  // kGradientSad: the mean |dI/dx| over the block (grey levels per pixel) below which a block
-  // has too little texture to match. StereoBM: its texture threshold.
+  // kGradientSad: the block's mean prefiltered |x gradient| (the 3x3 Sobel response, 8 per grey
+  // level per pixel, clamped at 31) below which it has too little texture to match: 2 is
+  // 0.25 grey levels per pixel. StereoBM: its texture threshold (a sum over the block).
   double min_texture = 2.0;
-  int speckle_window_px = 150;    // OpenCV matchers: regions smaller than this are removed
-  double speckle_range_px = 1.0;  // ... where neighbours differ by at most this
+  // Speckle filter: connected regions of fewer than speckle_window_px pixels whose neighbours
+  // differ by at most speckle_range_px are removed. StereoBM's 1/16 px (its fixed point) also
+  // removes slanted surfaces such as the pockets' side walls, which would otherwise pull the
+  // face's tile planes at the pockets' edges; SGBM rounds it up to whole pixels.
+  int speckle_window_px = 150;
+  double speckle_range_px = 1.0 / 16.0;
   int left_right_max_diff_px = 1;
   // Sub-pixel refinement by tile planes. A pixel joins a plane when its block-matching disparity
   // is within plane_inlier_px of it; a second plane is fitted where at least
