@@ -60,22 +60,36 @@ struct WorkArea {
 };
 
 // Whether pixel (x, y) of the work area, at disparity d, matches on its cross-shaped support.
+// The arms are found on the left image first (a cross too small to judge costs nothing more),
+// then their samples are compared with the right image shifted by d.
 bool CrossMatches(const DisparityOptions& o, const WorkArea& a, int x, int y, float d) {
   const cv::Mat& l = a.left;
-  const float centre = l.at<float>(y, x);
+  const float* l_row = l.ptr<float>(y);
+  const float centre = l_row[x];
   const float threshold = std::max(static_cast<float>(o.arm_min_threshold),
                                    static_cast<float>(o.arm_relative_threshold) * centre);
-  float sum_l = 0, sum_r = 0, sum_ll = 0, sum_rr = 0, sum_lr = 0;
-  int count = 0;
-  // Every sample is on an image row and shifted by the same d: one interpolation weight.
+  const int max_arm = o.arm_max_length_px;
+  auto similar = [&](float v) { return std::abs(v - centre) <= threshold; };
+  int arm_left = 0, arm_right = 0, arm_up = 0, arm_down = 0;
+  while (arm_left < max_arm && x - arm_left > 0 && similar(l_row[x - arm_left - 1])) ++arm_left;
+  while (arm_right < max_arm && x + arm_right + 1 < l.cols && similar(l_row[x + arm_right + 1])) {
+    ++arm_right;
+  }
+  while (arm_up < max_arm && y - arm_up > 0 && similar(l.ptr<float>(y - arm_up - 1)[x])) ++arm_up;
+  while (arm_down < max_arm && y + arm_down + 1 < l.rows &&
+         similar(l.ptr<float>(y + arm_down + 1)[x])) {
+    ++arm_down;
+  }
+  if (1 + arm_left + arm_right + arm_up + arm_down < o.arm_min_samples) return false;
+  // Every sample is on an image row and shifted by the same d: one interpolation weight,
+  // R(xr - weight) = (1 - w) R(xr) + w R(xr - 1) with xr = work.x + qx - shift, inside [1, cols).
   const int shift = static_cast<int>(std::floor(d));
   const float weight = d - static_cast<float>(shift);
-  auto add = [&](int qx, int qy) {
-    const int xr = a.work.x + qx - shift;  // R(xr - weight) = (1 - w) R(xr) + w R(xr - 1)
-    if (xr < 1 || xr >= a.right.cols) return;
-    const float lv = l.at<float>(qy, qx);
-    const float* row = a.right.ptr<float>(a.work.y + qy);
-    const float rv = (1.0f - weight) * row[xr] + weight * row[xr - 1];
+  const int offset = a.work.x - shift;
+  float sum_l = 0, sum_r = 0, sum_ll = 0, sum_rr = 0, sum_lr = 0;
+  int count = 0;
+  auto add = [&](float lv, const float* r_row, int xr) {
+    const float rv = (1.0f - weight) * r_row[xr] + weight * r_row[xr - 1];
     sum_l += lv;
     sum_r += rv;
     sum_ll += lv * lv;
@@ -83,14 +97,16 @@ bool CrossMatches(const DisparityOptions& o, const WorkArea& a, int x, int y, fl
     sum_lr += lv * rv;
     ++count;
   };
-  add(x, y);
-  const int steps[4][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
-  for (const auto& step : steps) {
-    for (int k = 1; k <= o.arm_max_length_px; ++k) {
-      const int qx = x + k * step[0], qy = y + k * step[1];
-      if (qx < 0 || qy < 0 || qx >= l.cols || qy >= l.rows) break;
-      if (std::abs(l.at<float>(qy, qx) - centre) > threshold) break;
-      add(qx, qy);
+  // The horizontal arm (with the centre), its columns clipped to the right image.
+  const int x_begin = std::max(x - arm_left, 1 - offset);
+  const int x_end = std::min(x + arm_right, a.right.cols - 1 - offset);
+  const float* r_row = a.right.ptr<float>(a.work.y + y);
+  for (int qx = x_begin; qx <= x_end; ++qx) add(l_row[qx], r_row, qx + offset);
+  // The vertical arm (without the centre): one column.
+  const int xr = x + offset;
+  if (xr >= 1 && xr < a.right.cols) {
+    for (int qy = y - arm_up; qy <= y + arm_down; ++qy) {
+      if (qy != y) add(l.ptr<float>(qy)[x], a.right.ptr<float>(a.work.y + qy), xr);
     }
   }
   if (count < o.arm_min_samples) return false;
@@ -212,30 +228,31 @@ TilePlane FitPlane(const std::vector<TilePixel>& pixels, double x0, double y0, d
   TilePlane plane;
   plane.x0 = x0;
   plane.y0 = y0;
-  std::vector<char> use(pixels.size(), 1);
   for (int round = 0; round < 2; ++round) {
-    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
-    int n = 0;
-    for (size_t i = 0; i < pixels.size(); ++i) {
-      if (!use[i]) continue;
-      const Eigen::Vector3d j(1.0, pixels[i].x - x0, pixels[i].y - y0);
-      a += j * j.transpose();
-      b += j * pixels[i].d0;
-      ++n;
+    // The normal equations' sums, about (x0, y0).
+    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sd = 0, sxd = 0, syd = 0;
+    for (const TilePixel& p : pixels) {
+      const double dx = p.x - x0, dy = p.y - y0, d = p.d0;
+      if (round > 0 && !(std::abs(d - (plane.a + plane.b * dx + plane.c * dy)) < inlier)) continue;
+      n += 1;
+      sx += dx;
+      sy += dy;
+      sxx += dx * dx;
+      sxy += dx * dy;
+      syy += dy * dy;
+      sd += d;
+      sxd += dx * d;
+      syd += dy * d;
     }
-    if (n < 3) return plane;
+    if (n < 3) return plane;  // the first round's plane, if any
+    Eigen::Matrix3d a;
     // A tiny ridge keeps thin strips (one row or column) solvable: their slope stays 0.
-    a(1, 1) += 1e-3;
-    a(2, 2) += 1e-3;
-    const Eigen::Vector3d p = a.ldlt().solve(b);
+    a << n, sx, sy, sx, sxx + 1e-3, sxy, sy, sxy, syy + 1e-3;
+    const Eigen::Vector3d p = a.ldlt().solve(Eigen::Vector3d(sd, sxd, syd));
     plane.a = p(0);
     plane.b = p(1);
     plane.c = p(2);
     plane.ok = true;
-    for (size_t i = 0; i < pixels.size(); ++i) {
-      use[i] = std::abs(pixels[i].d0 - plane.At(pixels[i].x, pixels[i].y)) < inlier;
-    }
   }
   return plane;
 }
@@ -413,44 +430,25 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
   return grid;
 }
 
-// Masked box means over the refinement window.
-class MaskedWindow {
- public:
-  MaskedWindow(const cv::Mat& mask, int size) : size_(size) {
-    mask.convertTo(mask_, CV_32F, 1.0 / 255.0);
-    count_ = Box(mask_);
-  }
-  cv::Mat Box(const cv::Mat& m) const {
-    cv::Mat out;
-    cv::boxFilter(m, out, CV_32F, {size_, size_}, {-1, -1}, false, cv::BORDER_CONSTANT);
-    return out;
-  }
-  // The mean of a over the valid pixels of each window.
-  cv::Mat Mean(const cv::Mat& a) const { return Box(a.mul(mask_)) / (count_ + 1e-6f); }
-  cv::Mat MeanProduct(const cv::Mat& a, const cv::Mat& b) const {
-    return Box(a.mul(b).mul(mask_)) / (count_ + 1e-6f);
-  }
-  const cv::Mat& count() const { return count_; }
-
- private:
-  int size_;
-  cv::Mat mask_;
-  cv::Mat count_;
-};
-
-// The right image sampled at (x - d(x, y), y) for every pixel of the work area.
+// The right image sampled at (x - d(x, y), y) for every pixel of the work area, by linear
+// interpolation along the row (rectified rows are epipolar lines); at x where d is not finite,
+// the row's end pixel beyond its ends.
 void WarpRight(const WorkArea& a, const cv::Mat& disparity, cv::Mat* warped) {
-  cv::Mat map_x(disparity.size(), CV_32F), map_y(disparity.size(), CV_32F);
+  warped->create(disparity.size(), CV_32F);
+  const int last = a.right.cols - 1;
   for (int y = 0; y < disparity.rows; ++y) {
     const float* d = disparity.ptr<float>(y);
-    float* mx = map_x.ptr<float>(y);
-    float* my = map_y.ptr<float>(y);
+    const float* r = a.right.ptr<float>(a.work.y + y);
+    float* w = warped->ptr<float>(y);
     for (int x = 0; x < disparity.cols; ++x) {
-      mx[x] = static_cast<float>(a.work.x + x) - (std::isfinite(d[x]) ? d[x] : 0.0f);
-      my[x] = static_cast<float>(a.work.y + y);
+      const float xr = static_cast<float>(a.work.x + x) - (std::isfinite(d[x]) ? d[x] : 0.0f);
+      const float x0 = std::floor(xr);
+      const float t = xr - x0;
+      const int i0 = std::clamp(static_cast<int>(x0), 0, last);
+      const int i1 = std::clamp(static_cast<int>(x0) + 1, 0, last);
+      w[x] = (1.0f - t) * r[i0] + t * r[i1];
     }
   }
-  cv::remap(a.right, *warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
 }
 
 // The block-matching kernels below are compiled twice on x86-64 with GCC, for AVX2 and for the
@@ -683,7 +681,7 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
               cv::Mat* valid) {
   const cv::Mat valid_in = valid->clone();
-  const int reach = o.refine_window_px / 2;
+  const int size = o.refine_window_px, reach = size / 2;
   const int bands = valid->rows >= 64 ? 2 : 1;
   const float min_var = static_cast<float>(o.min_window_stddev * o.min_window_stddev);
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
@@ -693,25 +691,40 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
                             cv::Rect(0, 0, valid->cols, valid->rows);
       WorkArea part = area;
       part.work = cv::Rect(area.work.x, area.work.y + rows.y, area.work.width, rows.height);
-      part.left = area.left(rows);
-      const MaskedWindow win(valid_in(rows), o.refine_window_px);
       cv::Mat warped;
       WarpRight(part, disparity(rows), &warped);
-      const cv::Mat mean_l = win.Mean(part.left), mean_w = win.Mean(warped);
-      const cv::Mat var_l = win.MeanProduct(part.left, part.left) - mean_l.mul(mean_l);
-      const cv::Mat var_w = win.MeanProduct(warped, warped) - mean_w.mul(mean_w);
-      const cv::Mat cov = win.MeanProduct(part.left, warped) - mean_l.mul(mean_w);
+      // Per pixel, with the mask m (1 where valid): m, m l, m w, m l^2, m w^2, m l w; boxed over
+      // the window, the sums over each window's valid pixels.
+      cv::Mat products(rows.size(), CV_32FC(6)), sums;
+      for (int y = 0; y < rows.height; ++y) {
+        const uint8_t* m = valid_in.ptr<uint8_t>(rows.y + y);
+        const float* l = area.left.ptr<float>(rows.y + y);
+        const float* w = warped.ptr<float>(y);
+        float* p = products.ptr<float>(y);
+        for (int x = 0; x < rows.width; ++x, p += 6) {
+          const float mask = m[x] ? 1.0f : 0.0f, ml = mask * l[x], mw = mask * w[x];
+          p[0] = mask;
+          p[1] = ml;
+          p[2] = mw;
+          p[3] = ml * l[x];
+          p[4] = mw * w[x];
+          p[5] = ml * w[x];
+        }
+      }
+      cv::boxFilter(products, sums, CV_32F, {size, size}, {-1, -1}, false, cv::BORDER_CONSTANT);
       for (int y = y0; y < y1; ++y) {
-        const int ry = y - rows.y;
         uint8_t* v = valid->ptr<uint8_t>(y);
-        const float* sl = var_l.ptr<float>(ry);
-        const float* sw = var_w.ptr<float>(ry);
-        const float* c = cov.ptr<float>(ry);
-        const float* n = win.count().ptr<float>(ry);
+        const float* sum = sums.ptr<float>(y - rows.y);
         for (int x = 0; x < valid->cols; ++x) {
           if (!v[x]) continue;
-          const bool textured = sl[x] > min_var && sw[x] > min_var && n[x] >= o.arm_min_samples;
-          if (!textured || c[x] / std::sqrt(sl[x] * sw[x]) < o.min_zncc) v[x] = 0;
+          const float* q = sum + 6 * x;
+          const float n = q[0], inverse = 1.0f / (n + 1e-6f);
+          const float mean_l = q[1] * inverse, mean_w = q[2] * inverse;
+          const float var_l = q[3] * inverse - mean_l * mean_l;
+          const float var_w = q[4] * inverse - mean_w * mean_w;
+          const float cov = q[5] * inverse - mean_l * mean_w;
+          const bool textured = var_l > min_var && var_w > min_var && n >= o.arm_min_samples;
+          if (!textured || cov / std::sqrt(var_l * var_w) < o.min_zncc) v[x] = 0;
         }
       }
     }
