@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set-up, build and every test (GoogleTest through CTest). SANITIZE=1 builds into build-asan/
-# with AddressSanitizer and UndefinedBehaviorSanitizer and runs the tests there. Extra arguments
-# go to ctest (e.g. scripts/test.sh -R synth/).
+# with AddressSanitizer and UndefinedBehaviorSanitizer (no benchmarks) and runs the tests there.
+# Extra arguments go to ctest (e.g. scripts/test.sh -R synth/; .ci/run passes -E for the slow
+# ones under the sanitizers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
