@@ -134,8 +134,19 @@ const cv::Mat& CachedFaceTemplate(const PalletFace& face, double cell_m, int* kx
 // relative to the face centre at grid position `center`).
 double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
   double on = 0.0, total = 0.0;
-  for (int j = 0; j < occ.on.rows; ++j) {
-    for (int i = 0; i < occ.on.cols; ++i) {
+  // The cells whose centres may lie in the rectangle (a cell of margin; Contains decides).
+  auto first = [&](double lo, double half) {
+    return static_cast<int>(std::floor((lo + half) / occ.cell_m - 0.5)) - 1;
+  };
+  auto last = [&](double hi, double half) {
+    return static_cast<int>(std::ceil((hi + half) / occ.cell_m - 0.5)) + 1;
+  };
+  const int i0 = std::max(0, first(center.x + rect.x_min, occ.half_width_m));
+  const int i1 = std::min(occ.on.cols - 1, last(center.x + rect.x_max, occ.half_width_m));
+  const int j0 = std::max(0, first(center.y + rect.y_min, occ.half_height_m));
+  const int j1 = std::min(occ.on.rows - 1, last(center.y + rect.y_max, occ.half_height_m));
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = i0; i <= i1; ++i) {
       const cv::Point2d c = occ.CellCenter(i, j) - center;
       if (!rect.Contains(c.x, c.y)) continue;
       on += occ.on.at<float>(j, i);
@@ -143,6 +154,67 @@ double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rec
     }
   }
   return total > 0 ? on / total : 0.0;
+}
+
+// The template's best position on the fine cells within [i_lo, i_hi] x [j_lo, j_hi] (top-left
+// indices) and 3 cells of `coarse_center` (grid metres), with its score, pose and fills.
+struct FacePlacement {
+  cv::Point2d center;  // grid metres
+  double score = 0.0;
+  double solid_fill = 0.0, block_fill = 0.0;
+  std::array<double, 2> pocket_fill{0.0, 0.0};
+};
+
+FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
+                        const Occupancy& occ, const cv::Mat& signed_occ, const cv::Mat& templ,
+                        int kx, int ky, const cv::Point2d& coarse_center, int i_lo, int i_hi,
+                        int j_lo, int j_hi) {
+  const double cell = occ.cell_m;
+  const int i_c =
+      static_cast<int>(std::lround((coarse_center.x + occ.half_width_m) / cell - 0.5)) - kx;
+  const int j_c =
+      static_cast<int>(std::lround((coarse_center.y + occ.half_height_m) / cell - 0.5)) - ky;
+  const int fi_lo = std::clamp(i_c - 3, i_lo, i_hi), fi_hi = std::clamp(i_c + 3, i_lo, i_hi);
+  const int fj_lo = std::clamp(j_c - 3, j_lo, j_hi), fj_hi = std::clamp(j_c + 3, j_lo, j_hi);
+  cv::Mat correlation;
+  cv::matchTemplate(
+      signed_occ(cv::Rect(fi_lo, fj_lo, templ.cols + fi_hi - fi_lo, templ.rows + fj_hi - fj_lo)),
+      templ, correlation, cv::TM_CCORR);
+  double best = 0.0;
+  cv::Point peak;
+  cv::minMaxLoc(correlation, nullptr, &best, nullptr, &peak);
+  auto at = [&correlation](int j, int i) {
+    i = std::clamp(i, 0, correlation.cols - 1);
+    j = std::clamp(j, 0, correlation.rows - 1);
+    return static_cast<double>(correlation.at<float>(j, i));
+  };
+  const double di = ParabolaPeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
+  const double dj = ParabolaPeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
+  peak += cv::Point(fi_lo, fj_lo);
+  FacePlacement placement;
+  placement.center = {(peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
+                      (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m};
+  placement.score = best / std::max(1e-9, cv::norm(templ, cv::NORM_L1));
+  // The checks: every block and the face as a whole on the plane, the pockets not.
+  const double inset = cell / 2;
+  double on = 0.0, total = 0.0;
+  placement.block_fill = 1.0;
+  for (size_t k = 0; k < face.solid_rects.size(); ++k) {
+    const FaceRect rect = face.solid_rects[k].Inset(inset);
+    if (rect.Width() <= 0 || rect.Height() <= 0) continue;
+    const double fill = Fill(occ, placement.center, rect);
+    on += fill * rect.Width() * rect.Height();
+    total += rect.Width() * rect.Height();
+    if (face.parts[face.solid_part_indices[k]].kind == PartKind::kBlock) {
+      placement.block_fill = std::min(placement.block_fill, fill);
+    }
+  }
+  placement.solid_fill = total > 0 ? on / total : 0.0;
+  for (int p = 0; p < 2; ++p) {
+    placement.pocket_fill[p] =
+        Fill(occ, placement.center, face.pockets[p].Inset(o.pocket_inset_mm / 1000.0));
+  }
+  return placement;
 }
 
 }  // namespace
@@ -157,9 +229,23 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   const double range_x = envelope.MaxLateralMm() / 1000.0 + beyond;
   const double range_y = envelope.MaxVerticalMm() / 1000.0 + beyond;
   const double cell = o.cell_mm / 1000.0;
-  const Occupancy occ =
-      CastOntoPlane(o, plane_o.on_plane_mm / 1000.0, camera, cloud, plane, frame,
-                    face.width_m / 2 + range_x + 2 * cell, face.height_m / 2 + range_y + 2 * cell);
+  double half_width = face.width_m / 2 + range_x + 2 * cell;
+  double half_height = face.height_m / 2 + range_y + 2 * cell;
+  if (o.report_second_pallet) {
+    // The grid covers the whole window, where a second face may be (at most 2 m each way).
+    const cv::Rect roi = cloud.roi_px;
+    for (const cv::Point corner :
+         {roi.tl(), roi.br(), cv::Point(roi.x, roi.br().y), cv::Point(roi.br().x, roi.y)}) {
+      const Eigen::Vector3d ray = camera.Ray(corner.x, corner.y);
+      const double along = plane.normal.dot(ray);
+      if (along <= 1e-6) continue;
+      const Eigen::Vector3d rel = ray * (plane.distance_m / along) - frame.origin;
+      half_width = std::max(half_width, std::min(2.0, std::abs(rel.dot(frame.ex)) + cell));
+      half_height = std::max(half_height, std::min(2.0, std::abs(rel.dot(frame.ey)) + cell));
+    }
+  }
+  const Occupancy occ = CastOntoPlane(o, plane_o.on_plane_mm / 1000.0, camera, cloud, plane, frame,
+                                      half_width, half_height);
 
   // Occupancy in [-1, 1]: +1 all on the plane, -1 all seen through or unknown, 0 no pixel.
   cv::Mat signed_occ(occ.on.size(), CV_32F);
@@ -198,10 +284,15 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   cv::resize(signed_occ(even), occ2, cv::Size(even.width / 2, even.height / 2), 0, 0,
              cv::INTER_AREA);
   cv::Point2d coarse_center(0.0, 0.0);  // relative to the grid's origin, metres
+  cv::Mat coarse;
+  // A coarse position's centre: (i2 + kx2 + 0.5) * 2 cell - half width.
+  auto coarse_position = [&](int i2, int j2) {
+    return cv::Point2d((i2 + kx2 + 0.5) * 2 * cell - occ.half_width_m,
+                       (j2 + ky2 + 0.5) * 2 * cell - occ.half_height_m);
+  };
   if (templ2.cols <= occ2.cols && templ2.rows <= occ2.rows) {
-    cv::Mat coarse;
     cv::matchTemplate(occ2, templ2, coarse, cv::TM_CCORR);
-    // The same range at the coarse cells: centre (i2 + kx2 + 0.5) * 2 cell - half width.
+    // The same range at the coarse cells.
     auto coarse_index = [&](double centre_m, double half_m, int k) {
       return (centre_m + half_m) / (2 * cell) - 0.5 - k;
     };
@@ -219,63 +310,61 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
       cv::Point peak2;
       cv::minMaxLoc(coarse(cv::Rect(ci_lo, cj_lo, ci_hi - ci_lo + 1, cj_hi - cj_lo + 1)), nullptr,
                     nullptr, nullptr, &peak2);
-      peak2 += cv::Point(ci_lo, cj_lo);
-      coarse_center = {(peak2.x + kx2 + 0.5) * 2 * cell - occ.half_width_m,
-                       (peak2.y + ky2 + 0.5) * 2 * cell - occ.half_height_m};
+      coarse_center = coarse_position(peak2.x + ci_lo, peak2.y + cj_lo);
     }
   }
-  const int i_c =
-      static_cast<int>(std::lround((coarse_center.x + occ.half_width_m) / cell - 0.5)) - kx;
-  const int j_c =
-      static_cast<int>(std::lround((coarse_center.y + occ.half_height_m) / cell - 0.5)) - ky;
-  const int fi_lo = std::clamp(i_c - 3, i_lo, i_hi), fi_hi = std::clamp(i_c + 3, i_lo, i_hi);
-  const int fj_lo = std::clamp(j_c - 3, j_lo, j_hi), fj_hi = std::clamp(j_c + 3, j_lo, j_hi);
-  cv::Mat correlation;
-  cv::matchTemplate(
-      signed_occ(cv::Rect(fi_lo, fj_lo, templ.cols + fi_hi - fi_lo, templ.rows + fj_hi - fj_lo)),
-      templ, correlation, cv::TM_CCORR);
-  double best = 0.0;
-  cv::Point peak;
-  cv::minMaxLoc(correlation, nullptr, &best, nullptr, &peak);
-  auto at = [&correlation](int j, int i) {
-    i = std::clamp(i, 0, correlation.cols - 1);
-    j = std::clamp(j, 0, correlation.rows - 1);
-    return static_cast<double>(correlation.at<float>(j, i));
-  };
-  const double di = ParabolaPeakOffset(at(peak.y, peak.x - 1), best, at(peak.y, peak.x + 1));
-  const double dj = ParabolaPeakOffset(at(peak.y - 1, peak.x), best, at(peak.y + 1, peak.x));
-  peak += cv::Point(fi_lo, fj_lo);
-  const cv::Point2d center((peak.x + kx + 0.5 + di) * cell - occ.half_width_m,
-                           (peak.y + ky + 0.5 + dj) * cell - occ.half_height_m);
-  match.score = best / std::max(1e-9, cv::norm(templ, cv::NORM_L1));
-
+  const FacePlacement first =
+      PlaceFace(o, face, occ, signed_occ, templ, kx, ky, coarse_center, i_lo, i_hi, j_lo, j_hi);
+  match.score = first.score;
+  match.solid_fill = first.solid_fill;
+  match.block_fill = first.block_fill;
+  match.pocket_fill = first.pocket_fill;
   Eigen::Matrix3d rotation;
   rotation.col(0) = frame.ex;
   rotation.col(1) = frame.ey;
   rotation.col(2) = frame.normal;
-  match.camera_from_pallet = Pose::Identity();
-  match.camera_from_pallet.linear() = rotation;
-  match.camera_from_pallet.translation() = frame.origin + center.x * frame.ex + center.y * frame.ey;
+  auto pose_at = [&](const cv::Point2d& center) {
+    Pose pose = Pose::Identity();
+    pose.linear() = rotation;
+    pose.translation() = frame.origin + center.x * frame.ex + center.y * frame.ey;
+    return pose;
+  };
+  match.camera_from_pallet = pose_at(first.center);
+  match.matched = true;
 
-  // The checks: every block and the face as a whole on the plane, the pockets not.
-  const double inset = cell / 2;
-  double on = 0.0, total = 0.0;
-  match.block_fill = 1.0;
-  for (size_t k = 0; k < face.solid_rects.size(); ++k) {
-    const FaceRect rect = face.solid_rects[k].Inset(inset);
-    if (rect.Width() <= 0 || rect.Height() <= 0) continue;
-    const double fill = Fill(occ, center, rect);
-    on += fill * rect.Width() * rect.Height();
-    total += rect.Width() * rect.Height();
-    if (face.parts[face.solid_part_indices[k]].kind == PartKind::kBlock) {
-      match.block_fill = std::min(match.block_fill, fill);
+  // A second face: the best coarse position whose face does not overlap the first's.
+  if (o.report_second_pallet && !coarse.empty()) {
+    double best = 0.0;
+    cv::Point best_at(-1, -1);
+    for (int j2 = 0; j2 < coarse.rows; ++j2) {
+      for (int i2 = 0; i2 < coarse.cols; ++i2) {
+        const cv::Point2d c = coarse_position(i2, j2);
+        if (std::abs(c.x - first.center.x) < face.width_m - 2 * cell &&
+            std::abs(c.y - first.center.y) < face.height_m - 2 * cell) {
+          continue;
+        }
+        const double value = coarse.at<float>(j2, i2);
+        if (value > best) {
+          best = value;
+          best_at = {i2, j2};
+        }
+      }
+    }
+    if (best_at.x >= 0) {
+      const FacePlacement second =
+          PlaceFace(o, face, occ, signed_occ, templ, kx, ky, coarse_position(best_at.x, best_at.y),
+                    0, n_i - 1, 0, n_j - 1);
+      const bool overlaps = std::abs(second.center.x - first.center.x) < face.width_m - cell &&
+                            std::abs(second.center.y - first.center.y) < face.height_m - cell;
+      if (!overlaps && second.score >= o.min_match_score && second.block_fill >= o.min_part_fill &&
+          second.solid_fill >= o.min_part_fill && second.pocket_fill[0] <= o.max_pocket_fill &&
+          second.pocket_fill[1] <= o.max_pocket_fill) {
+        match.second_found = true;
+        match.second_score = second.score;
+        match.second_camera_from_pallet = pose_at(second.center);
+      }
     }
   }
-  match.solid_fill = total > 0 ? on / total : 0.0;
-  for (int p = 0; p < 2; ++p) {
-    match.pocket_fill[p] = Fill(occ, center, face.pockets[p].Inset(o.pocket_inset_mm / 1000.0));
-  }
-  match.matched = true;
   return match;
 }
 

@@ -153,9 +153,10 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   result.side = side;
   result.expected_face_center_m = expected;
   std::string exposure_problem;
+  std::string second_pallet;  // a sentence when a second face was seen
   auto finish = [&](Status status, const std::string& message) {
     result.status = status;
-    result.message = message;
+    result.message = second_pallet.empty() ? message : message + "; " + second_pallet;
     if (status == Status::kNoPallet && !exposure_problem.empty()) {
       result.status = Status::kBadInput;
       result.message =
@@ -304,6 +305,41 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
     estimate.score = std::clamp(
         std::sqrt(std::max(0.0, match.score) * std::min(1.0, 1.5 * edge_share)), 0.0, 1.0);
     result.pallets.push_back(estimate);
+    if (match.second_found) {
+      // Reported, not fitted: the template's pose with the coarse pose's uncertainty.
+      PalletEstimate second;
+      second.coarse_only = true;
+      second.camera_from_pallet = match.second_camera_from_pallet;
+      second.coarse_camera_from_pallet = match.second_camera_from_pallet;
+      second.template_score = match.second_score;
+      second.score = std::clamp(match.second_score, 0.0, 1.0);
+      const double cell = o.pockets.cell_mm / 1000.0, depth = o.plane.on_plane_mm / 2000.0;
+      const double angle = cell / (face.width_m / 2);
+      second.covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle,
+          angle * angle, angle * angle;
+      const Eigen::Matrix<double, 6, 1> v = second.covariance.diagonal();
+      second.sigma_position_m = v.head<3>().cwiseSqrt();
+      second.sigma_pitch_deg = std::sqrt(v(3)) * 180.0 / M_PI;
+      second.sigma_yaw_deg = std::sqrt(v(4)) * 180.0 / M_PI;
+      second.sigma_roll_deg = std::sqrt(v(5)) * 180.0 / M_PI;
+      second.angles = YawPitchRollFromRotation(second.camera_from_pallet.linear());
+      second.offset_from_expected_m = second.camera_from_pallet.translation() - expected;
+      for (int p = 0; p < 2; ++p) {
+        const FaceRect& rect = face.pockets[p];
+        second.pockets[p].center_m =
+            second.camera_from_pallet * Eigen::Vector3d(rect.Center().x(), rect.Center().y(), 0.0);
+        second.pockets[p].width_m = rect.Width();
+        second.pockets[p].height_m = rect.Height();
+      }
+      result.pallets.push_back(second);
+      const Eigen::Vector3d at = second.camera_from_pallet.translation() * 1000.0;
+      std::ostringstream text;
+      text.precision(0);
+      text.setf(std::ios::fixed);
+      text << "a second " << side_name << " side in the window at (" << at.x() << ", " << at.y()
+           << ", " << at.z() << ") mm, reported as pallets[1] (coarse pose, not measured)";
+      second_pallet = text.str();
+    }
 
     const EnvelopeOptions& e = o.stereo.window.envelope;
     const Eigen::Vector3d off = estimate.offset_from_expected_m * 1000.0;

@@ -66,11 +66,16 @@ struct FaceMatch {
   double solid_fill = 0.0;
   double block_fill = 0.0;  // the weakest block (pillar) part
   std::array<double, 2> pocket_fill{0.0, 0.0};
+  // A second face elsewhere in the window (PocketDetectionOptions::report_second_pallet) that
+  // passes the same checks; its pose is the template's.
+  bool second_found = false;
+  Pose second_camera_from_pallet = Pose::Identity();
+  double second_score = 0.0;
 };
 
 // Casts the window's pixels onto the plane and matches the face's template. The template's
 // centre is searched over the envelope plus options.search_beyond_envelope_mm around the
-// expected centre.
+// expected centre; a second face, anywhere else in the window that does not overlap the first.
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,

@@ -109,6 +109,7 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
     }
     json.EndArray();
     json.Key("score").Value(p.score);
+    json.Key("coarse_only").Value(p.coarse_only);
     json.Key("pockets").BeginArray();
     for (const PocketEstimate& pocket : p.pockets) {
       json.BeginObject();

@@ -146,6 +146,54 @@ INSTANTIATE_TEST_SUITE_P(Scenes, NegativeSceneTest,
                          ::testing::Values("short_empty_slot.yaml", "short_fake_face.yaml",
                                            "short_boxes.yaml", "short_wrong_side.yaml"));
 
+// Two short faces side by side (20 mm apart, 1.4 m away) in a window that holds both: the one at
+// the expected position is measured, the other reported as pallets[1] with the template's pose,
+// never fitted into the first.
+TEST(LocalizerTest, SecondPalletInTheWindowIsReportedNotFitted) {
+  const RenderedFrame frame = Render(
+      "base: short_nominal.yaml\n"
+      "pallet: {position_mm: [-410, 0, 1400]}\n"
+      "rack: {position_mm: [0, 0, 1400]}\n"
+      "neighbours: {offsets_mm: [410]}\n");
+  LocalizerOptions options;
+  options.stereo.window.roi_override_px = cv::Rect(200, 290, 1080, 140);  // both faces
+  const Localizer localizer(frame.rig, options);
+  const Eigen::Vector3d expected(-0.41, 0.0, 1.4);
+  const LocalizeResult r =
+      localizer.Localize(frame.left, frame.right, PalletSide::kShort, expected);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  ASSERT_EQ(r.pallets.size(), 2u) << r.message;
+  EXPECT_NE(r.message.find("a second short side"), std::string::npos) << r.message;
+  const PalletEstimate& first = r.pallets[0];
+  EXPECT_FALSE(first.coarse_only);
+  const Eigen::Vector3d error =
+      (first.camera_from_pallet.translation() - frame.camera_from_pallet.translation()) * 1000.0;
+  EXPECT_LT(error.cwiseAbs().maxCoeff(), 1.0) << error.transpose();
+  const PalletEstimate& second = r.pallets[1];
+  EXPECT_TRUE(second.coarse_only);
+  const Eigen::Vector3d second_error =
+      (second.camera_from_pallet.translation() - Eigen::Vector3d(0.41, 0.0, 1.4)) * 1000.0;
+  EXPECT_LT(second_error.head<2>().cwiseAbs().maxCoeff(), 10.0) << second_error.transpose();
+  EXPECT_LT(std::abs(second_error.z()), 10.0) << second_error.transpose();
+  EXPECT_GT(second.sigma_position_m.x(), 0.001);  // the template's cell, not a measurement
+
+  // In the default window (the envelope's), or without the search, one pallet.
+  const LocalizeResult default_window =
+      Localizer(frame.rig).Localize(frame.left, frame.right, PalletSide::kShort, expected);
+  ASSERT_EQ(default_window.status, Status::kFound) << default_window.message;
+  EXPECT_EQ(default_window.pallets.size(), 1u);
+  options.pockets.report_second_pallet = false;
+  const LocalizeResult alone =
+      Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kShort, expected);
+  ASSERT_EQ(alone.status, Status::kFound) << alone.message;
+  EXPECT_EQ(alone.pallets.size(), 1u);
+  // The same measurement (the larger grid moves only the refinement's starting point).
+  EXPECT_LT(
+      (alone.pallets[0].camera_from_pallet.translation() - first.camera_from_pallet.translation())
+          .norm(),
+      1e-4);
+}
+
 TEST(LocalizerTest, OutsideTheEnvelopeIsReportedWithItsPose) {
   const RenderedFrame frame = Render("base: short_outside_lateral.yaml\n");
   const Localizer localizer(frame.rig);

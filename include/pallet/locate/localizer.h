@@ -64,6 +64,10 @@ struct PocketDetectionOptions {
   // ... and better by this than at any depth more than one step away (a repetitive texture
   // matches at several).
   double probe_uniqueness = 0.1;
+  // Look for a second face of the same side elsewhere in the window (a window wider than the
+  // envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its
+  // coarse pose, never fitted. Its template score and fills must pass the same limits.
+  bool report_second_pallet = true;
   void Check() const;
 };
 
@@ -161,6 +165,9 @@ struct PalletEstimate {
   int plane_observations = 0;
   int edge_observations = 0;
   double template_score = 0.0;
+  // A pallet reported, not measured: the template's pose and a coarse covariance (a second
+  // pallet in the window).
+  bool coarse_only = false;
 };
 
 struct LocalizeResult {
@@ -169,7 +176,8 @@ struct LocalizeResult {
   PalletSide side = PalletSide::kShort;
   Eigen::Vector3d expected_face_center_m = Eigen::Vector3d::Zero();
   // pallets[0] is the pallet at the expected position (empty unless one was measured: found,
-  // pocket_blocked, outside_envelope, low_confidence).
+  // pocket_blocked, outside_envelope, low_confidence); pallets[1], when there is one, a second
+  // face in the window (coarse_only, named in the message).
   std::vector<PalletEstimate> pallets;
   SearchWindow window;
   cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
