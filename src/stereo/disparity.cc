@@ -944,8 +944,13 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // The work area's rows of the right image; work is in those rows' coordinates.
   WorkArea area;
   area.work = work - band.tl();
-  left(work).convertTo(area.left, CV_32F, scale);
-  right(band).convertTo(area.right, CV_32F, scale);
+  if (scale == 1.0) {  // 8-bit grey levels already: views, not copies
+    area.left = left(work);
+    area.right = right(band);
+  } else {
+    left(work).convertTo(area.left, CV_32F, scale);
+    right(band).convertTo(area.right, CV_32F, scale);
+  }
   RemoveFattening(o, area, disparity, &valid);
   map->timings.Add("edges", MsSince(start));
 
