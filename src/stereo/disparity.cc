@@ -626,6 +626,10 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
+  const float min_texture = static_cast<float>(o.min_texture);
+  const int max_left_right = o.left_right_max_diff_px;
+  // The first column whose block at the largest disparity lies in the strip.
+  const int first_reaching = r + min_d + num_d - 1 - out.x;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const int bands = std::max(1, std::min(cv::getNumThreads(), out.height / 32));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
@@ -647,12 +651,10 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
         const float* t = texture.ptr<float>(y + r) + r;
         for (int x = 0; x < width; ++x) {
           const int k = sad.best_k[x];
-          // The block at the largest disparity lies in the strip.
-          const bool reaches = out.x + x - r - (min_d + num_d - 1) >= 0;
           const int right = x - k + num_d;
-          const bool ok = reaches && k > 0 && k < num_d - 1 && t[x] >= o.min_texture &&
+          const bool ok = x >= first_reaching && k > 0 && k < num_d - 1 && t[x] >= min_texture &&
                           sad.second[x] >= sad.best[x] * uniqueness &&
-                          std::abs(sad.right_k[right] - k) <= o.left_right_max_diff_px;
+                          std::abs(sad.right_k[right] - k) <= max_left_right;
           if (!ok) {
             d_out[x] = nan;
             v_out[x] = 0;
