@@ -124,8 +124,14 @@ bool CrossMatches(const DisparityOptions& o, const WorkArea& a, int x, int y, fl
 void RemoveFattening(const DisparityOptions& o, const WorkArea& a, const cv::Mat& disparity,
                      cv::Mat* valid) {
   const int radius = o.block_size_px / 2 + 1;
-  cv::Mat interior;
-  cv::erode(*valid, interior,
+  // Fattening comes from depth edges, where a block straddles a void; the holes of a few pixels
+  // that the matcher's checks leave inside a surface are closed first, so their rims are not
+  // checked too.
+  cv::Mat closed, interior;
+  cv::morphologyEx(*valid, closed, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_RECT, {5, 5}), {-1, -1}, 1,
+                   cv::BORDER_REPLICATE);
+  cv::erode(closed, interior,
             cv::getStructuringElement(cv::MORPH_RECT, {2 * radius + 1, 2 * radius + 1}), {-1, -1},
             1, cv::BORDER_REPLICATE);
   cv::parallel_for_(cv::Range(0, valid->rows), [&](const cv::Range& rows) {
