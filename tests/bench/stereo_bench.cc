@@ -123,6 +123,13 @@ void BM_DepthStageLongHD1080GradientSad(benchmark::State& s) {
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong,
              WithMatcher(pallet::DisparityOptions::Matcher::kGradientSad));
 }
+// The long side without the speckle filter (DisparityOptions::speckle_window_px = 0): what the
+// filter costs; its output is not what the product uses.
+void BM_DepthStageLongHD1080NoSpeckle(benchmark::State& s) {
+  pallet::DisparityOptions disparity;
+  disparity.speckle_window_px = 0;
+  DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong, disparity);
+}
 void BM_LocalizeShortHD720(benchmark::State& s) {
   Localize(s, "short_nominal.yaml", pallet::PalletSide::kShort);
 }
@@ -152,6 +159,10 @@ BENCHMARK(BM_DepthStageShortHD720GradientSad)
     ->UseRealTime()
     ->MinTime(0.5);
 BENCHMARK(BM_DepthStageLongHD1080GradientSad)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.5);
+BENCHMARK(BM_DepthStageLongHD1080NoSpeckle)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);
