@@ -102,7 +102,7 @@ struct PoseRefinementOptions {
   // edge profiles that the pockets' inner surfaces shape): added in quadrature to the
   // covariance's 1-sigma. Set from the spread of the errors over locate_accuracy_table's sweep
   // (docs/RESULTS.md), so that about 95% of errors fall within 2 sigma.
-  double sigma_floor_lateral_mm = 0.05;
+  double sigma_floor_lateral_mm = 0.04;
   double sigma_floor_vertical_mm = 0.07;
   double sigma_floor_depth_mm = 0.04;
   double sigma_floor_yaw_deg = 0.003;
