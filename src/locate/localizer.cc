@@ -64,6 +64,28 @@ std::string ExposureProblem(const LocalizerOptions& o, const cv::Mat& window, in
   return why.str();
 }
 
+// The coarse pose's covariance: position to a template cell, depth to half the on-plane band,
+// angles to a cell over half the face.
+Eigen::Matrix<double, 6, 6> CoarseCovariance(const LocalizerOptions& o, const PalletFace& face) {
+  const double cell = o.pockets.cell_mm / 1000.0, depth = o.plane.on_plane_mm / 2000.0;
+  const double angle = cell / (face.width_m / 2);
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle, angle * angle,
+      angle * angle;
+  return covariance;
+}
+
+// The 1-sigma, angles and offset that follow from an estimate's pose and covariance.
+void DeriveFromPose(const Eigen::Vector3d& expected, PalletEstimate* e) {
+  const Eigen::Matrix<double, 6, 1> variances = e->covariance.diagonal();
+  e->sigma_position_m = variances.head<3>().cwiseSqrt();
+  e->sigma_pitch_deg = std::sqrt(variances(3)) * 180.0 / M_PI;
+  e->sigma_yaw_deg = std::sqrt(variances(4)) * 180.0 / M_PI;
+  e->sigma_roll_deg = std::sqrt(variances(5)) * 180.0 / M_PI;
+  e->angles = YawPitchRollFromRotation(e->camera_from_pallet.linear());
+  e->offset_from_expected_m = e->camera_from_pallet.translation() - expected;
+}
+
 }  // namespace
 
 void FacePlaneOptions::Check() const {
@@ -237,26 +259,14 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       result.edge_points_px = refined.edge_points_px;
     } else {
       estimate.camera_from_pallet = match.camera_from_pallet;
-      const double cell = o.pockets.cell_mm / 1000.0;
-      // The coarse pose: position to a template cell, depth to half the on-plane band, angles to
-      // a cell over half the face.
-      const double depth = o.plane.on_plane_mm / 2000.0;
-      const double angle = cell / (face.width_m / 2);
-      estimate.covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle,
-          angle * angle, angle * angle;
+      estimate.covariance = CoarseCovariance(o, face);
     }
     const double floors[6] = {
         ro.sigma_floor_lateral_mm / 1000.0,    ro.sigma_floor_vertical_mm / 1000.0,
         ro.sigma_floor_depth_mm / 1000.0,      0.0,
         ro.sigma_floor_yaw_deg * M_PI / 180.0, 0.0};
     for (int i = 0; i < 6; ++i) estimate.covariance(i, i) += floors[i] * floors[i];
-    const Eigen::Matrix<double, 6, 1> variances = estimate.covariance.diagonal();
-    estimate.sigma_position_m = variances.head<3>().cwiseSqrt();
-    estimate.sigma_pitch_deg = std::sqrt(variances(3)) * 180.0 / M_PI;
-    estimate.sigma_yaw_deg = std::sqrt(variances(4)) * 180.0 / M_PI;
-    estimate.sigma_roll_deg = std::sqrt(variances(5)) * 180.0 / M_PI;
-    estimate.angles = YawPitchRollFromRotation(estimate.camera_from_pallet.linear());
-    estimate.offset_from_expected_m = estimate.camera_from_pallet.translation() - expected;
+    DeriveFromPose(expected, &estimate);
 
     // The pockets: closed at the face, or a surface close behind it.
     start = SteadyClock::now();
@@ -313,17 +323,8 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       second.coarse_camera_from_pallet = match.second_camera_from_pallet;
       second.template_score = match.second_score;
       second.score = std::clamp(match.second_score, 0.0, 1.0);
-      const double cell = o.pockets.cell_mm / 1000.0, depth = o.plane.on_plane_mm / 2000.0;
-      const double angle = cell / (face.width_m / 2);
-      second.covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle,
-          angle * angle, angle * angle;
-      const Eigen::Matrix<double, 6, 1> v = second.covariance.diagonal();
-      second.sigma_position_m = v.head<3>().cwiseSqrt();
-      second.sigma_pitch_deg = std::sqrt(v(3)) * 180.0 / M_PI;
-      second.sigma_yaw_deg = std::sqrt(v(4)) * 180.0 / M_PI;
-      second.sigma_roll_deg = std::sqrt(v(5)) * 180.0 / M_PI;
-      second.angles = YawPitchRollFromRotation(second.camera_from_pallet.linear());
-      second.offset_from_expected_m = second.camera_from_pallet.translation() - expected;
+      second.covariance = CoarseCovariance(o, face);
+      DeriveFromPose(expected, &second);
       for (int p = 0; p < 2; ++p) {
         const FaceRect& rect = face.pockets[p];
         second.pockets[p].center_m =
