@@ -436,27 +436,6 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
   return grid;
 }
 
-// The right image sampled at (x - d(x, y), y) for every pixel of the work area, by linear
-// interpolation along the row (rectified rows are epipolar lines); at x where d is not finite,
-// the row's end pixel beyond its ends.
-void WarpRight(const WorkArea& a, const cv::Mat& disparity, cv::Mat* warped) {
-  warped->create(disparity.size(), CV_32F);
-  const int last = a.right.cols - 1;
-  for (int y = 0; y < disparity.rows; ++y) {
-    const float* d = disparity.ptr<float>(y);
-    const float* r = a.right.ptr<float>(a.work.y + y);
-    float* w = warped->ptr<float>(y);
-    for (int x = 0; x < disparity.cols; ++x) {
-      const float xr = static_cast<float>(a.work.x + x) - (std::isfinite(d[x]) ? d[x] : 0.0f);
-      const float x0 = std::floor(xr);
-      const float t = xr - x0;
-      const int i0 = std::clamp(static_cast<int>(x0), 0, last);
-      const int i1 = std::clamp(static_cast<int>(x0) + 1, 0, last);
-      w[x] = (1.0f - t) * r[i0] + t * r[i1];
-    }
-  }
-}
-
 // The block-matching kernels below are compiled twice on x86-64 with GCC, for AVX2 and for the
 // baseline, and the loader picks one for the processor (the loops are plain array loops that
 // the compiler vectorises: 16 lanes of 16 bits with AVX2, 8 without).
@@ -465,6 +444,25 @@ void WarpRight(const WorkArea& a, const cv::Mat& disparity, cv::Mat* warped) {
 #else
 #define PALLET_VECTOR_CLONES
 #endif
+
+// Row y of the right image sampled at (x - d(x, y), y) for every pixel x of the work area's row,
+// by linear interpolation along the row (rectified rows are epipolar lines); at x where d is not
+// finite, the row's end pixel beyond its ends.
+PALLET_VECTOR_CLONES
+void WarpRightRow(const WorkArea& a, const float* __restrict__ d, int y,
+                  float* __restrict__ warped) {
+  const int last = a.right.cols - 1, n = a.left.cols;
+  const float* __restrict__ r = a.right.ptr<float>(a.work.y + y);
+  const float x_offset = static_cast<float>(a.work.x), x_max = static_cast<float>(last);
+  for (int x = 0; x < n; ++x) {
+    const float shift = d[x] == d[x] ? d[x] : 0.0f;  // NaN: no shift
+    const float xr = std::min(std::max(x_offset + static_cast<float>(x) - shift, 0.0f), x_max);
+    const int i0 = static_cast<int>(xr);  // xr >= 0: truncation is floor
+    const int i1 = std::min(i0 + 1, last);
+    const float t = xr - static_cast<float>(i0);
+    warped[x] = (1.0f - t) * r[i0] + t * r[i1];
+  }
+}
 
 // One band of rows of MatchGradientSad: for every disparity index k, the sums over the block's
 // rows of the absolute differences (span columns), and those differences for each of the
@@ -683,56 +681,114 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   });
 }
 
-// Keeps the valid pixels whose window matches at their disparity: ZNCC over the valid pixels of
-// the refine window. The work area is done in row bands side by side; each band's box filters
-// see the window's reach of rows beyond it, so the result does not depend on the banding.
+// The six per-pixel products of Validate for one row, each in its own plane of `planes` (n
+// floats apart): with the mask m (1 where valid), m, m l, m w, m l^2, m w^2, m l w.
+PALLET_VECTOR_CLONES
+void WindowProducts(const uint8_t* __restrict__ m, const float* __restrict__ l,
+                    const float* __restrict__ w, int n, float* __restrict__ planes) {
+  for (int x = 0; x < n; ++x) {
+    const float mask = m[x] ? 1.0f : 0.0f, ml = mask * l[x], mw = mask * w[x];
+    planes[x] = mask;
+    planes[n + x] = ml;
+    planes[2 * n + x] = mw;
+    planes[3 * n + x] = ml * l[x];
+    planes[4 * n + x] = mw * w[x];
+    planes[5 * n + x] = ml * w[x];
+  }
+}
+
+// The running sums over the window's rows: sum[x] += in[x] - out[x] (either may be null: a row
+// entering or leaving alone), and their float copy.
+PALLET_VECTOR_CLONES
+void SlideRows(const float* __restrict__ in, const float* __restrict__ out, int n,
+               double* __restrict__ sum, float* __restrict__ copy) {
+  if (in && out) {
+    for (int x = 0; x < n; ++x) sum[x] += static_cast<double>(in[x]) - static_cast<double>(out[x]);
+  } else if (in) {
+    for (int x = 0; x < n; ++x) sum[x] += static_cast<double>(in[x]);
+  } else if (out) {
+    for (int x = 0; x < n; ++x) sum[x] -= static_cast<double>(out[x]);
+  }
+  for (int x = 0; x < n; ++x) copy[x] = static_cast<float>(sum[x]);
+}
+
+// sum[x] = in[x] + ... + in[x + size - 1], for x in [0, n).
+PALLET_VECTOR_CLONES
+void SumRuns(const float* __restrict__ in, int size, int n, float* __restrict__ sum) {
+  for (int x = 0; x < n; ++x) sum[x] = in[x];
+  for (int i = 1; i < size; ++i) {
+    const float* __restrict__ shifted = in + i;
+    for (int x = 0; x < n; ++x) sum[x] += shifted[x];
+  }
+}
+
+// Keeps the valid pixels of `keep` (a rectangle of the work area: only those are decided) whose
+// window matches at their disparity: ZNCC over the valid pixels of the refine window, from six
+// masked products summed over the window (by rows, then along the row). `keep`'s rows are done
+// in two bands side by side; each band reads the window's reach of rows beyond it.
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
-              cv::Mat* valid) {
+              const cv::Rect& keep, cv::Mat* valid) {
   const cv::Mat valid_in = valid->clone();
   const int size = o.refine_window_px, reach = size / 2;
-  const int bands = valid->rows >= 64 ? 2 : 1;
+  const int rows = valid->rows, cols = valid->cols;
+  const int bands = keep.height >= 64 ? 2 : 1;
   const float min_var = static_cast<float>(o.min_window_stddev * o.min_window_stddev);
+  const float min_zncc = static_cast<float>(o.min_zncc);
+  constexpr int kPlanes = 6;
+  // Columns summed over rows: those of `keep` and the window's reach, with zeros beyond the
+  // work area (padded by reach on both sides).
+  const int c0 = keep.x - reach, padded = keep.width + 2 * reach;
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+    // The products of the rows in the running sums and of the row entering them.
+    std::vector<float> ring(static_cast<size_t>(size + 1) * kPlanes * cols), warped(cols);
+    std::vector<double> running(static_cast<size_t>(kPlanes) * cols);
+    std::vector<float> column(static_cast<size_t>(kPlanes) * padded, 0.0f);
+    std::vector<float> box(static_cast<size_t>(kPlanes) * keep.width);
     for (int band = range.start; band < range.end; ++band) {
-      const int y0 = valid->rows * band / bands, y1 = valid->rows * (band + 1) / bands;
-      const cv::Rect rows = cv::Rect(0, y0 - reach, valid->cols, y1 - y0 + 2 * reach) &
-                            cv::Rect(0, 0, valid->cols, valid->rows);
-      WorkArea part = area;
-      part.work = cv::Rect(area.work.x, area.work.y + rows.y, area.work.width, rows.height);
-      cv::Mat warped;
-      WarpRight(part, disparity(rows), &warped);
-      // Per pixel, with the mask m (1 where valid): m, m l, m w, m l^2, m w^2, m l w; boxed over
-      // the window, the sums over each window's valid pixels.
-      cv::Mat products(rows.size(), CV_32FC(6)), sums;
-      for (int y = 0; y < rows.height; ++y) {
-        const uint8_t* m = valid_in.ptr<uint8_t>(rows.y + y);
-        const float* l = area.left.ptr<float>(rows.y + y);
-        const float* w = warped.ptr<float>(y);
-        float* p = products.ptr<float>(y);
-        for (int x = 0; x < rows.width; ++x, p += 6) {
-          const float mask = m[x] ? 1.0f : 0.0f, ml = mask * l[x], mw = mask * w[x];
-          p[0] = mask;
-          p[1] = ml;
-          p[2] = mw;
-          p[3] = ml * l[x];
-          p[4] = mw * w[x];
-          p[5] = ml * w[x];
+      const int y0 = keep.y + keep.height * band / bands;
+      const int y1 = keep.y + keep.height * (band + 1) / bands;
+      auto slot = [&](int y) {
+        return &ring[static_cast<size_t>(y % (size + 1)) * kPlanes * cols];
+      };
+      // Columns of the running sums copied to `column` (its padding stays 0).
+      const int x_begin = std::max(0, c0), x_end = std::min(cols, c0 + padded);
+      std::fill(running.begin(), running.end(), 0.0);
+      int first_in = std::max(0, y0 - reach), end_in = first_in;  // rows [first_in, end_in) summed
+      auto slide = [&](const float* in, const float* out) {
+        for (int c = 0; c < kPlanes; ++c) {
+          SlideRows(in ? in + c * cols + x_begin : nullptr,
+                    out ? out + c * cols + x_begin : nullptr, x_end - x_begin,
+                    &running[static_cast<size_t>(c) * cols + x_begin],
+                    &column[static_cast<size_t>(c) * padded + (x_begin - c0)]);
         }
-      }
-      cv::boxFilter(products, sums, CV_32F, {size, size}, {-1, -1}, false, cv::BORDER_CONSTANT);
+      };
       for (int y = y0; y < y1; ++y) {
-        uint8_t* v = valid->ptr<uint8_t>(y);
-        const float* sum = sums.ptr<float>(y - rows.y);
-        for (int x = 0; x < valid->cols; ++x) {
+        const int r0 = std::max(0, y - reach), r1 = std::min(rows, y + reach + 1);
+        for (; end_in < r1; ++end_in) {
+          float* in = slot(end_in);
+          WarpRightRow(area, disparity.ptr<float>(end_in), end_in, warped.data());
+          WindowProducts(valid_in.ptr<uint8_t>(end_in), area.left.ptr<float>(end_in), warped.data(),
+                         cols, in);
+          const bool leaving = first_in < r0;
+          slide(in, leaving ? slot(first_in) : nullptr);
+          if (leaving) ++first_in;
+        }
+        for (; first_in < r0; ++first_in) slide(nullptr, slot(first_in));
+        for (int c = 0; c < kPlanes; ++c) {
+          SumRuns(&column[static_cast<size_t>(c) * padded], size, keep.width,
+                  &box[static_cast<size_t>(c) * keep.width]);
+        }
+        uint8_t* v = valid->ptr<uint8_t>(y) + keep.x;
+        for (int x = 0; x < keep.width; ++x) {
           if (!v[x]) continue;
-          const float* q = sum + 6 * x;
-          const float n = q[0], inverse = 1.0f / (n + 1e-6f);
-          const float mean_l = q[1] * inverse, mean_w = q[2] * inverse;
-          const float var_l = q[3] * inverse - mean_l * mean_l;
-          const float var_w = q[4] * inverse - mean_w * mean_w;
-          const float cov = q[5] * inverse - mean_l * mean_w;
+          const float n = box[x], inverse = 1.0f / (n + 1e-6f);
+          const float mean_l = box[keep.width + x] * inverse;
+          const float mean_w = box[2 * keep.width + x] * inverse;
+          const float var_l = box[3 * keep.width + x] * inverse - mean_l * mean_l;
+          const float var_w = box[4 * keep.width + x] * inverse - mean_w * mean_w;
+          const float cov = box[5 * keep.width + x] * inverse - mean_l * mean_w;
           const bool textured = var_l > min_var && var_w > min_var && n >= o.arm_min_samples;
-          if (!textured || cov / std::sqrt(var_l * var_w) < o.min_zncc) v[x] = 0;
+          if (!textured || cov / std::sqrt(var_l * var_w) < min_zncc) v[x] = 0;
         }
       }
     }
@@ -989,11 +1045,11 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
 
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
   start = SteadyClock::now();
-  Validate(o, area, disparity, &valid);
+  const cv::Rect roi_in_work = roi - work.tl();
+  Validate(o, area, disparity, roi_in_work, &valid);
   map->timings.Add("validate", MsSince(start));
 
   // The search window's part, NaN where invalid.
-  const cv::Rect roi_in_work = roi - work.tl();
   map->valid = valid(roi_in_work).clone();
   map->disparity_px = disparity(roi_in_work).clone();
   map->disparity_px.setTo(std::numeric_limits<float>::quiet_NaN(), map->valid == 0);
