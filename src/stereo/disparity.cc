@@ -17,6 +17,15 @@
 namespace pallet {
 namespace {
 
+// The kernels marked with this are compiled twice on x86-64 with GCC, for AVX2 and for the
+// baseline, and the loader picks one for the processor (their loops are plain array loops that
+// the compiler vectorises: with AVX2, 16 lanes of 16 bits or 8 floats).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define PALLET_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PALLET_VECTOR_CLONES
+#endif
+
 void Require(bool ok, const char* message) {
   if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);
 }
@@ -324,46 +333,75 @@ struct TileGrid {
   }
 };
 
+// One plane of BlendTilePlanes along a row segment: value(x) = offset + slope x and the tent
+// weight weight0 + weight_slope x (times the plane's pixel count).
+struct BlendPlane {
+  float offset, slope, weight0, weight_slope;
+};
+
+// BlendTilePlanes for the pixels [x_begin, x_end) of a row, whose surrounding tiles' planes are
+// `planes` (branch-free over the planes, so the loop vectorises).
+PALLET_VECTOR_CLONES
+void BlendSegment(const BlendPlane* planes, int count, int x_begin, int x_end, float agree,
+                  const uint8_t* __restrict__ v, float* __restrict__ d) {
+  for (int x = x_begin; x < x_end; ++x) {
+    const float own = d[x], fx = static_cast<float>(x);
+    float sum = 0, weight = 0;
+    for (int k = 0; k < count; ++k) {
+      const BlendPlane& p = planes[k];
+      const float value = p.offset + p.slope * fx;
+      const float w = std::abs(value - own) < agree ? p.weight0 + p.weight_slope * fx : 0.0f;
+      sum += w * value;
+      weight += w;
+    }
+    d[x] = v[x] && weight > 1e-6f ? sum / weight : own;
+  }
+}
+
 // Blends each pixel's disparity over the planes of the four tiles whose centres surround it, with
 // bilinear weights times the planes' pixel counts, among the planes that agree with its own
 // within kAgreePx: the field becomes continuous across tile borders, the planes' noise averages
 // down, a plane fitted on a thin sliver of a tile defers to its full neighbours, and planes
 // across a depth edge (which disagree) stay apart.
 void BlendTilePlanes(const TileGrid& grid, const cv::Mat& valid, cv::Mat* disparity) {
-  constexpr double kAgreePx = 0.3;
+  constexpr float kAgreePx = 0.3f;
   const int tiles_y = static_cast<int>(grid.planes.size()) / grid.tiles_x;
   const double size = grid.size;
   cv::parallel_for_(cv::Range(0, disparity->rows), [&](const cv::Range& rows) {
+    BlendPlane planes[8];
     for (int y = rows.start; y < rows.end; ++y) {
       float* d = disparity->ptr<float>(y);
       const uint8_t* v = valid.ptr<uint8_t>(y);
-      // The tile rows whose centres bracket y.
+      // The tile rows whose centres bracket y, and the columns' segments between two tile
+      // columns' centres (x where floor((x + 0.5) / size - 0.5) is the same).
       const double ty = (y + 0.5) / size - 0.5;
       const int ty0 = static_cast<int>(std::floor(ty));
-      for (int x = 0; x < disparity->cols; ++x) {
-        if (!v[x]) continue;
-        const double own = d[x];
-        const double tx = (x + 0.5) / size - 0.5;
-        const int tx0 = static_cast<int>(std::floor(tx));
-        double sum = 0, weight = 0;
+      for (int tx0 = -1; tx0 < grid.tiles_x; ++tx0) {
+        const int x_begin = std::max(0, tx0 * grid.size + grid.size / 2);
+        const int x_end = std::min(disparity->cols, (tx0 + 1) * grid.size + grid.size / 2);
+        if (x_begin >= x_end) continue;
+        int count = 0;
         for (int j = ty0; j <= ty0 + 1; ++j) {
           if (j < 0 || j >= tiles_y) continue;
           const double wy = 1.0 - std::abs(ty - j);
           for (int i = tx0; i <= tx0 + 1; ++i) {
             if (i < 0 || i >= grid.tiles_x) continue;
-            const double w_tent = wy * (1.0 - std::abs(tx - i));
+            // The tent along x, 1 - |tx - i| with tx = (x + 0.5) / size - 0.5, is
+            // 1 + sign (tx - i) on the segment (tx in [tx0, tx0 + 1)): linear in x.
+            const double sign = i == tx0 ? -1.0 : 1.0;
+            const double tent0 = 1.0 + sign * ((0.5 / size - 0.5) - i);
+            const double tent_slope = sign / size;
             for (const TilePlane& plane : grid.planes[j * grid.tiles_x + i]) {
               if (!plane.ok) continue;
-              const double value = plane.At(x, y);
-              if (std::abs(value - own) < kAgreePx) {
-                const double w = w_tent * plane.pixels;
-                sum += w * value;
-                weight += w;
-              }
+              const double scale = wy * plane.pixels;
+              planes[count++] = {
+                  static_cast<float>(plane.a - plane.b * plane.x0 + plane.c * (y - plane.y0)),
+                  static_cast<float>(plane.b), static_cast<float>(scale * tent0),
+                  static_cast<float>(scale * tent_slope)};
             }
           }
         }
-        if (weight > 1e-6) d[x] = static_cast<float>(sum / weight);
+        BlendSegment(planes, count, x_begin, x_end, kAgreePx, v, d);
       }
     }
   });
@@ -435,15 +473,6 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
   BlendTilePlanes(grid, valid, disparity);
   return grid;
 }
-
-// The block-matching kernels below are compiled twice on x86-64 with GCC, for AVX2 and for the
-// baseline, and the loader picks one for the processor (the loops are plain array loops that
-// the compiler vectorises: 16 lanes of 16 bits with AVX2, 8 without).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define PALLET_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define PALLET_VECTOR_CLONES
-#endif
 
 // Row y of the right image sampled at (x - d(x, y), y) for every pixel x of the work area's row,
 // by linear interpolation along the row (rectified rows are epipolar lines); at x where d is not
