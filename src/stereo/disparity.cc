@@ -173,9 +173,21 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
     }
     return false;
   };
-  for (int y = 0; y < valid->rows; ++y) {
-    for (int x = 0; x < valid->cols; ++x) {
-      if (is_candidate(x, y)) frontier.emplace_back(x, y);
+  // The first ring: invalid pixels with a valid 4-neighbour, row by row (in order).
+  const int rows = valid->rows, cols = valid->cols;
+  std::vector<uint8_t> touches(cols);
+  for (int y = 0; y < rows; ++y) {
+    const uint8_t* v = valid->ptr<uint8_t>(y);
+    const uint8_t* up = valid->ptr<uint8_t>(std::max(y - 1, 0));
+    const uint8_t* down = valid->ptr<uint8_t>(std::min(y + 1, rows - 1));
+    for (int x = 0; x < cols; ++x) {
+      const uint8_t left = x > 0 ? v[x - 1] : 0, right = x + 1 < cols ? v[x + 1] : 0;
+      // The row itself stands in for a missing row above or below: it is invalid where
+      // this matters.
+      touches[x] = static_cast<uint8_t>(~v[x] & (left | right | up[x] | down[x]));
+    }
+    for (int x = 0; x < cols; ++x) {
+      if (touches[x]) frontier.emplace_back(x, y);
     }
   }
   for (int ring = 0; ring < o.grow_iterations && !frontier.empty(); ++ring) {
