@@ -296,8 +296,12 @@ void RefinePlane(const DisparityOptions& o, const WorkArea& area,
   double gain = 1.0, offset = 0.0;
   const float right_limit = static_cast<float>(area.right.cols - 4);
   for (int iteration = 0; iteration < o.refine_iterations; ++iteration) {
-    Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
-    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    // The normal equations' sums, in scalars (the compiler keeps them in registers): the lower
+    // triangle of H = sum w j j^T and g = sum w r j, with j = (gain G, gain G dx, gain G dy,
+    // -R, -1).
+    double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0,
+           h40 = 0, h41 = 0, h42 = 0, h43 = 0, h44 = 0;
+    double g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0;
     int n = 0;
     for (const TilePixel& p : pixels) {
       const double d = plane->At(p.x, p.y);
@@ -307,18 +311,38 @@ void RefinePlane(const DisparityOptions& o, const WorkArea& area,
       const float* row = area.left.ptr<float>(p.y);
       const int xl = std::clamp(p.x, 1, area.left.cols - 2);
       const double g_value = 0.5 * (row[xl + 1] - row[xl - 1]);
-      const double residual = area.left.at<float>(p.y, p.x) - (gain * r_value + offset);
+      const double residual = row[p.x] - (gain * r_value + offset);
       const double dx = p.x - plane->x0, dy = p.y - plane->y0;
-      Eigen::Matrix<double, 5, 1> j;
-      j << gain * g_value, gain * g_value * dx, gain * g_value * dy, -r_value, -1.0;
+      const double j0 = gain * g_value, j1 = j0 * dx, j2 = j0 * dy, j3 = -r_value;
       const double w = std::abs(residual) < kHuberGrey ? 1.0 : kHuberGrey / std::abs(residual);
-      for (int r = 0; r < 5; ++r) {
-        const double wj = w * j(r);
-        for (int c = 0; c <= r; ++c) h(r, c) += wj * j(c);
-      }
-      g += w * residual * j;
+      const double wj0 = w * j0, wj1 = w * j1, wj2 = w * j2, wj3 = w * j3;
+      h00 += wj0 * j0;
+      h10 += wj1 * j0;
+      h11 += wj1 * j1;
+      h20 += wj2 * j0;
+      h21 += wj2 * j1;
+      h22 += wj2 * j2;
+      h30 += wj3 * j0;
+      h31 += wj3 * j1;
+      h32 += wj3 * j2;
+      h33 += wj3 * j3;
+      h40 -= wj0;
+      h41 -= wj1;
+      h42 -= wj2;
+      h43 -= wj3;
+      h44 += w;
+      g0 += wj0 * residual;
+      g1 += wj1 * residual;
+      g2 += wj2 * residual;
+      g3 += wj3 * residual;
+      g4 -= w * residual;
       ++n;
     }
+    Eigen::Matrix<double, 5, 5> h;
+    h << h00, 0, 0, 0, 0, h10, h11, 0, 0, 0, h20, h21, h22, 0, 0, h30, h31, h32, h33, 0, h40, h41,
+        h42, h43, h44;
+    Eigen::Matrix<double, 5, 1> g;
+    g << g0, g1, g2, g3, g4;
     if (n < o.min_plane_pixels) return;
     plane->pixels = n;
     Eigen::Matrix<double, 5, 5> full = h.selfadjointView<Eigen::Lower>();
