@@ -777,9 +777,32 @@ void SlideRows(const float* __restrict__ in, const float* __restrict__ out, int 
   for (int x = 0; x < n; ++x) copy[x] = static_cast<float>(sum[x]);
 }
 
-// sum[x] = in[x] + ... + in[x + size - 1], for x in [0, n).
+// sum[x] = in[x] + ... + in[x + kSize - 1], for x in [0, n): each sum in a register.
+template <int kSize>
+__attribute__((always_inline)) inline void SumRunsOf(const float* __restrict__ in, int n,
+                                                     float* __restrict__ sum) {
+  for (int x = 0; x < n; ++x) {
+    float s = in[x];
+    for (int i = 1; i < kSize; ++i) s += in[x + i];
+    sum[x] = s;
+  }
+}
+
+// The same for any size (the usual refine windows unrolled).
 PALLET_VECTOR_CLONES
 void SumRuns(const float* __restrict__ in, int size, int n, float* __restrict__ sum) {
+  switch (size) {
+    case 5:
+      return SumRunsOf<5>(in, n, sum);
+    case 7:
+      return SumRunsOf<7>(in, n, sum);
+    case 9:
+      return SumRunsOf<9>(in, n, sum);
+    case 11:
+      return SumRunsOf<11>(in, n, sum);
+    default:
+      break;
+  }
   for (int x = 0; x < n; ++x) sum[x] = in[x];
   for (int i = 1; i < size; ++i) {
     const float* __restrict__ shifted = in + i;
@@ -950,13 +973,21 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   const cv::Range rows = RowsRead(o, roi, left.rows);
   const cv::Rect band(0, rows.start, left.cols, rows.size());
   // Grey levels on the 8-bit scale: 16-bit input is scaled by its window's maximum.
+  // (The left window's statistics and the right band's maximum side by side.)
   double left_max = 0, right_max = 0;
-  cv::minMaxLoc(left(roi), nullptr, &left_max);
-  cv::minMaxLoc(right(band), nullptr, &right_max);
+  cv::Scalar mean, stddev;
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (i == 0) {
+        cv::minMaxLoc(left(roi), nullptr, &left_max);
+        cv::meanStdDev(left(roi), mean, stddev);
+      } else {
+        cv::minMaxLoc(right(band), nullptr, &right_max);
+      }
+    }
+  });
   const double scale =
       std::max(left_max, right_max) > 255.5 ? 255.0 / std::max(left_max, right_max) : 1.0;
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(left(roi), mean, stddev);
   if (mean[0] * scale < 2.0) {
     message << "the search window is black (mean grey level " << mean[0] * scale << " of 255)";
     *error = message.str();

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/utility.hpp>
+
 #include "pallet/core/error.h"
 
 namespace pallet {
@@ -154,30 +156,28 @@ OrganizedCloud MakeOrganizedCloud(const DisparityMap& disparity, const Rectifica
   cloud.valid.create(size, CV_8UC1);
   if (size.area() == 0) return cloud;
   const double f_times_b = f * baseline_m;
-  for (int r = 0; r < size.height; ++r) {
-    const float* d_in = disparity.disparity_px.ptr<float>(r);
-    const uint8_t* valid_in = disparity.valid.empty() ? nullptr : disparity.valid.ptr<uint8_t>(r);
-    cv::Vec3f* points = cloud.points_m.ptr<cv::Vec3f>(r);
-    float* d_out = cloud.disparity_px.ptr<float>(r);
-    uint8_t* valid_out = cloud.valid.ptr<uint8_t>(r);
-    const double v = disparity.roi_px.y + r;
-    for (int c = 0; c < size.width; ++c) {
-      const float d = d_in[c];
-      const bool valid = (valid_in == nullptr || valid_in[c] != 0) && std::isfinite(d) && d > 0.0f;
-      if (!valid) {
-        points[c] = cv::Vec3f(kNaN, kNaN, kNaN);
-        d_out[c] = kNaN;
-        valid_out[c] = 0;
-        continue;
+  // Rows side by side; each pixel without branches (validity is unpredictable at edges).
+  cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
+    for (int r = rows.start; r < rows.end; ++r) {
+      const float* d_in = disparity.disparity_px.ptr<float>(r);
+      const uint8_t* valid_in = disparity.valid.empty() ? nullptr : disparity.valid.ptr<uint8_t>(r);
+      cv::Vec3f* points = cloud.points_m.ptr<cv::Vec3f>(r);
+      float* d_out = cloud.disparity_px.ptr<float>(r);
+      uint8_t* valid_out = cloud.valid.ptr<uint8_t>(r);
+      const double y_over_z = (disparity.roi_px.y + r - cy) / fy;
+      for (int c = 0; c < size.width; ++c) {
+        const float d = d_in[c];
+        const bool valid =
+            (valid_in == nullptr || valid_in[c] != 0) && std::isfinite(d) && d > 0.0f;
+        const double z = valid ? f_times_b / d : kNaN;
+        const double x_over_z = (disparity.roi_px.x + c - cx) / f;
+        points[c] = cv::Vec3f(static_cast<float>(x_over_z * z), static_cast<float>(y_over_z * z),
+                              static_cast<float>(z));
+        d_out[c] = valid ? d : kNaN;
+        valid_out[c] = valid ? 255 : 0;
       }
-      const double u = disparity.roi_px.x + c;
-      const double z = f_times_b / d;
-      points[c] = cv::Vec3f(static_cast<float>((u - cx) * z / f),
-                            static_cast<float>((v - cy) * z / fy), static_cast<float>(z));
-      d_out[c] = d;
-      valid_out[c] = 255;
     }
-  }
+  });
   return cloud;
 }
 
