@@ -21,23 +21,35 @@ namespace {
 // The least-squares plane of the points within `band_m` of `plane`, on every other row and
 // column; false when too few. plane->inliers counts them as if every pixel had been used.
 bool RefitPlane(const OrganizedCloud& cloud, double band_m, Plane* plane) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  // The sums in scalars (the compiler keeps them in registers; Eigen's 3x3 accumulation kept
+  // them on the stack): coordinates and the upper triangle of their outer product.
+  double sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+  const double nx = plane->normal.x(), ny = plane->normal.y(), nz = plane->normal.z();
+  const double distance = plane->distance_m;
   int n = 0;
   for (int y = 0; y < cloud.points_m.rows; y += 2) {
     const cv::Vec3f* p = cloud.points_m.ptr<cv::Vec3f>(y);
     const uint8_t* valid = cloud.valid.ptr<uint8_t>(y);
     for (int x = (y / 2) % 2; x < cloud.points_m.cols; x += 2) {
       if (!valid[x]) continue;
-      const Eigen::Vector3d q(p[x][0], p[x][1], p[x][2]);
-      if (std::abs(plane->SignedDistance(q)) > band_m) continue;
-      sum += q;
-      outer += q * q.transpose();
+      const double qx = p[x][0], qy = p[x][1], qz = p[x][2];
+      if (std::abs(nx * qx + ny * qy + nz * qz - distance) > band_m) continue;
+      sx += qx;
+      sy += qy;
+      sz += qz;
+      sxx += qx * qx;
+      sxy += qx * qy;
+      sxz += qx * qz;
+      syy += qy * qy;
+      syz += qy * qz;
+      szz += qz * qz;
       ++n;
     }
   }
   if (n < 3) return false;
-  const Eigen::Vector3d mean = sum / n;
+  const Eigen::Vector3d mean = Eigen::Vector3d(sx, sy, sz) / n;
+  Eigen::Matrix3d outer;
+  outer << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
   const Eigen::Matrix3d scatter = outer / n - mean * mean.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
   Eigen::Vector3d normal = solver.eigenvectors().col(0);

@@ -147,29 +147,38 @@ class Refiner {
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
     const PlaneDisparityModel plane(camera_, pose);
     const int k = std::max(2, static_cast<int>(std::lround(o_.plane_cell_mm / 1000.0 / m_per_px)));
-    std::vector<PlaneCell> cells;
-    for (int y0 = 0; y0 + k <= roi.height; y0 += k) {
-      for (int x0 = 0; x0 + k <= roi.width; x0 += k) {
-        double su = 0, sv = 0, sd = 0;
-        int n = 0;
-        for (int y = y0; y < y0 + k; ++y) {
-          const uint8_t* m = mask.ptr<uint8_t>(y);
-          const float* d = cloud_.disparity_px.ptr<float>(y);
-          const uint8_t* valid = cloud_.valid.ptr<uint8_t>(y);
-          for (int x = x0; x < x0 + k; ++x) {
-            if (!m[x] || !valid[x]) continue;
-            const double u = roi.x + x, v = roi.y + y;
-            if (std::abs(d[x] - plane(u, v)) > tol_px) continue;
-            su += u;
-            sv += v;
-            sd += d[x];
-            ++n;
+    // The rows of cells side by side; their cells are joined in the rows' order.
+    const int cell_rows = roi.height / k, cell_cols = roi.width / k;
+    std::vector<std::vector<PlaneCell>> per_row(cell_rows);
+    cv::parallel_for_(cv::Range(0, cell_rows), [&](const cv::Range& range) {
+      for (int row = range.start; row < range.end; ++row) {
+        const int y0 = row * k;
+        for (int column = 0; column < cell_cols; ++column) {
+          const int x0 = column * k;
+          double su = 0, sv = 0, sd = 0;
+          int n = 0;
+          for (int y = y0; y < y0 + k; ++y) {
+            const uint8_t* m = mask.ptr<uint8_t>(y);
+            const float* d = cloud_.disparity_px.ptr<float>(y);
+            const uint8_t* valid = cloud_.valid.ptr<uint8_t>(y);
+            for (int x = x0; x < x0 + k; ++x) {
+              if (!m[x] || !valid[x]) continue;
+              const double u = roi.x + x, v = roi.y + y;
+              if (std::abs(d[x] - plane(u, v)) > tol_px) continue;
+              su += u;
+              sv += v;
+              sd += d[x];
+              ++n;
+            }
           }
+          if (n * 2 < k * k) continue;
+          per_row[row].push_back({su / n, sv / n, sd / n});
         }
-        if (n * 2 < k * k) continue;
-        cells.push_back({su / n, sv / n, sd / n});
       }
-    }
+    });
+    std::vector<PlaneCell> cells;
+    for (const std::vector<PlaneCell>& row : per_row)
+      cells.insert(cells.end(), row.begin(), row.end());
     return cells;
   }
 

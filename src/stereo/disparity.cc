@@ -180,11 +180,15 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
     const uint8_t* v = valid->ptr<uint8_t>(y);
     const uint8_t* up = valid->ptr<uint8_t>(std::max(y - 1, 0));
     const uint8_t* down = valid->ptr<uint8_t>(std::min(y + 1, rows - 1));
-    for (int x = 0; x < cols; ++x) {
-      const uint8_t left = x > 0 ? v[x - 1] : 0, right = x + 1 < cols ? v[x + 1] : 0;
-      // The row itself stands in for a missing row above or below: it is invalid where
-      // this matters.
-      touches[x] = static_cast<uint8_t>(~v[x] & (left | right | up[x] | down[x]));
+    // The row itself stands in for a missing row above or below (it is invalid where this
+    // matters); the end columns have one horizontal neighbour.
+    touches[0] = static_cast<uint8_t>(~v[0] & ((cols > 1 ? v[1] : 0) | up[0] | down[0]));
+    for (int x = 1; x + 1 < cols; ++x) {
+      touches[x] = static_cast<uint8_t>(~v[x] & (v[x - 1] | v[x + 1] | up[x] | down[x]));
+    }
+    if (cols > 1) {
+      touches[cols - 1] =
+          static_cast<uint8_t>(~v[cols - 1] & (v[cols - 2] | up[cols - 1] | down[cols - 1]));
     }
     for (int x = 0; x < cols; ++x) {
       if (touches[x]) frontier.emplace_back(x, y);
