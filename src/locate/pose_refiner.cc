@@ -40,16 +40,15 @@ struct PlaneCellCost {
 
   template <typename T>
   bool operator()(const T* w, const T* t, T* residual) const {
+    // The pallet's origin maps to t, its z axis's end to t + normal.
     const double z_axis[3] = {0.0, 0.0, 1.0};
-    const double origin[3] = {0.0, 0.0, 0.0};
-    T axis_end[3], origin_c[3];
+    T axis_end[3];
     PalletToCamera(r0, w, t, z_axis, axis_end);
-    PalletToCamera(r0, w, t, origin, origin_c);
     T normal_dot_ray = T(0.0), distance = T(0.0);
     for (int i = 0; i < 3; ++i) {
-      const T n = axis_end[i] - origin_c[i];
+      const T n = axis_end[i] - t[i];
       normal_dot_ray += n * T(ray[i]);
-      distance += n * origin_c[i];
+      distance += n * t[i];
     }
     residual[0] = (T(fb) * normal_dot_ray / distance - T(disparity_px)) * T(inv_sigma);
     return true;
@@ -335,14 +334,19 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     const Eigen::Matrix3d r0 = pose.linear();
     double w[3] = {0.0, 0.0, 0.0};
     double t[3] = {pose.translation().x(), pose.translation().y(), pose.translation().z()};
-    ceres::Problem problem;
+    // One loss per kind of residual, shared by its blocks (the problem does not own them); the
+    // blocks are built here, so Ceres' per-block checks are off.
+    ceres::HuberLoss plane_loss(o.plane_loss_sigmas), edge_loss(o.edge_loss_sigmas);
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.disable_all_safety_checks = true;
+    ceres::Problem problem(problem_options);
     std::vector<ceres::ResidualBlockId> plane_ids, edge_ids;
     for (const PlaneCell& cell : cells) {
       const Eigen::Vector3d ray = camera.Ray(cell.u, cell.v);
       auto* cost = new ceres::AutoDiffCostFunction<PlaneCellCost, 1, 3, 3>(
           new PlaneCellCost{r0, {ray.x(), ray.y(), ray.z()}, cell.d, camera.fb, 1.0 / plane_sigma});
-      plane_ids.push_back(
-          problem.AddResidualBlock(cost, new ceres::HuberLoss(o.plane_loss_sigmas), w, t));
+      plane_ids.push_back(problem.AddResidualBlock(cost, &plane_loss, w, t));
     }
     for (const EdgePoint& e : edges) {
       auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 1, 3, 3>(
@@ -355,8 +359,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
                        camera.cx,
                        camera.cy,
                        1.0 / edge_sigma});
-      edge_ids.push_back(
-          problem.AddResidualBlock(cost, new ceres::HuberLoss(o.edge_loss_sigmas), w, t));
+      edge_ids.push_back(problem.AddResidualBlock(cost, &edge_loss, w, t));
     }
     ceres::Solver::Options solver;
     solver.linear_solver_type = ceres::DENSE_QR;
