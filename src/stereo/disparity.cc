@@ -379,22 +379,31 @@ struct BlendPlane {
   float offset, slope, weight0, weight_slope;
 };
 
-// BlendTilePlanes for the pixels [x_begin, x_end) of a row, whose surrounding tiles' planes are
-// `planes` (branch-free over the planes, so the loop vectorises).
+// BlendTilePlanes for the pixels [x_begin, x_end) of a row (at most 128), whose surrounding
+// tiles' planes are `planes`: plane by plane over the pixels, branch-free, so the loops
+// vectorise.
 PALLET_VECTOR_CLONES
 void BlendSegment(const BlendPlane* planes, int count, int x_begin, int x_end, float agree,
                   const uint8_t* __restrict__ v, float* __restrict__ d) {
-  for (int x = x_begin; x < x_end; ++x) {
-    const float own = d[x], fx = static_cast<float>(x);
-    float sum = 0, weight = 0;
-    for (int k = 0; k < count; ++k) {
-      const BlendPlane& p = planes[k];
+  float sum[128], weight[128];
+  const int n = x_end - x_begin;
+  const float* __restrict__ own = d + x_begin;
+  for (int i = 0; i < n; ++i) sum[i] = weight[i] = 0.0f;
+  for (int k = 0; k < count; ++k) {
+    const BlendPlane p = planes[k];
+    for (int i = 0; i < n; ++i) {
+      const float fx = static_cast<float>(x_begin + i);
       const float value = p.offset + p.slope * fx;
-      const float w = std::abs(value - own) < agree ? p.weight0 + p.weight_slope * fx : 0.0f;
-      sum += w * value;
-      weight += w;
+      const float agrees = static_cast<float>(std::abs(value - own[i]) < agree);
+      const float w = agrees * (p.weight0 + p.weight_slope * fx);
+      sum[i] += w * value;
+      weight[i] += w;
     }
-    d[x] = v[x] && weight > 1e-6f ? sum / weight : own;
+  }
+  for (int i = 0; i < n; ++i) {
+    const float blended = sum[i] / std::max(weight[i], 1e-30f);
+    const bool use = (v[x_begin + i] != 0) & (weight[i] > 1e-6f);
+    d[x_begin + i] = use ? blended : own[i];
   }
 }
 
@@ -689,13 +698,25 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
     cv::copyMakeBorder(g8, padded, r, r, pad_left, r, cv::BORDER_CONSTANT, cv::Scalar(kFlat));
     return padded;
   };
-  const cv::Mat gl = prefilter(left, r), gr = prefilter(right, min_d + num_d + r);
   const int width = out.width;
   const int span = width + 2 * r;  // the columns of the vertical sums: out's and a block's reach
-  // Texture: the block's mean |gradient| (prefilter units).
-  cv::Mat magnitude, texture;
-  cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat), magnitude);
-  cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true, cv::BORDER_CONSTANT);
+  // The two images side by side; with the left one, the texture: the block's mean |gradient|
+  // (prefilter units).
+  cv::Mat gl, gr, texture;
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (i == 0) {
+        gl = prefilter(left, r);
+        cv::Mat magnitude;
+        cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat),
+                    magnitude);
+        cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true,
+                      cv::BORDER_CONSTANT);
+      } else {
+        gr = prefilter(right, min_d + num_d + r);
+      }
+    }
+  });
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
@@ -750,19 +771,21 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   });
 }
 
-// The six per-pixel products of Validate for one row, each in its own plane of `planes` (n
-// floats apart): with the mask m (1 where valid), m, m l, m w, m l^2, m w^2, m l w.
+// The six per-pixel products of Validate for one row, each into its own plane p0 .. p5: with the
+// mask m (1 where valid, else 0), m, m l, m w, m l^2, m w^2, m l w.
 PALLET_VECTOR_CLONES
-void WindowProducts(const uint8_t* __restrict__ m, const float* __restrict__ l,
-                    const float* __restrict__ w, int n, float* __restrict__ planes) {
+void WindowProducts(const float* __restrict__ m, const float* __restrict__ l,
+                    const float* __restrict__ w, int n, float* __restrict__ p0,
+                    float* __restrict__ p1, float* __restrict__ p2, float* __restrict__ p3,
+                    float* __restrict__ p4, float* __restrict__ p5) {
   for (int x = 0; x < n; ++x) {
-    const float mask = m[x] ? 1.0f : 0.0f, ml = mask * l[x], mw = mask * w[x];
-    planes[x] = mask;
-    planes[n + x] = ml;
-    planes[2 * n + x] = mw;
-    planes[3 * n + x] = ml * l[x];
-    planes[4 * n + x] = mw * w[x];
-    planes[5 * n + x] = ml * w[x];
+    const float mask = m[x], ml = mask * l[x], mw = mask * w[x];
+    p0[x] = mask;
+    p1[x] = ml;
+    p2[x] = mw;
+    p3[x] = ml * l[x];
+    p4[x] = mw * w[x];
+    p5[x] = ml * w[x];
   }
 }
 
@@ -787,6 +810,7 @@ __attribute__((always_inline)) inline void SumRunsOf(const float* __restrict__ i
                                                      float* __restrict__ sum) {
   for (int x = 0; x < n; ++x) {
     float s = in[x];
+#pragma GCC unroll 16
     for (int i = 1; i < kSize; ++i) s += in[x + i];
     sum[x] = s;
   }
@@ -820,7 +844,8 @@ void SumRuns(const float* __restrict__ in, int size, int n, float* __restrict__ 
 // in two bands side by side; each band reads the window's reach of rows beyond it.
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
               const cv::Rect& keep, cv::Mat* valid) {
-  const cv::Mat valid_in = valid->clone();
+  cv::Mat mask;  // 1 where valid on entry
+  valid->convertTo(mask, CV_32F, 1.0 / 255.0);
   const int size = o.refine_window_px, reach = size / 2;
   const int rows = valid->rows, cols = valid->cols;
   const int bands = keep.height >= 64 ? 2 : 1;
@@ -859,8 +884,8 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
         for (; end_in < r1; ++end_in) {
           float* in = slot(end_in);
           WarpRightRow(area, disparity.ptr<float>(end_in), end_in, warped.data());
-          WindowProducts(valid_in.ptr<uint8_t>(end_in), area.left.ptr<float>(end_in), warped.data(),
-                         cols, in);
+          WindowProducts(mask.ptr<float>(end_in), area.left.ptr<float>(end_in), warped.data(), cols,
+                         in, in + cols, in + 2 * cols, in + 3 * cols, in + 4 * cols, in + 5 * cols);
           const bool leaving = first_in < r0;
           slide(in, leaving ? slot(first_in) : nullptr);
           if (leaving) ++first_in;
