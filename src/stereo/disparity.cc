@@ -472,8 +472,10 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
                             cv::Rect(0, 0, disparity->cols, disparity->rows);
       pixels.clear();
       for (int y = tile.y; y < tile.br().y; ++y) {
+        const uint8_t* v = valid.ptr<uint8_t>(y);
+        const float* d = disparity->ptr<float>(y);
         for (int x = tile.x; x < tile.br().x; ++x) {
-          if (valid.at<uint8_t>(y, x)) pixels.push_back({x, y, disparity->at<float>(y, x)});
+          if (v[x]) pixels.push_back({x, y, d[x]});
         }
       }
       if (static_cast<int>(pixels.size()) < o.min_plane_pixels) continue;

@@ -156,24 +156,33 @@ OrganizedCloud MakeOrganizedCloud(const DisparityMap& disparity, const Rectifica
   cloud.valid.create(size, CV_8UC1);
   if (size.area() == 0) return cloud;
   const double f_times_b = f * baseline_m;
-  // Rows side by side; each pixel without branches (validity is unpredictable at edges).
+  // Rows side by side; each pixel without branches (validity is unpredictable at edges), so the
+  // loop vectorises. No mask: every pixel may be valid.
+  const cv::Mat mask =
+      disparity.valid.empty() ? cv::Mat(size, CV_8U, cv::Scalar(255)) : disparity.valid;
   cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
     for (int r = rows.start; r < rows.end; ++r) {
       const float* d_in = disparity.disparity_px.ptr<float>(r);
-      const uint8_t* valid_in = disparity.valid.empty() ? nullptr : disparity.valid.ptr<uint8_t>(r);
-      cv::Vec3f* points = cloud.points_m.ptr<cv::Vec3f>(r);
+      const uint8_t* valid_in = mask.ptr<uint8_t>(r);
+      float* points = cloud.points_m.ptr<float>(r);  // x, y, z per pixel
       float* d_out = cloud.disparity_px.ptr<float>(r);
       uint8_t* valid_out = cloud.valid.ptr<uint8_t>(r);
-      const double y_over_z = (disparity.roi_px.y + r - cy) / fy;
-      for (int c = 0; c < size.width; ++c) {
+      const float y_over_z = static_cast<float>((disparity.roi_px.y + r - cy) / fy);
+      const float x0_over_z = static_cast<float>((disparity.roi_px.x - cx) / f);
+      const float x_step = static_cast<float>(1.0 / f), fb = static_cast<float>(f_times_b);
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      constexpr float kInfinity = std::numeric_limits<float>::infinity();
+      const int width = size.width;
+      for (int c = 0; c < width; ++c) {
         const float d = d_in[c];
-        const bool valid =
-            (valid_in == nullptr || valid_in[c] != 0) && std::isfinite(d) && d > 0.0f;
-        const double z = valid ? f_times_b / d : kNaN;
-        const double x_over_z = (disparity.roi_px.x + c - cx) / f;
-        points[c] = cv::Vec3f(static_cast<float>(x_over_z * z), static_cast<float>(y_over_z * z),
-                              static_cast<float>(z));
-        d_out[c] = valid ? d : kNaN;
+        // NaN fails the first comparison, infinity the second.
+        const bool valid = (valid_in[c] != 0) & (d > 0.0f) & (d < kInfinity);
+        const float z = fb / (valid ? d : nan);  // an unconditional division vectorises
+        const float x_over_z = x0_over_z + static_cast<float>(c) * x_step;
+        points[3 * c] = x_over_z * z;
+        points[3 * c + 1] = y_over_z * z;
+        points[3 * c + 2] = z;
+        d_out[c] = valid ? d : nan;
         valid_out[c] = valid ? 255 : 0;
       }
     }
