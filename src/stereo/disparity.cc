@@ -1118,15 +1118,19 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
       }
     }
   }
-  // Outside the search range (with a pixel's slack) is invalid.
+  // Outside the search range (with a pixel's slack) is invalid (branch-free: invalid pixels are
+  // NaN, which no comparison keeps).
+  const float lowest = static_cast<float>(window.min_disparity_px - 1.0);
+  const float highest = static_cast<float>(window.max_disparity_px + 1.0);
   for (int y = 0; y < work.height; ++y) {
     float* d = disparity.ptr<float>(y);
     uint8_t* v = valid.ptr<uint8_t>(y);
-    for (int x = 0; x < work.width; ++x) {
-      if (v[x] && (d[x] < window.min_disparity_px - 1.0 || d[x] > window.max_disparity_px + 1.0)) {
-        v[x] = 0;
-        d[x] = std::numeric_limits<float>::quiet_NaN();
-      }
+    const int n = work.width;
+    for (int x = 0; x < n; ++x) {
+      const float value = d[x];
+      const bool inside = (value >= lowest) & (value <= highest);
+      v[x] = inside ? v[x] : 0;
+      d[x] = inside ? value : std::numeric_limits<float>::quiet_NaN();
     }
   }
   map->timings.Add("match", MsSince(start));
