@@ -387,7 +387,7 @@ void BlendSegment(const BlendPlane* planes, int count, int x_begin, int x_end, f
                   const uint8_t* __restrict__ v, float* __restrict__ d) {
   float sum[128], weight[128];
   const int n = x_end - x_begin;
-  const float* __restrict__ own = d + x_begin;
+  const float* own = d + x_begin;  // based on d
   for (int i = 0; i < n; ++i) sum[i] = weight[i] = 0.0f;
   for (int k = 0; k < count; ++k) {
     const BlendPlane p = planes[k];
