@@ -24,8 +24,6 @@ bool RefitPlane(const OrganizedCloud& cloud, double band_m, Plane* plane) {
   // The sums in scalars (the compiler keeps them in registers; Eigen's 3x3 accumulation kept
   // them on the stack): coordinates and the upper triangle of their outer product.
   double sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
-  const double nx = plane->normal.x(), ny = plane->normal.y(), nz = plane->normal.z();
-  const double distance = plane->distance_m;
   int n = 0;
   for (int y = 0; y < cloud.points_m.rows; y += 2) {
     const cv::Vec3f* p = cloud.points_m.ptr<cv::Vec3f>(y);
@@ -33,7 +31,7 @@ bool RefitPlane(const OrganizedCloud& cloud, double band_m, Plane* plane) {
     for (int x = (y / 2) % 2; x < cloud.points_m.cols; x += 2) {
       if (!valid[x]) continue;
       const double qx = p[x][0], qy = p[x][1], qz = p[x][2];
-      if (std::abs(nx * qx + ny * qy + nz * qz - distance) > band_m) continue;
+      if (std::abs(plane->SignedDistance({qx, qy, qz})) > band_m) continue;
       sx += qx;
       sy += qy;
       sz += qz;

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -25,6 +26,13 @@ namespace {
 #else
 #define PALLET_VECTOR_CLONES
 #endif
+
+// Runs `first` and `second` side by side (on two threads where there are).
+void SideBySide(const std::function<void()>& first, const std::function<void()>& second) {
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) (i == 0 ? first : second)();
+  });
+}
 
 void Require(bool ok, const char* message) {
   if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);
@@ -526,8 +534,8 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
 }
 
 // Row y of the right image sampled at (x - d(x, y), y) for every pixel x of the work area's row,
-// by linear interpolation along the row (rectified rows are epipolar lines); at x where d is not
-// finite, the row's end pixel beyond its ends.
+// by linear interpolation along the row (rectified rows are epipolar lines); no shift where d is
+// NaN, the row's end pixel beyond its ends.
 PALLET_VECTOR_CLONES
 void WarpRightRow(const WorkArea& a, const float* __restrict__ d, int y,
                   float* __restrict__ warped) {
@@ -705,20 +713,16 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   // The two images side by side; with the left one, the texture: the block's mean |gradient|
   // (prefilter units).
   cv::Mat gl, gr, texture;
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      if (i == 0) {
+  SideBySide(
+      [&] {
         gl = prefilter(left, r);
         cv::Mat magnitude;
         cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat),
                     magnitude);
         cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true,
                       cv::BORDER_CONSTANT);
-      } else {
-        gr = prefilter(right, min_d + num_d + r);
-      }
-    }
-  });
+      },
+      [&] { gr = prefilter(right, min_d + num_d + r); });
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
@@ -1007,16 +1011,12 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // (The left window's statistics and the right band's maximum side by side.)
   double left_max = 0, right_max = 0;
   cv::Scalar mean, stddev;
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      if (i == 0) {
+  SideBySide(
+      [&] {
         cv::minMaxLoc(left(roi), nullptr, &left_max);
         cv::meanStdDev(left(roi), mean, stddev);
-      } else {
-        cv::minMaxLoc(right(band), nullptr, &right_max);
-      }
-    }
-  });
+      },
+      [&] { cv::minMaxLoc(right(band), nullptr, &right_max); });
   const double scale =
       std::max(left_max, right_max) > 255.5 ? 255.0 / std::max(left_max, right_max) : 1.0;
   if (mean[0] * scale < 2.0) {

@@ -170,19 +170,18 @@ OrganizedCloud MakeOrganizedCloud(const DisparityMap& disparity, const Rectifica
       const float y_over_z = static_cast<float>((disparity.roi_px.y + r - cy) / fy);
       const float x0_over_z = static_cast<float>((disparity.roi_px.x - cx) / f);
       const float x_step = static_cast<float>(1.0 / f), fb = static_cast<float>(f_times_b);
-      const float nan = std::numeric_limits<float>::quiet_NaN();
       constexpr float kInfinity = std::numeric_limits<float>::infinity();
       const int width = size.width;
       for (int c = 0; c < width; ++c) {
         const float d = d_in[c];
         // NaN fails the first comparison, infinity the second.
         const bool valid = (valid_in[c] != 0) & (d > 0.0f) & (d < kInfinity);
-        const float z = fb / (valid ? d : nan);  // an unconditional division vectorises
+        const float z = fb / (valid ? d : kNaN);  // an unconditional division vectorises
         const float x_over_z = x0_over_z + static_cast<float>(c) * x_step;
         points[3 * c] = x_over_z * z;
         points[3 * c + 1] = y_over_z * z;
         points[3 * c + 2] = z;
-        d_out[c] = valid ? d : nan;
+        d_out[c] = valid ? d : kNaN;
         valid_out[c] = valid ? 255 : 0;
       }
     }
