@@ -686,14 +686,69 @@ void SadRowWinners(SadBand* band) {
   }
 }
 
+// Row of grey levels rounded to 8 bits (half to even, saturated; NaN to 0), as convertTo to
+// CV_8U rounds.
+PALLET_VECTOR_CLONES
+void RoundRow(const float* __restrict__ in, int n, float scale, uint8_t* __restrict__ out) {
+  for (int x = 0; x < n; ++x) {
+    const float clamped = std::min(255.0f, std::max(0.0f, in[x] * scale));  // NaN: 0
+    out[x] = static_cast<uint8_t>(static_cast<int32_t>(std::nearbyint(clamped)));
+  }
+}
+
+// The prefilter's row: the x gradient of the 3x3 Sobel kernel on rows up, mid, down (the row's
+// end columns replicated), clamped to +-cap and offset by cap + 1. `smooth` holds n + 2 values.
+PALLET_VECTOR_CLONES
+void SobelRow(const uint8_t* __restrict__ up, const uint8_t* __restrict__ mid,
+              const uint8_t* __restrict__ down, int n, int cap, int16_t* __restrict__ smooth,
+              uint8_t* __restrict__ out) {
+  for (int x = 0; x < n; ++x) smooth[x + 1] = static_cast<int16_t>(up[x] + 2 * mid[x] + down[x]);
+  smooth[0] = smooth[1];
+  smooth[n + 1] = smooth[n];
+  const int16_t low = static_cast<int16_t>(-cap), high = static_cast<int16_t>(cap);
+  for (int x = 0; x < n; ++x) {
+    const int16_t g = static_cast<int16_t>(smooth[x + 2] - smooth[x]);
+    out[x] = static_cast<uint8_t>(std::min(high, std::max(low, g)) + cap + 1);
+  }
+}
+
+// MatchGradientSad's prefilter of a strip (CV_32F, grey levels times `scale` on the 8-bit scale):
+// the x gradient of its 8-bit grey levels (the 3x3 Sobel response, the strip's border
+// replicated), clamped to +-cap and offset to 1 .. 2 cap + 1, framed by `frame` (top, bottom,
+// left, right) of cap + 1, a zero gradient. One pass, three rounded rows at a time.
+cv::Mat GradientPrefilter(const cv::Mat& strip, double scale, int cap, const cv::Vec4i& frame) {
+  const int rows = strip.rows, cols = strip.cols;
+  const uint8_t flat = static_cast<uint8_t>(cap + 1);
+  cv::Mat padded(rows + frame[0] + frame[1], cols + frame[2] + frame[3], CV_8U);
+  padded.rowRange(0, frame[0]).setTo(flat);
+  padded.rowRange(frame[0] + rows, padded.rows).setTo(flat);
+  std::vector<uint8_t> grey(3 * static_cast<size_t>(cols));
+  std::vector<int16_t> smooth(static_cast<size_t>(cols) + 2);
+  auto grey_row = [&](int y) { return &grey[static_cast<size_t>(y % 3) * cols]; };
+  const float s = static_cast<float>(scale);
+  RoundRow(strip.ptr<float>(0), cols, s, grey_row(0));
+  if (rows > 1) RoundRow(strip.ptr<float>(1), cols, s, grey_row(1));
+  for (int y = 0; y < rows; ++y) {
+    uint8_t* out = padded.ptr<uint8_t>(frame[0] + y);
+    std::fill(out, out + frame[2], flat);
+    std::fill(out + frame[2] + cols, out + padded.cols, flat);
+    SobelRow(grey_row(std::max(y - 1, 0)), grey_row(y), grey_row(std::min(y + 1, rows - 1)), cols,
+             cap, smooth.data(), out + frame[2]);
+    // Row y - 1's slot, no longer read, takes row y + 2.
+    if (y + 2 < rows) RoundRow(strip.ptr<float>(y + 2), cols, s, grey_row(y + 2));
+  }
+  return padded;
+}
+
 // Block matching by sums of absolute differences of x gradients (clamped like StereoBM's
 // prefilter) over the disparities [min_d, min_d + num_d) only: winner takes all with a
 // uniqueness ratio, a left-right check and a parabola through the three costs around the
-// winner. `left` and `right` are strips (CV_8U) and `out` the region of the strip to match;
-// returns disparities (CV_32F, NaN where invalid) of out's size. The disparity is the outer
-// loop of the kernels above, and the range need not be a multiple of 16 as StereoBM's is.
+// winner. `left` and `right` are strips (CV_32F; `scale` takes their grey levels to the 8-bit
+// scale) and `out` the region of the strip to match; returns disparities (CV_32F, NaN where
+// invalid) of out's size. The disparity is the outer loop of the kernels above, and the range
+// need not be a multiple of 16 as StereoBM's is.
 void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
-                      int min_d, int num_d, const cv::Rect& out, cv::Mat* disparity,
+                      double scale, int min_d, int num_d, const cv::Rect& out, cv::Mat* disparity,
                       cv::Mat* valid) {
   constexpr int kCap = 31;
   constexpr uint8_t kFlat = kCap + 1;  // a zero gradient
@@ -702,14 +757,6 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   // x gradients, clamped and offset to 1 .. 2 kCap + 1, padded so that every block at every
   // disparity reads inside: the left one by r all round, the right one by r and, on the left,
   // by the largest disparity too. Padding is a zero gradient.
-  auto prefilter = [&](const cv::Mat& image8, int pad_left) {
-    cv::Mat g16, g8, padded;
-    cv::Sobel(image8, g16, CV_16S, 1, 0, 3, 1.0, 0, cv::BORDER_REPLICATE);
-    g16 = cv::max(cv::min(g16, kCap), -kCap);
-    g16.convertTo(g8, CV_8U, 1.0, kFlat);
-    cv::copyMakeBorder(g8, padded, r, r, pad_left, r, cv::BORDER_CONSTANT, cv::Scalar(kFlat));
-    return padded;
-  };
   const int width = out.width;
   const int span = width + 2 * r;  // the columns of the vertical sums: out's and a block's reach
   // The two images side by side; with the left one, the texture: the block's mean |gradient|
@@ -717,14 +764,16 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   cv::Mat gl, gr, texture;
   SideBySide(
       [&] {
-        gl = prefilter(left, r);
+        gl = GradientPrefilter(left, scale, kCap, {r, r, r, r});
         cv::Mat magnitude;
         cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat),
                     magnitude);
         cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true,
                       cv::BORDER_CONSTANT);
       },
-      [&] { gr = prefilter(right, min_d + num_d + r); });
+      [&] {
+        gr = GradientPrefilter(right, scale, kCap, {r, r, min_d + num_d + r, r});
+      });
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
@@ -1173,10 +1222,8 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   if (o.matcher == DisparityOptions::Matcher::kGradientSad) {
     // The exact range, with the pixel of slack at each end that a winner must not sit on.
     const int sad_num_d = static_cast<int>(std::ceil(window.max_disparity_px)) + 2 - min_d;
-    cv::Mat left8, right8;
-    left(strip).convertTo(left8, CV_8U, scale);
-    right(strip).convertTo(right8, CV_8U, scale);
-    MatchGradientSad(o, left8, right8, min_d, sad_num_d, work_in_strip, &disparity, &valid);
+    MatchGradientSad(o, left(strip), right(strip), scale, min_d, sad_num_d, work_in_strip,
+                     &disparity, &valid);
   } else {
     cv::Mat full_left8, full_right8;
     left(strip).convertTo(full_left8, CV_8U, scale);
