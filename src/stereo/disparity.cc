@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -1115,6 +1116,63 @@ void CleanMatches(const DisparityOptions& o, bool speckles, float lowest, float 
   });
 }
 
+// The largest grey level of an image (CV_32F) and the mean and spread of its grey levels.
+struct GreyStats {
+  double max = 0, mean = 0, stddev = 0;
+};
+
+// Eight floats as one value (GCC's and Clang's vector extension): the compiler does not
+// vectorise a float maximum or sum over a loop itself (that would reorder the operations).
+typedef float Float8 __attribute__((vector_size(32)));
+
+// One row's part of GreyStats, in eight lanes each: lanes[0..7] the maxima, [8..15] the sums,
+// [16..23] the sums of squares, which the row adds to.
+PALLET_VECTOR_CLONES
+void AddRowStats(const float* __restrict__ p, int n, float* __restrict__ lanes) {
+  Float8 top, sum, sum_sq;
+  std::memcpy(&top, lanes, sizeof(Float8));
+  std::memcpy(&sum, lanes + 8, sizeof(Float8));
+  std::memcpy(&sum_sq, lanes + 16, sizeof(Float8));
+  const int whole = n / 8 * 8;
+  for (int x = 0; x < whole; x += 8) {
+    Float8 v;
+    std::memcpy(&v, p + x, sizeof(Float8));
+    top = top < v ? v : top;
+    sum += v;
+    sum_sq += v * v;
+  }
+  for (int x = whole; x < n; ++x) {
+    top[0] = top[0] < p[x] ? p[x] : top[0];
+    sum[0] += p[x];
+    sum_sq[0] += p[x] * p[x];
+  }
+  std::memcpy(lanes, &top, sizeof(Float8));
+  std::memcpy(lanes + 8, &sum, sizeof(Float8));
+  std::memcpy(lanes + 16, &sum_sq, sizeof(Float8));
+}
+
+GreyStats Stats(const cv::Mat& image) {
+  double top = -std::numeric_limits<double>::infinity(), sum = 0, sum_sq = 0;
+  for (int y = 0; y < image.rows; ++y) {
+    // A row's sums in float (at most a few thousand grey levels of 16 bits), the image's in double.
+    float lanes[24];
+    std::fill(lanes, lanes + 8, -std::numeric_limits<float>::infinity());
+    std::fill(lanes + 8, lanes + 24, 0.0f);
+    AddRowStats(image.ptr<float>(y), image.cols, lanes);
+    for (int i = 0; i < 8; ++i) {
+      top = std::max(top, static_cast<double>(lanes[i]));
+      sum += lanes[8 + i];
+      sum_sq += lanes[16 + i];
+    }
+  }
+  GreyStats stats;
+  const double n = static_cast<double>(image.total());
+  stats.max = top;
+  stats.mean = sum / n;
+  stats.stddev = std::sqrt(std::max(0.0, sum_sq / n - stats.mean * stats.mean));
+  return stats;
+}
+
 // How far the work area reaches beyond the search window.
 int WorkMargin(const DisparityOptions& o) {
   return std::max(o.refine_window_px / 2, o.arm_max_length_px) + 1;
@@ -1181,23 +1239,18 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   const cv::Rect band(0, rows.start, left.cols, rows.size());
   // Grey levels on the 8-bit scale: 16-bit input is scaled by its window's maximum.
   // (The left window's statistics and the right band's maximum side by side.)
-  double left_max = 0, right_max = 0;
-  cv::Scalar mean, stddev;
-  SideBySide(
-      [&] {
-        cv::minMaxLoc(left(roi), nullptr, &left_max);
-        cv::meanStdDev(left(roi), mean, stddev);
-      },
-      [&] { cv::minMaxLoc(right(band), nullptr, &right_max); });
-  const double scale =
-      std::max(left_max, right_max) > 255.5 ? 255.0 / std::max(left_max, right_max) : 1.0;
-  if (mean[0] * scale < 2.0) {
-    message << "the search window is black (mean grey level " << mean[0] * scale << " of 255)";
+  GreyStats window_stats, band_stats;
+  SideBySide([&] { window_stats = Stats(left(roi)); }, [&] { band_stats = Stats(right(band)); });
+  const double top = std::max(window_stats.max, band_stats.max);
+  const double scale = top > 255.5 ? 255.0 / top : 1.0;
+  const double mean = window_stats.mean, stddev = window_stats.stddev;
+  if (mean * scale < 2.0) {
+    message << "the search window is black (mean grey level " << mean * scale << " of 255)";
     *error = message.str();
     return false;
   }
-  if (stddev[0] * scale < o.min_window_stddev * 2) {
-    message << "the search window is textureless (grey-level spread " << stddev[0] * scale << ")";
+  if (stddev * scale < o.min_window_stddev * 2) {
+    message << "the search window is textureless (grey-level spread " << stddev * scale << ")";
     *error = message.str();
     return false;
   }
