@@ -172,20 +172,9 @@ void RemoveFattening(const DisparityOptions& o, const WorkArea& a, const cv::Mat
 template <typename Hypothesis>
 void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& hypothesis,
                cv::Mat* disparity, cv::Mat* valid) {
-  std::vector<cv::Point> frontier;
-  auto is_candidate = [&](int x, int y) {
-    if (valid->at<uint8_t>(y, x)) return false;
-    const int n[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
-    for (const auto& q : n) {
-      if (q[0] >= 0 && q[1] >= 0 && q[0] < valid->cols && q[1] < valid->rows &&
-          valid->at<uint8_t>(q[1], q[0])) {
-        return true;
-      }
-    }
-    return false;
-  };
-  // The first ring: invalid pixels with a valid 4-neighbour, row by row (in order).
   const int rows = valid->rows, cols = valid->cols;
+  std::vector<cv::Point> frontier;
+  // The first ring: invalid pixels with a valid 4-neighbour, row by row.
   std::vector<uint8_t> touches(cols);
   for (int y = 0; y < rows; ++y) {
     const uint8_t* v = valid->ptr<uint8_t>(y);
@@ -202,13 +191,24 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
           static_cast<uint8_t>(~v[cols - 1] & (v[cols - 2] | up[cols - 1] | down[cols - 1]));
     }
     for (int x = 0; x < cols; ++x) {
+      // Eight columns at a time where none touches (most of a row).
+      uint64_t eight = 0;
+      if (x + 8 <= cols) std::memcpy(&eight, &touches[x], sizeof(eight));
+      if (x + 8 <= cols && eight == 0) {
+        x += 7;
+        continue;
+      }
       if (touches[x]) frontier.emplace_back(x, y);
     }
   }
+  // The ring (1, 2, ...) in which a pixel was last queued: each is queued once per ring.
+  cv::Mat queued(rows, cols, CV_8U, cv::Scalar(0));
+  std::vector<float> verdict;
+  std::vector<cv::Point> accepted, next;
   for (int ring = 0; ring < o.grow_iterations && !frontier.empty(); ++ring) {
     // Each candidate's verdict depends only on the region before this ring: decide them side
     // by side, then apply.
-    std::vector<float> verdict(frontier.size(), std::numeric_limits<float>::quiet_NaN());
+    verdict.assign(frontier.size(), std::numeric_limits<float>::quiet_NaN());
     cv::parallel_for_(cv::Range(0, static_cast<int>(frontier.size())), [&](const cv::Range& range) {
       for (int i = range.start; i < range.end; ++i) {
         const cv::Point& p = frontier[i];
@@ -216,7 +216,7 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
         int n = 0;
         const int q[4][2] = {{p.x - 1, p.y}, {p.x + 1, p.y}, {p.x, p.y - 1}, {p.x, p.y + 1}};
         for (const auto& c : q) {
-          if (c[0] < 0 || c[1] < 0 || c[0] >= valid->cols || c[1] >= valid->rows) continue;
+          if (c[0] < 0 || c[1] < 0 || c[0] >= cols || c[1] >= rows) continue;
           if (!valid->at<uint8_t>(c[1], c[0])) continue;
           sum += disparity->at<float>(c[1], c[0]);
           ++n;
@@ -226,27 +226,28 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
         if (std::isfinite(d) && CrossMatches(o, a, p.x, p.y, d)) verdict[i] = d;
       }
     });
-    std::vector<std::pair<cv::Point, float>> accepted;
+    accepted.clear();
     for (size_t i = 0; i < frontier.size(); ++i) {
-      if (std::isfinite(verdict[i])) accepted.emplace_back(frontier[i], verdict[i]);
+      if (!std::isfinite(verdict[i])) continue;
+      const cv::Point& p = frontier[i];
+      valid->at<uint8_t>(p) = 255;
+      disparity->at<float>(p) = verdict[i];
+      accepted.push_back(p);
     }
-    for (const auto& [p, d] : accepted) {
-      valid->at<uint8_t>(p.y, p.x) = 255;
-      disparity->at<float>(p.y, p.x) = d;
-    }
-    std::vector<cv::Point> next;
-    for (const auto& [p, d] : accepted) {
+    // The next ring: the invalid 4-neighbours of the accepted pixels (which touch those).
+    const uint8_t stamp = static_cast<uint8_t>(ring + 1);  // grow_iterations <= 255
+    next.clear();
+    for (const cv::Point& p : accepted) {
       const int q[4][2] = {{p.x - 1, p.y}, {p.x + 1, p.y}, {p.x, p.y - 1}, {p.x, p.y + 1}};
       for (const auto& c : q) {
-        if (c[0] < 0 || c[1] < 0 || c[0] >= valid->cols || c[1] >= valid->rows) continue;
-        if (is_candidate(c[0], c[1])) next.emplace_back(c[0], c[1]);
+        if (c[0] < 0 || c[1] < 0 || c[0] >= cols || c[1] >= rows) continue;
+        uint8_t& mark = queued.at<uint8_t>(c[1], c[0]);
+        if (valid->at<uint8_t>(c[1], c[0]) || mark == stamp) continue;
+        mark = stamp;
+        next.emplace_back(c[0], c[1]);
       }
     }
-    std::sort(next.begin(), next.end(), [](const cv::Point& l, const cv::Point& r) {
-      return l.y != r.y ? l.y < r.y : l.x < r.x;
-    });
-    next.erase(std::unique(next.begin(), next.end()), next.end());
-    frontier = std::move(next);
+    std::swap(frontier, next);
   }
 }
 
@@ -1201,7 +1202,7 @@ void DisparityOptions::Check() const {
   Require(refine_iterations >= 0 && refine_iterations <= 20, "refine_iterations must be 0..20");
   Require(min_zncc > -1 && min_zncc < 1, "min_zncc must be in (-1, 1)");
   Require(arm_relative_threshold > 0 && arm_min_threshold >= 0 && arm_max_length_px >= 1 &&
-              arm_min_samples >= 3 && grow_iterations >= 0,
+              arm_min_samples >= 3 && grow_iterations >= 0 && grow_iterations <= 255,
           "arm settings out of range");
   Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
 }

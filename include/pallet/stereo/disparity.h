@@ -59,7 +59,7 @@ struct DisparityOptions {
   // max(arm_min_threshold, arm_relative_threshold * centre) (grey levels on the 8-bit scale), or
   // at arm_max_length_px; the pixel is kept when the cross matches at its disparity with a ZNCC
   // of at least min_zncc over at least arm_min_samples pixels. Invalid pixels next to valid
-  // ones are tried with their neighbours' disparity, up to grow_iterations rings.
+  // ones are tried with their neighbours' disparity, up to grow_iterations rings (at most 255).
   double arm_relative_threshold = 0.3;
   double arm_min_threshold = 6.0;
   int arm_max_length_px = 8;
