@@ -897,14 +897,29 @@ void SumRuns(const float* __restrict__ in, int size, int n, float* __restrict__ 
   }
 }
 
+// A row of the search window's output: the disparity where valid, else NaN, and the validity.
+PALLET_VECTOR_CLONES
+void WindowRow(const float* __restrict__ d, const uint8_t* __restrict__ v, int n,
+               float* __restrict__ out_d, uint8_t* __restrict__ out_v) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int x = 0; x < n; ++x) {
+    out_d[x] = v[x] ? d[x] : nan;
+    out_v[x] = v[x];
+  }
+}
+
 // Keeps the valid pixels of `keep` (a rectangle of the work area: only those are decided) whose
 // window matches at their disparity: ZNCC over the valid pixels of the refine window, from six
-// masked products summed over the window (by rows, then along the row). `keep`'s rows are done
-// in two bands side by side; each band reads the window's reach of rows beyond it.
+// masked products summed over the window (by rows, then along the row); writes `keep`'s part to
+// the map (NaN where invalid). `keep`'s rows are done in two bands side by side; each band reads
+// the window's reach of rows beyond it.
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
-              const cv::Rect& keep, cv::Mat* valid) {
+              const cv::Rect& keep, cv::Mat* valid, DisparityMap* map) {
   cv::Mat mask;  // 1 where valid on entry
   valid->convertTo(mask, CV_32F, 1.0 / 255.0);
+  // Fresh images (a caller may still hold the last call's).
+  map->valid = cv::Mat(keep.size(), CV_8U);
+  map->disparity_px = cv::Mat(keep.size(), CV_32F);
   const int size = o.refine_window_px, reach = size / 2;
   const int rows = valid->rows, cols = valid->cols;
   const int bands = keep.height >= 64 ? 2 : 1;
@@ -966,6 +981,8 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
           const bool textured = var_l > min_var && var_w > min_var && n >= o.arm_min_samples;
           if (!textured || cov / std::sqrt(var_l * var_w) < min_zncc) v[x] = 0;
         }
+        WindowRow(disparity.ptr<float>(y) + keep.x, v, keep.width,
+                  map->disparity_px.ptr<float>(y - keep.y), map->valid.ptr<uint8_t>(y - keep.y));
       }
     }
   });
@@ -1390,13 +1407,8 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
   start = SteadyClock::now();
   const cv::Rect roi_in_work = roi - work.tl();
-  Validate(o, area, disparity, roi_in_work, &valid);
+  Validate(o, area, disparity, roi_in_work, &valid, map);
   map->timings.Add("validate", MsSince(start));
-
-  // The search window's part, NaN where invalid.
-  map->valid = valid(roi_in_work).clone();
-  map->disparity_px = disparity(roi_in_work).clone();
-  map->disparity_px.setTo(std::numeric_limits<float>::quiet_NaN(), map->valid == 0);
   return true;
 }
 
