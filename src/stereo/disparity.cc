@@ -569,6 +569,8 @@ struct SadBand {
   std::vector<uint16_t> best, second, best_k;
   // The right view's winners, indexed by x - k + num_d (the right pixel of left x at index k).
   std::vector<uint16_t> right_best, right_k;
+  // The left image's |gradient| summed over the block's rows (span) and over the block (width).
+  std::vector<uint16_t> texture_vertical, texture;
 
   SadBand(int num_d_, int span_, int width_, int block_)
       : num_d(num_d_),
@@ -584,8 +586,37 @@ struct SadBand {
         second(width),
         best_k(width),
         right_best(width + num_d),
-        right_k(width + num_d) {}
+        right_k(width + num_d),
+        texture_vertical(span),
+        texture(width) {}
 };
+
+// The texture's vertical sums: adds |g - flat| of row `in` and subtracts that of row `out` (either
+// may be null).
+PALLET_VECTOR_CLONES
+void SlideTextureRows(const uint8_t* __restrict__ in, const uint8_t* __restrict__ out, int n,
+                      uint8_t flat, uint16_t* __restrict__ sums) {
+  if (in) {
+    for (int c = 0; c < n; ++c) {
+      sums[c] = static_cast<uint16_t>(sums[c] + (in[c] > flat ? in[c] - flat : flat - in[c]));
+    }
+  }
+  if (out) {
+    for (int c = 0; c < n; ++c) {
+      sums[c] = static_cast<uint16_t>(sums[c] - (out[c] > flat ? out[c] - flat : flat - out[c]));
+    }
+  }
+}
+
+// sums[x] = vertical[x] + ... + vertical[x + block - 1] for x in [0, n).
+PALLET_VECTOR_CLONES
+void BoxRow(const uint16_t* __restrict__ vertical, int n, int block, uint16_t* __restrict__ sums) {
+  for (int x = 0; x < n; ++x) sums[x] = vertical[x];
+  for (int i = 1; i < block; ++i) {
+    const uint16_t* __restrict__ shifted = vertical + i;
+    for (int x = 0; x < n; ++x) sums[x] = static_cast<uint16_t>(sums[x] + shifted[x]);
+  }
+}
 
 // Puts the absolute differences between left row `l` and right row `r` (at index k: r shifted by
 // num_d - k) into ring slot `slot` and adds them to the vertical sums; with `replace`, the slot's
@@ -761,17 +792,11 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   // by the largest disparity too. Padding is a zero gradient.
   const int width = out.width;
   const int span = width + 2 * r;  // the columns of the vertical sums: out's and a block's reach
-  // The two images side by side; with the left one, the texture: the block's mean |gradient|
-  // (prefilter units).
-  cv::Mat gl, gr, texture;
+  // The two images side by side.
+  cv::Mat gl, gr;
   SideBySide(
       [&] {
         gl = GradientPrefilter(left, scale, kCap, {r, r, r, r});
-        cv::Mat magnitude;
-        cv::absdiff(gl(cv::Rect(out.x, out.y, span, out.height + 2 * r)), cv::Scalar(kFlat),
-                    magnitude);
-        cv::boxFilter(magnitude, texture, CV_32F, {block, block}, {-1, -1}, true,
-                      cv::BORDER_CONSTANT);
       },
       [&] {
         gr = GradientPrefilter(right, scale, kCap, {r, r, min_d + num_d + r, r});
@@ -779,7 +804,9 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   disparity->create(out.size(), CV_32F);
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
+  // The texture: the block's mean |gradient| (prefilter units), from its sum.
   const float min_texture = static_cast<float>(o.min_texture);
+  const float per_pixel = static_cast<float>(1.0 / (block * block));
   const int max_left_right = o.left_right_max_diff_px;
   // The first column whose block at the largest disparity lies in the strip.
   const int first_reaching = r + min_d + num_d - 1 - out.x;
@@ -790,22 +817,26 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
     for (int b = range.start; b < range.end; ++b) {
       const int y_begin = out.height * b / bands, y_end = out.height * (b + 1) / bands;
       std::fill(sad.vertical.begin(), sad.vertical.end(), 0);
+      std::fill(sad.texture_vertical.begin(), sad.texture_vertical.end(), 0);
       // Padded row out.y + y is the top row of output row y's block.
       auto left_row = [&](int p) { return gl.ptr<uint8_t>(p) + out.x; };
       auto right_row = [&](int p) { return gr.ptr<uint8_t>(p) + out.x; };
       for (int i = 0; i < block; ++i) {
         const int p = out.y + y_begin + i;
         SadPutRow(&sad, left_row(p), right_row(p), i, false);
+        SlideTextureRows(left_row(p), nullptr, span, kFlat, sad.texture_vertical.data());
       }
       for (int y = y_begin; y < y_end; ++y) {
         SadRowWinners(&sad);
         float* d_out = disparity->ptr<float>(y);
         uint8_t* v_out = valid->ptr<uint8_t>(y);
-        const float* t = texture.ptr<float>(y + r) + r;
+        BoxRow(sad.texture_vertical.data(), width, block, sad.texture.data());
+        const uint16_t* t = sad.texture.data();
         for (int x = 0; x < width; ++x) {
           const int k = sad.best_k[x];
           const int right = x - k + num_d;
-          const bool ok = x >= first_reaching && k > 0 && k < num_d - 1 && t[x] >= min_texture &&
+          const bool ok = x >= first_reaching && k > 0 && k < num_d - 1 &&
+                          static_cast<float>(t[x]) * per_pixel >= min_texture &&
                           sad.second[x] >= sad.best[x] * uniqueness &&
                           std::abs(sad.right_k[right] - k) <= max_left_right;
           if (!ok) {
@@ -824,6 +855,8 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
         if (y + 1 < y_end) {
           const int p = out.y + y + block;
           SadPutRow(&sad, left_row(p), right_row(p), (y - y_begin) % block, true);
+          SlideTextureRows(left_row(p), left_row(out.y + y), span, kFlat,
+                           sad.texture_vertical.data());
         }
       }
     }
