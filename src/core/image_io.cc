@@ -91,7 +91,7 @@ void SplitSideBySide(const cv::Mat& frame, cv::Mat* left, cv::Mat* right) {
 
 // Grey in the input's units: 8-bit input gives values in [0, 255], 16-bit in [0, 65535]. Colour
 // is converted after the conversion to float, so no precision is lost to rounding.
-cv::Mat ToGreyFloat(const cv::Mat& image) {
+void ToGreyFloat(const cv::Mat& image, cv::Mat* grey) {
   if (image.empty()) throw InputError("cannot convert an empty image to grey");
   const int depth = image.depth();
   const int channels = image.channels();
@@ -103,11 +103,18 @@ cv::Mat ToGreyFloat(const cv::Mat& image) {
     throw InputError("an image with " + std::to_string(channels) +
                      " channels cannot be used: expected grey (1), BGR (3) or BGRA (4)");
   }
+  if (channels == 1) {
+    image.convertTo(*grey, CV_32F);
+    return;
+  }
   cv::Mat as_float;
   image.convertTo(as_float, CV_MAKETYPE(CV_32F, channels));
-  if (channels == 1) return as_float;
+  cv::cvtColor(as_float, *grey, channels == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+}
+
+cv::Mat ToGreyFloat(const cv::Mat& image) {
   cv::Mat grey;
-  cv::cvtColor(as_float, grey, channels == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+  ToGreyFloat(image, &grey);
   return grey;
 }
 

@@ -18,6 +18,8 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/side_by_side.h"
+
 namespace pallet {
 namespace {
 
@@ -29,13 +31,6 @@ namespace {
 #else
 #define PALLET_VECTOR_CLONES
 #endif
-
-// Runs `first` and `second` side by side (on two threads where there are).
-void SideBySide(const std::function<void()>& first, const std::function<void()>& second) {
-  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) (i == 0 ? first : second)();
-  });
-}
 
 void Require(bool ok, const char* message) {
   if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);

@@ -9,6 +9,8 @@
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 
+#include "../core/side_by_side.h"
+
 namespace pallet {
 
 void StereoOptions::Check() const {
@@ -66,17 +68,19 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   const cv::Rect band(0, rows.start, rig_.image_size.width, rows.size());
   cv::Mat left_grey(rig_.image_size, CV_32F), right_grey(rig_.image_size, CV_32F);
   try {
-    if (needs_remap_) {
-      // Remap reads raw pixels anywhere: convert the whole raw frame, remap only the band.
-      const cv::Mat raw_left = ToGreyFloat(left), raw_right = ToGreyFloat(right);
-      cv::remap(raw_left, left_grey(band), map_left_x_(band), map_left_y_(band), cv::INTER_LINEAR,
-                cv::BORDER_CONSTANT);
-      cv::remap(raw_right, right_grey(band), map_right_x_(band), map_right_y_(band),
-                cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-    } else {
-      ToGreyFloat(left(band)).copyTo(left_grey(band));
-      ToGreyFloat(right(band)).copyTo(right_grey(band));
-    }
+    // The two images side by side.
+    auto one = [&](const cv::Mat& image, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat grey) {
+      if (needs_remap_) {
+        // Remap reads raw pixels anywhere: convert the whole raw frame, remap only the band.
+        cv::remap(ToGreyFloat(image), grey(band), map_x(band), map_y(band), cv::INTER_LINEAR,
+                  cv::BORDER_CONSTANT);
+      } else {
+        cv::Mat grey_band = grey(band);  // written in place
+        ToGreyFloat(image(band), &grey_band);
+      }
+    };
+    SideBySide([&] { one(left, map_left_x_, map_left_y_, left_grey); },
+               [&] { one(right, map_right_x_, map_right_y_, right_grey); });
   } catch (const InputError& e) {
     return fail(e.what());
   }

@@ -17,5 +17,8 @@ void SplitSideBySide(const cv::Mat& frame, cv::Mat* left, cv::Mat* right);
 // A single-channel CV_32F image of the grey values (in the input's own units) from grey or colour
 // (BGR/BGRA) input of 8 or 16 bits. Throws InputError for other types or an empty image.
 cv::Mat ToGreyFloat(const cv::Mat& image);
+// The same into `*grey`, which keeps its buffer where it has the image's size and CV_32F (a view
+// into a larger image is written in place).
+void ToGreyFloat(const cv::Mat& image, cv::Mat* grey);
 
 }  // namespace pallet
