@@ -142,13 +142,23 @@ void RemoveFattening(const DisparityOptions& o, const WorkArea& a, const cv::Mat
   // Fattening comes from depth edges, where a block straddles a void; the holes of a few pixels
   // that the matcher's checks leave inside a surface are closed first, so their rims are not
   // checked too.
-  cv::Mat closed, interior;
-  cv::morphologyEx(*valid, closed, cv::MORPH_CLOSE,
-                   cv::getStructuringElement(cv::MORPH_RECT, {5, 5}), {-1, -1}, 1,
-                   cv::BORDER_REPLICATE);
-  cv::erode(closed, interior,
-            cv::getStructuringElement(cv::MORPH_RECT, {2 * radius + 1, 2 * radius + 1}), {-1, -1},
-            1, cv::BORDER_REPLICATE);
+  // (The two halves of the rows side by side, each with the rows the closing and the erosion
+  // reach beyond it.)
+  cv::Mat interior(valid->size(), CV_8U);
+  auto part = [&](int y0, int y1) {
+    const int reach = 2 + 2 + radius;
+    const int a = std::max(0, y0 - reach), b = std::min(valid->rows, y1 + reach);
+    cv::Mat closed, eroded;
+    cv::morphologyEx(valid->rowRange(a, b), closed, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_RECT, {5, 5}), {-1, -1}, 1,
+                     cv::BORDER_REPLICATE);
+    cv::erode(closed, eroded,
+              cv::getStructuringElement(cv::MORPH_RECT, {2 * radius + 1, 2 * radius + 1}), {-1, -1},
+              1, cv::BORDER_REPLICATE);
+    eroded.rowRange(y0 - a, y1 - a).copyTo(interior.rowRange(y0, y1));
+  };
+  const int middle = valid->rows / 2;
+  SideBySide([&] { part(0, middle); }, [&] { part(middle, valid->rows); });
   cv::parallel_for_(cv::Range(0, valid->rows), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       uint8_t* v = valid->ptr<uint8_t>(y);
