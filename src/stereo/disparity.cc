@@ -270,9 +270,28 @@ struct TilePixel {
   float d0;
 };
 
+// Some of a tile's pixels: room for the whole tile, the first `count` taken. Filled branch-free
+// (whether a pixel is taken is what no predictor guesses): each one offered is written, and the
+// count moves on for those taken.
+struct TilePixels {
+  std::vector<TilePixel> storage;
+  int count = 0;
+  void Reset(int capacity) {
+    if (static_cast<int>(storage.size()) < capacity) storage.resize(capacity);
+    count = 0;
+  }
+  void Offer(const TilePixel& p, bool take) {
+    storage[count] = p;
+    count += take;
+  }
+  int size() const { return count; }
+  const TilePixel* begin() const { return storage.data(); }
+  const TilePixel* end() const { return storage.data() + count; }
+};
+
 // Least squares plane through the pixels' block-matching disparities, refitted on the pixels
 // within `inlier` of the first fit.
-TilePlane FitPlane(const std::vector<TilePixel>& pixels, double x0, double y0, double inlier) {
+TilePlane FitPlane(const TilePixels& pixels, double x0, double y0, double inlier) {
   TilePlane plane;
   plane.x0 = x0;
   plane.y0 = y0;
@@ -281,16 +300,19 @@ TilePlane FitPlane(const std::vector<TilePixel>& pixels, double x0, double y0, d
     double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sd = 0, sxd = 0, syd = 0;
     for (const TilePixel& p : pixels) {
       const double dx = p.x - x0, dy = p.y - y0, d = p.d0;
-      if (round > 0 && !(std::abs(d - (plane.a + plane.b * dx + plane.c * dy)) < inlier)) continue;
-      n += 1;
-      sx += dx;
-      sy += dy;
-      sxx += dx * dx;
-      sxy += dx * dy;
-      syy += dy * dy;
-      sd += d;
-      sxd += dx * d;
-      syd += dy * d;
+      // The refit's outliers add zeros (branch-free: the same sums as leaving them out).
+      const double m =
+          round == 0 || std::abs(d - (plane.a + plane.b * dx + plane.c * dy)) < inlier ? 1.0 : 0.0;
+      const double mx = m * dx, my = m * dy;
+      n += m;
+      sx += mx;
+      sy += my;
+      sxx += mx * dx;
+      sxy += mx * dy;
+      syy += my * dy;
+      sd += m * d;
+      sxd += mx * d;
+      syd += my * d;
     }
     if (n < 3) return plane;  // the first round's plane, if any
     Eigen::Matrix3d a;
@@ -311,8 +333,8 @@ TilePlane FitPlane(const std::vector<TilePixel>& pixels, double x0, double y0, d
 // gradient of the interpolated right image: the latter correlates with the right image's noise
 // by an amount that depends on the sub-pixel phase, which biases the estimate toward integer
 // disparities.
-void RefinePlane(const DisparityOptions& o, const WorkArea& area,
-                 const std::vector<TilePixel>& pixels, TilePlane* plane) {
+void RefinePlane(const DisparityOptions& o, const WorkArea& area, const TilePixels& pixels,
+                 TilePlane* plane) {
   constexpr double kHuberGrey = 6.0;
   double gain = 1.0, offset = 0.0;
   const float right_limit = static_cast<float>(area.right.cols - 4);
@@ -482,54 +504,52 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
   const int tiles_y = (disparity->rows + grid.size - 1) / grid.size;
   grid.planes.resize(static_cast<size_t>(grid.tiles_x) * tiles_y);
   cv::parallel_for_(cv::Range(0, grid.tiles_x * tiles_y), [&](const cv::Range& range) {
-    std::vector<TilePixel> pixels, first, second;
+    TilePixels pixels, first, second;
     for (int t = range.start; t < range.end; ++t) {
       const int tx = t % grid.tiles_x, ty = t / grid.tiles_x;
       const cv::Rect tile = cv::Rect(tx * grid.size, ty * grid.size, grid.size, grid.size) &
                             cv::Rect(0, 0, disparity->cols, disparity->rows);
-      pixels.clear();
+      const int capacity = tile.area();
+      pixels.Reset(capacity);
       for (int y = tile.y; y < tile.br().y; ++y) {
         const uint8_t* v = valid.ptr<uint8_t>(y);
         const float* d = disparity->ptr<float>(y);
-        for (int x = tile.x; x < tile.br().x; ++x) {
-          if (v[x]) pixels.push_back({x, y, d[x]});
-        }
+        for (int x = tile.x; x < tile.br().x; ++x) pixels.Offer({x, y, d[x]}, v[x] != 0);
       }
-      if (static_cast<int>(pixels.size()) < o.min_plane_pixels) continue;
+      if (pixels.size() < o.min_plane_pixels) continue;
       const double cx = tile.x + tile.width / 2.0, cy = tile.y + tile.height / 2.0;
       std::array<TilePlane, 2>& planes = grid.planes[t];
       planes[0] = FitPlane(pixels, cx, cy, o.plane_inlier_px);
-      second.clear();
+      second.Reset(capacity);
       for (const TilePixel& p : pixels) {
-        if (std::abs(p.d0 - planes[0].At(p.x, p.y)) >= o.plane_inlier_px) second.push_back(p);
+        second.Offer(p, std::abs(p.d0 - planes[0].At(p.x, p.y)) >= o.plane_inlier_px);
       }
-      if (static_cast<int>(second.size()) >= o.min_plane_pixels) {
+      if (second.size() >= o.min_plane_pixels) {
         planes[1] = FitPlane(second, cx, cy, o.plane_inlier_px);
       }
       // Each pixel to the plane nearer its block-matching disparity.
-      first.clear();
-      second.clear();
+      first.Reset(capacity);
+      second.Reset(capacity);
       for (const TilePixel& p : pixels) {
         const double e0 = std::abs(p.d0 - planes[0].At(p.x, p.y));
         const double e1 = planes[1].ok ? std::abs(p.d0 - planes[1].At(p.x, p.y)) : 1e9;
-        if (std::min(e0, e1) >= o.plane_inlier_px) {
-          // Off both local surfaces: a mismatch of the block matcher.
-          valid_mask->at<uint8_t>(p.y, p.x) = 0;
-          continue;
-        }
-        (e0 <= e1 ? first : second).push_back(p);
+        // Off both local surfaces: a mismatch of the block matcher.
+        const bool off = std::min(e0, e1) >= o.plane_inlier_px;
+        if (off) valid_mask->at<uint8_t>(p.y, p.x) = 0;
+        first.Offer(p, !off && e0 <= e1);
+        second.Offer(p, !off && e0 > e1);
       }
-      if (static_cast<int>(first.size()) >= o.min_plane_pixels) {
+      if (first.size() >= o.min_plane_pixels) {
         RefinePlane(o, area, first, &planes[0]);
       } else {
         planes[0].ok = false;
       }
-      if (planes[1].ok && static_cast<int>(second.size()) >= o.min_plane_pixels) {
+      if (planes[1].ok && second.size() >= o.min_plane_pixels) {
         RefinePlane(o, area, second, &planes[1]);
       } else {
         planes[1].ok = false;
       }
-      for (const std::vector<TilePixel>* members : {&first, &second}) {
+      for (const TilePixels* members : {&first, &second}) {
         const TilePlane& plane = planes[members == &first ? 0 : 1];
         if (!plane.ok) continue;
         for (const TilePixel& p : *members) {
