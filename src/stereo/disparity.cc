@@ -19,18 +19,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../core/side_by_side.h"
+#include "../core/vector_clones.h"
+#include "speckle_filter.h"
 
 namespace pallet {
 namespace {
-
-// The kernels marked with this are compiled twice on x86-64 with GCC, for AVX2 and for the
-// baseline, and the loader picks one for the processor (their loops are plain array loops that
-// the compiler vectorises: with AVX2, 16 lanes of 16 bits or 8 floats).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define PALLET_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define PALLET_VECTOR_CLONES
-#endif
 
 void Require(bool ok, const char* message) {
   if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);
@@ -1046,111 +1039,6 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
   });
 }
 
-// One row of the speckle filter's input: 16 d rounded to the nearest (half to even), the 1/16 px
-// that OpenCV's filterSpeckles and StereoBM compare in; 0 where invalid.
-PALLET_VECTOR_CLONES
-void QuantiseRow(const float* __restrict__ d, const uint8_t* __restrict__ v, int n,
-                 int16_t* __restrict__ q) {
-  for (int x = 0; x < n; ++x) {
-    // Computed for every pixel and then chosen (so the loop vectorises); invalid ones are NaN.
-    const float sixteenths = std::min(std::max(d[x] * 16.0f, -32768.0f), 32767.0f);
-    const float chosen = v[x] ? sixteenths : 0.0f;
-    q[x] = static_cast<int16_t>(static_cast<int32_t>(std::nearbyint(chosen)));
-  }
-}
-
-// Which pixels of a row join their left neighbour (`left`) and the pixel above (`up`, none where
-// q_up is null) in a speckle region: both valid, within `range` sixteenths. 1 or 0.
-PALLET_VECTOR_CLONES
-void SpeckleLinks(const int16_t* __restrict__ q, const uint8_t* __restrict__ v,
-                  const int16_t* __restrict__ q_up, const uint8_t* __restrict__ v_up, int n,
-                  int range, uint8_t* __restrict__ left, uint8_t* __restrict__ up) {
-  left[0] = 0;
-  for (int x = 1; x < n; ++x) {
-    const int diff = q[x] - q[x - 1];
-    left[x] =
-        static_cast<uint8_t>((v[x] != 0) & (v[x - 1] != 0) & (diff <= range) & (diff >= -range));
-  }
-  if (!q_up) {
-    std::fill(up, up + n, uint8_t{0});
-    return;
-  }
-  for (int x = 0; x < n; ++x) {
-    const int diff = q[x] - q_up[x];
-    up[x] = static_cast<uint8_t>((v[x] != 0) & (v_up[x] != 0) & (diff <= range) & (diff >= -range));
-  }
-}
-
-// Labels the speckle regions of `rows` (4-neighbours joined where SpeckleLinks joins them) in one
-// pass with a union-find over provisional labels, and clears `keep` (255 -> 0) for the pixels of
-// regions of at most max_pixels pixels. The row loop is branch-free but for the rare join of two
-// provisional labels; a label's parent is never above it, so one ascending pass finds every root.
-void LabelSpeckles(const cv::Mat& disparity, const cv::Mat& valid, int max_pixels, int range,
-                   cv::Mat* keep) {
-  const int rows = disparity.rows, cols = disparity.cols;
-  const size_t pixels = static_cast<size_t>(rows) * cols;
-  // Not value-initialised (every entry is written before it is read): labels per pixel, and per
-  // label its parent and pixel count (at most one label per pixel, and label 0: none).
-  std::unique_ptr<int32_t[]> labels(new int32_t[pixels]), parents(new int32_t[pixels + 2]),
-      counts(new int32_t[pixels + 2]);
-  int32_t* __restrict__ parent = parents.get();
-  int32_t* __restrict__ count = counts.get();
-  std::vector<int16_t> quantised(2 * static_cast<size_t>(cols));
-  std::vector<uint8_t> left_links(cols), up_links(cols);
-  auto root = [parent](int32_t i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  };
-  parent[0] = 0;
-  count[0] = 0;
-  int32_t next = 1;
-  for (int y = 0; y < rows; ++y) {
-    int16_t* q = &quantised[static_cast<size_t>(y % 2) * cols];
-    const int16_t* q_up = y > 0 ? &quantised[static_cast<size_t>((y + 1) % 2) * cols] : nullptr;
-    const uint8_t* v = valid.ptr<uint8_t>(y);
-    QuantiseRow(disparity.ptr<float>(y), v, cols, q);
-    SpeckleLinks(q, v, q_up, y > 0 ? valid.ptr<uint8_t>(y - 1) : nullptr, cols, range,
-                 left_links.data(), up_links.data());
-    int32_t* label_row = &labels[static_cast<size_t>(y) * cols];
-    const int32_t* label_up = y > 0 ? label_row - cols : label_row;  // not read in row 0
-    int32_t previous = 0;
-    for (int x = 0; x < cols; ++x) {
-      const int32_t a = previous & -static_cast<int32_t>(left_links[x]);
-      const int32_t b = label_up[x] & -static_cast<int32_t>(up_links[x]);
-      int32_t label = a | (b & -static_cast<int32_t>(a == 0));
-      // Two provisional labels meet that may not be joined yet (one sum, so one branch).
-      if (__builtin_expect((a != 0) + (b != 0) + (a != b) + (a != parent[b]) == 4, 0)) {
-        const int32_t ra = root(a), rb = root(b);
-        label = std::min(ra, rb);
-        parent[std::max(ra, rb)] = label;
-        parent[a] = parent[b] = label;
-      }
-      // A valid pixel joined to nothing opens a label (written ahead, taken or not).
-      const int32_t fresh = -static_cast<int32_t>((label == 0) & (v[x] != 0));
-      parent[next] = next;
-      count[next] = 0;
-      label |= next & fresh;
-      next -= fresh;
-      ++count[label];
-      label_row[x] = label;
-      previous = label;
-    }
-  }
-  // Roots, region sizes, and what to keep (label 0, the invalid pixels, keeps what it has).
-  for (int32_t l = 1; l < next; ++l) {
-    parent[l] = parent[parent[l]];
-    if (parent[l] != l) count[parent[l]] += count[l];
-  }
-  std::vector<uint8_t> kept(static_cast<size_t>(next));
-  kept[0] = 255;
-  for (int32_t l = 1; l < next; ++l) kept[l] = count[parent[l]] > max_pixels ? 255 : 0;
-  for (int y = 0; y < rows; ++y) {
-    const int32_t* label_row = &labels[static_cast<size_t>(y) * cols];
-    uint8_t* k = keep->ptr<uint8_t>(y);
-    for (int x = 0; x < cols; ++x) k[x] = kept[label_row[x]];
-  }
-}
-
 // Keeps the pixels of `keep` (0 or 255) that lie in [lowest, highest]: the rest invalid (and NaN).
 PALLET_VECTOR_CLONES
 void KeepInRange(const uint8_t* __restrict__ keep, int n, float lowest, float highest,
@@ -1182,8 +1070,10 @@ void CleanMatches(const DisparityOptions& o, bool speckles, float lowest, float 
       const int y0 = disparity->rows * half / halves, y1 = disparity->rows * (half + 1) / halves;
       const cv::Rect rows(0, y0, disparity->cols, y1 - y0);
       cv::Mat keep(rows.size(), CV_8U, cv::Scalar(255));
-      if (speckles)
-        LabelSpeckles((*disparity)(rows), (*valid)(rows), o.speckle_window_px, range, &keep);
+      if (speckles) {
+        detail::LabelSpeckles((*disparity)(rows), (*valid)(rows), o.speckle_window_px, range,
+                              &keep);
+      }
       for (int y = 0; y < rows.height; ++y) {
         KeepInRange(keep.ptr<uint8_t>(y), rows.width, lowest, highest,
                     disparity->ptr<float>(y0 + y), valid->ptr<uint8_t>(y0 + y));
