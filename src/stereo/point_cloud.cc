@@ -15,6 +15,8 @@
 
 #include "pallet/core/error.h"
 
+#include "../core/vector_clones.h"
+
 namespace pallet {
 namespace {
 
@@ -117,6 +119,27 @@ void WritePcd(const std::string& path, const OrganizedCloud& cloud) {
   WriteFile(path, header, payload);
 }
 
+// One row of MakeOrganizedCloud: each pixel without branches (validity is unpredictable at
+// edges), so the loop vectorises. x / z = x0_over_z + c x_step, z = fb / d.
+PALLET_VECTOR_CLONES
+void CloudRow(const float* __restrict__ d_in, const uint8_t* __restrict__ valid_in, int width,
+              float x0_over_z, float x_step, float y_over_z, float fb, float* __restrict__ points,
+              float* __restrict__ d_out, uint8_t* __restrict__ valid_out) {
+  constexpr float kInfinity = std::numeric_limits<float>::infinity();
+  for (int c = 0; c < width; ++c) {
+    const float d = d_in[c];
+    // NaN fails the first comparison, infinity the second.
+    const bool valid = (valid_in[c] != 0) & (d > 0.0f) & (d < kInfinity);
+    const float z = fb / (valid ? d : kNaN);  // an unconditional division vectorises
+    const float x_over_z = x0_over_z + static_cast<float>(c) * x_step;
+    points[3 * c] = x_over_z * z;
+    points[3 * c + 1] = y_over_z * z;
+    points[3 * c + 2] = z;
+    d_out[c] = valid ? d : kNaN;
+    valid_out[c] = valid ? 255 : 0;
+  }
+}
+
 }  // namespace
 
 // A pixel is a point when the map marks it valid (or has no mask) and its disparity is finite
@@ -156,8 +179,7 @@ OrganizedCloud MakeOrganizedCloud(const DisparityMap& disparity, const Rectifica
   cloud.valid.create(size, CV_8UC1);
   if (size.area() == 0) return cloud;
   const double f_times_b = f * baseline_m;
-  // Rows side by side; each pixel without branches (validity is unpredictable at edges), so the
-  // loop vectorises. No mask: every pixel may be valid.
+  // Rows side by side (CloudRow). No mask: every pixel may be valid.
   const cv::Mat mask =
       disparity.valid.empty() ? cv::Mat(size, CV_8U, cv::Scalar(255)) : disparity.valid;
   cv::parallel_for_(cv::Range(0, size.height), [&](const cv::Range& rows) {
@@ -169,21 +191,8 @@ OrganizedCloud MakeOrganizedCloud(const DisparityMap& disparity, const Rectifica
       uint8_t* valid_out = cloud.valid.ptr<uint8_t>(r);
       const float y_over_z = static_cast<float>((disparity.roi_px.y + r - cy) / fy);
       const float x0_over_z = static_cast<float>((disparity.roi_px.x - cx) / f);
-      const float x_step = static_cast<float>(1.0 / f), fb = static_cast<float>(f_times_b);
-      constexpr float kInfinity = std::numeric_limits<float>::infinity();
-      const int width = size.width;
-      for (int c = 0; c < width; ++c) {
-        const float d = d_in[c];
-        // NaN fails the first comparison, infinity the second.
-        const bool valid = (valid_in[c] != 0) & (d > 0.0f) & (d < kInfinity);
-        const float z = fb / (valid ? d : kNaN);  // an unconditional division vectorises
-        const float x_over_z = x0_over_z + static_cast<float>(c) * x_step;
-        points[3 * c] = x_over_z * z;
-        points[3 * c + 1] = y_over_z * z;
-        points[3 * c + 2] = z;
-        d_out[c] = valid ? d : kNaN;
-        valid_out[c] = valid ? 255 : 0;
-      }
+      CloudRow(d_in, valid_in, size.width, x0_over_z, static_cast<float>(1.0 / f), y_over_z,
+               static_cast<float>(f_times_b), points, d_out, valid_out);
     }
   });
   return cloud;
