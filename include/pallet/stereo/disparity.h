@@ -35,8 +35,9 @@ struct DisparityOptions {
   // level per pixel, clamped at 31) below which it has too little texture to match: 2 is
   // 0.25 grey levels per pixel. StereoBM: its texture threshold (a sum over the block).
   double min_texture = 2.0;
-  // Speckle filter: connected regions of fewer than speckle_window_px pixels whose neighbours
-  // differ by at most speckle_range_px are removed. StereoBM's 1/16 px (its fixed point) also
+  // Speckle filter: connected regions of at most speckle_window_px pixels whose neighbours
+  // differ by at most speckle_range_px (compared in 1/16 px) are removed, as StereoBM's and
+  // cv::filterSpeckles do (0: no filter). StereoBM's 1/16 px (its fixed point) also
   // removes slanted surfaces such as the pockets' side walls, which would otherwise pull the
   // face's tile planes at the pockets' edges; SGBM rounds it up to whole pixels.
   int speckle_window_px = 150;
