@@ -589,6 +589,8 @@ struct SadBand {
   std::vector<uint16_t> right_best, right_k;
   // The left image's |gradient| summed over the block's rows (span) and over the block (width).
   std::vector<uint16_t> texture_vertical, texture;
+  // Per left pixel (width): the costs at its winner's index - 1 and + 1, its right pixel's winner.
+  std::vector<uint16_t> before, after, right_of_winner;
 
   SadBand(int num_d_, int span_, int width_, int block_)
       : num_d(num_d_),
@@ -606,7 +608,10 @@ struct SadBand {
         right_best(width + num_d),
         right_k(width + num_d),
         texture_vertical(span),
-        texture(width) {}
+        texture(width),
+        before(width),
+        after(width),
+        right_of_winner(width) {}
 };
 
 // The texture's vertical sums: adds |g - flat| of row `in` and subtracts that of row `out` (either
@@ -737,6 +742,44 @@ void SadRowWinners(SadBand* band) {
   }
 }
 
+// A row's disparities from its winners (SadRowWinners, the texture sums and the gathered costs
+// beside each winner): winner takes all where the block reaches into the strip, the winner is
+// not at the range's ends, the block has texture (its mean |gradient| at least min_texture), the
+// second best is `uniqueness` times worse and the right pixel's winner agrees within
+// max_left_right; then a parabola through the three costs. NaN and 0 elsewhere. Branch-free, so
+// the loop vectorises.
+PALLET_VECTOR_CLONES
+void SadRowResult(const SadBand& band, int first_reaching, int min_d, float per_pixel,
+                  float min_texture, float uniqueness, int max_left_right,
+                  float* __restrict__ d_out, uint8_t* __restrict__ v_out) {
+  const int width = band.width, num_d = band.num_d;
+  const uint16_t* __restrict__ best = band.best.data();
+  const uint16_t* __restrict__ second = band.second.data();
+  const uint16_t* __restrict__ best_k = band.best_k.data();
+  const uint16_t* __restrict__ before = band.before.data();
+  const uint16_t* __restrict__ after = band.after.data();
+  const uint16_t* __restrict__ right_k = band.right_of_winner.data();
+  const uint16_t* __restrict__ texture = band.texture.data();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int x = 0; x < width; ++x) {
+    const int k = best_k[x];
+    const int agreement = right_k[x] - k;
+    const int ok = (x >= first_reaching) & (k > 0) & (k < num_d - 1) &
+                   (static_cast<float>(texture[x]) * per_pixel >= min_texture) &
+                   (second[x] >= best[x] * uniqueness) & (agreement <= max_left_right) &
+                   (agreement >= -max_left_right);
+    const float a = before[x], c = best[x], e = after[x];
+    const float denominator = a - 2 * c + e;
+    const bool curved = denominator > 0;
+    // Divided for every pixel (by 1 where flat), then chosen: a division no branch guards.
+    const float ratio = 0.5f * (a - e) / (curved ? denominator : 1.0f);
+    const float offset = curved ? ratio : 0.0f;
+    const float value = static_cast<float>(min_d + k) + std::clamp(offset, -0.5f, 0.5f);
+    d_out[x] = ok ? value : nan;
+    v_out[x] = static_cast<uint8_t>(-ok);
+  }
+}
+
 // Row of grey levels rounded to 8 bits (half to even, saturated; NaN to 0), as convertTo to
 // CV_8U rounds.
 PALLET_VECTOR_CLONES
@@ -828,7 +871,6 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   const int max_left_right = o.left_right_max_diff_px;
   // The first column whose block at the largest disparity lies in the strip.
   const int first_reaching = r + min_d + num_d - 1 - out.x;
-  const float nan = std::numeric_limits<float>::quiet_NaN();
   const int bands = std::max(1, std::min(cv::getNumThreads(), out.height / 32));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     SadBand sad(num_d, span, width, block);
@@ -849,26 +891,17 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
         float* d_out = disparity->ptr<float>(y);
         uint8_t* v_out = valid->ptr<uint8_t>(y);
         BoxRow(sad.texture_vertical.data(), width, block, sad.texture.data());
-        const uint16_t* t = sad.texture.data();
+        // The costs beside each winner and its right pixel's winner, gathered (at an index kept
+        // inside the range), then every pixel's verdict at once.
         for (int x = 0; x < width; ++x) {
           const int k = sad.best_k[x];
-          const int right = x - k + num_d;
-          const bool ok = x >= first_reaching && k > 0 && k < num_d - 1 &&
-                          static_cast<float>(t[x]) * per_pixel >= min_texture &&
-                          sad.second[x] >= sad.best[x] * uniqueness &&
-                          std::abs(sad.right_k[right] - k) <= max_left_right;
-          if (!ok) {
-            d_out[x] = nan;
-            v_out[x] = 0;
-            continue;
-          }
-          const float a = sad.costs[static_cast<size_t>(k - 1) * width + x], c = sad.best[x],
-                      e = sad.costs[static_cast<size_t>(k + 1) * width + x];
-          const float denominator = a - 2 * c + e;
-          const float offset = denominator > 0 ? 0.5f * (a - e) / denominator : 0.0f;
-          d_out[x] = static_cast<float>(min_d + k) + std::clamp(offset, -0.5f, 0.5f);
-          v_out[x] = 255;
+          const int inner = std::clamp(k, 1, num_d - 2);
+          sad.before[x] = sad.costs[static_cast<size_t>(inner - 1) * width + x];
+          sad.after[x] = sad.costs[static_cast<size_t>(inner + 1) * width + x];
+          sad.right_of_winner[x] = sad.right_k[x - k + num_d];
         }
+        SadRowResult(sad, first_reaching, min_d, per_pixel, min_texture, uniqueness, max_left_right,
+                     d_out, v_out);
         // Slide the block down a row: the incoming row takes the leaving row's slot.
         if (y + 1 < y_end) {
           const int p = out.y + y + block;
