@@ -6,9 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <functional>
 #include <limits>
-#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -190,11 +188,13 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
     }
     for (int x = 0; x < cols; ++x) {
       // Eight columns at a time where none touches (most of a row).
-      uint64_t eight = 0;
-      if (x + 8 <= cols) std::memcpy(&eight, &touches[x], sizeof(eight));
-      if (x + 8 <= cols && eight == 0) {
-        x += 7;
-        continue;
+      if (x + 8 <= cols) {
+        uint64_t eight;
+        std::memcpy(&eight, &touches[x], sizeof(eight));
+        if (eight == 0) {
+          x += 7;
+          continue;
+        }
       }
       if (touches[x]) frontier.emplace_back(x, y);
     }
