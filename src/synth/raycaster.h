@@ -38,6 +38,7 @@ struct Primitive {
   bool pallet_front = false;  // a front part of the pallet: its z-min face is the face plane
   bool axis_aligned = false;  // box_from_camera is the identity: the ray needs no rotation
   int grain_axis = 0;         // the box's longest axis
+  bool block = false;         // one of the pallet's blocks (its face: MaterialKind::kWood)
 };
 
 Primitive MakePrimitive(const Pose& camera_from_box, const Eigen::Vector3d& size_m, int shader,

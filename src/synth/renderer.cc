@@ -119,9 +119,10 @@ void FillPoseTruth(const Scene& scene, RenderedFrame* frame) {
 
 }  // namespace
 
-RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_index) {
-  scene.Check();
+RenderedFrame RenderStereoFrame(const Scene& scene_in, uint64_t seed, int frame_index) {
+  scene_in.Check();
   RenderedFrame frame;
+  const Scene scene = DrawAppearance(scene_in, &frame.appearance);
   frame.scene_name = scene.name;
   frame.seed = seed;
   frame.frame_index = frame_index;
@@ -180,12 +181,13 @@ RenderedFrame ReadRenderedFrame(const std::string& directory) {
       internal::ParseYamlText(internal::ReadTextFile(path, "truth file"), path);
   const internal::YamlReader r(path, directory);
   r.CheckKeys(truth, "",
-              {"scene", "seed", "frame", "pallet_present", "side", "camera_from_pallet",
-               "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "rectified", "face_corners_px",
-               "face_corners_camera_m", "pockets"});
+              {"scene", "seed", "frame", "appearance", "pallet_present", "side",
+               "camera_from_pallet", "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "rectified",
+               "face_corners_px", "face_corners_camera_m", "pockets"});
   if (const YAML::Node n = truth["scene"]) frame.scene_name = r.String(n, "scene");
   if (const YAML::Node n = truth["seed"]) frame.seed = static_cast<uint64_t>(r.Number(n, "seed"));
   if (const YAML::Node n = truth["frame"]) frame.frame_index = r.Integer(n, "frame");
+  if (const YAML::Node n = truth["appearance"]) frame.appearance = r.String(n, "appearance");
   if (!truth["pallet_present"]) r.Missing(truth, "pallet_present");
   frame.pallet_present = r.Bool(truth["pallet_present"], "pallet_present");
   if (!truth["side"]) r.Missing(truth, "side");
@@ -216,6 +218,7 @@ std::string TruthJson(const RenderedFrame& frame) {
   json.Key("scene").Value(frame.scene_name);
   json.Key("seed").Value(static_cast<unsigned long long>(frame.seed));
   json.Key("frame").Value(frame.frame_index);
+  if (!frame.appearance.empty()) json.Key("appearance").Value(frame.appearance);
   json.Key("pallet_present").Value(frame.pallet_present);
   json.Key("side").Value(ToString(frame.side));
   if (!frame.pallet_present) {

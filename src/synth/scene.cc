@@ -1,6 +1,7 @@
 #include "pallet/synth/scene.h"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -13,11 +14,19 @@ struct MaterialName {
 };
 
 constexpr MaterialName kMaterialNames[] = {
-    {MaterialKind::kWoodNew, "wood_new"},     {MaterialKind::kWoodDirty, "wood_dirty"},
-    {MaterialKind::kPainted, "painted"},      {MaterialKind::kTextureless, "textureless"},
-    {MaterialKind::kSlats, "slats"},          {MaterialKind::kConcrete, "concrete"},
-    {MaterialKind::kRackPaint, "rack_paint"}, {MaterialKind::kCardboard, "cardboard"},
+    {MaterialKind::kWoodNew, "wood_new"},
+    {MaterialKind::kWoodDirty, "wood_dirty"},
+    {MaterialKind::kPainted, "painted"},
+    {MaterialKind::kTextureless, "textureless"},
+    {MaterialKind::kSlats, "slats"},
+    {MaterialKind::kConcrete, "concrete"},
+    {MaterialKind::kRackPaint, "rack_paint"},
+    {MaterialKind::kCardboard, "cardboard"},
     {MaterialKind::kSteel, "steel"},
+    {MaterialKind::kWood, "wood"},
+    {MaterialKind::kChipboard, "chipboard"},
+    {MaterialKind::kPlastic, "plastic"},
+    {MaterialKind::kStretchWrap, "stretch_wrap"},
 };
 
 void Require(bool ok, const std::string& message) {
@@ -93,8 +102,122 @@ Material MaterialPreset(MaterialKind kind) {
       m.texture_contrast = 0.15;
       m.feature_size_mm = 2.0;
       break;
+    case MaterialKind::kWood:  // the grain fields keep their defaults
+      m.albedo = 0.55;
+      m.texture_contrast = 0.0;
+      m.feature_size_mm = 2.0;
+      break;
+    case MaterialKind::kChipboard:
+      m.albedo = 0.5;
+      m.texture_contrast = 0.15;
+      m.feature_size_mm = 6.0;
+      break;
+    case MaterialKind::kPlastic:
+      m.albedo = 0.08;
+      m.texture_contrast = 0.04;
+      m.feature_size_mm = 2.0;
+      break;
+    case MaterialKind::kStretchWrap:
+      m.albedo = 0.7;
+      m.texture_contrast = 0.2;
+      m.feature_size_mm = 40.0;
+      break;
   }
   return m;
+}
+
+Scene DrawAppearance(const Scene& scene, std::string* summary) {
+  if (!scene.appearance.random) return scene;
+  const AppearanceSpec& a = scene.appearance;
+  Scene out = scene;
+  // A small generator of its own (SplitMix64), so the draw depends on the seed alone.
+  // The seed is mixed first: consecutive seeds must not give shifted copies of one sequence.
+  uint64_t state = scene.texture_seed ^ 0x632be59bd9b4e019ULL;
+  state = (state ^ (state >> 33)) * 0xff51afd7ed558ccdULL;
+  state = (state ^ (state >> 33)) * 0xc4ceb9fe1a85ec53ULL;
+  state ^= state >> 33;
+  auto unit = [&state]() {
+    uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
+  };
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(); };
+  auto log_uniform = [&](double lo, double hi) { return lo * std::pow(hi / lo, unit()); };
+  char text[256];
+  Material m;
+  const double kind = unit();
+  if (kind < a.painted_share) {
+    // CHEP-like blue or a red: their grey response, a faint texture of brush and wood below.
+    const bool blue = unit() < 0.6;
+    m = MaterialPreset(MaterialKind::kPainted);
+    m.albedo = blue ? uniform(0.16, 0.28) : uniform(0.22, 0.34);
+    m.texture_contrast = log_uniform(0.01, 0.06);
+    m.feature_size_mm = uniform(1.5, 4.0);
+    std::snprintf(text, sizeof(text), "painted %s albedo %.2f contrast %.3f", blue ? "blue" : "red",
+                  m.albedo, m.texture_contrast);
+  } else if (kind < a.painted_share + a.plastic_share) {
+    m = MaterialPreset(MaterialKind::kPlastic);
+    m.albedo = uniform(0.05, 0.12);
+    m.texture_contrast = log_uniform(0.01, 0.06);
+    m.feature_size_mm = uniform(1.0, 3.0);
+    std::snprintf(text, sizeof(text), "plastic albedo %.2f contrast %.3f", m.albedo,
+                  m.texture_contrast);
+  } else {
+    m = MaterialPreset(MaterialKind::kWood);
+    const double style = unit();
+    const char* name = "new";
+    if (style < 0.4) {  // new, yellow
+      m.albedo = uniform(0.5, 0.7);
+      m.weathering = uniform(0.0, 0.2);
+    } else if (style < 0.75) {  // weathered, grey
+      name = "weathered";
+      m.albedo = uniform(0.3, 0.48);
+      m.weathering = uniform(0.5, 1.0);
+    } else {  // used and dirty
+      name = "dirty";
+      m.albedo = uniform(0.35, 0.55);
+      m.weathering = uniform(0.1, 0.6);
+      m.dirt = uniform(0.3, 0.8);
+    }
+    // From about 2 to 30 grey levels of streaks on a face of 120.
+    m.grain_contrast = log_uniform(0.015, 0.25);
+    m.grain_stretch = log_uniform(4.0, 60.0);
+    m.pore_contrast = uniform(0.0, 0.05);
+    m.feature_size_mm = uniform(1.2, 3.5);
+    m.knots_per_m2 = uniform(0.0, 6.0);
+    m.wet = unit() < 0.25 ? uniform(0.2, 0.6) : 0.0;
+    m.stamps = unit() < 0.7;
+    const double face = unit();
+    m.block_face = face < 0.35  ? Material::BlockFace::kSideGrain
+                   : face < 0.7 ? Material::BlockFace::kEndGrain
+                                : Material::BlockFace::kChipboard;
+    static const char* const kFaces[] = {"side_grain", "end_grain", "chipboard"};
+    std::snprintf(text, sizeof(text),
+                  "wood %s albedo %.2f grain %.3f x%.0f pores %.3f knots %.1f wet %.2f%s "
+                  "blocks %s",
+                  name, m.albedo, m.grain_contrast, m.grain_stretch, m.pore_contrast,
+                  m.knots_per_m2, m.wet, m.stamps ? " stamped" : "",
+                  kFaces[static_cast<int>(m.block_face)]);
+  }
+  out.pallet.material = m;
+  std::string what = text;
+  if (unit() < a.wrapped_load_share) {
+    out.load.present = true;
+    out.load.material = MaterialPreset(MaterialKind::kStretchWrap);
+    out.load.material.albedo = uniform(0.45, 0.85);
+    out.load.size_m.y() = uniform(0.3, 1.2);
+    out.load.setback_m = uniform(0.0, 0.03);
+    what += ", wrapped load";
+  }
+  const double exposure = log_uniform(a.min_exposure_factor, a.max_exposure_factor);
+  out.sensor.exposure_ms = scene.sensor.exposure_ms * exposure;
+  std::snprintf(text, sizeof(text), ", exposure x%.2f", exposure);
+  what += text;
+  out.appearance.random = false;
+  if (summary) *summary = what;
+  return out;
 }
 
 void Scene::Check() const {
@@ -122,6 +245,23 @@ void Scene::Check() const {
     Require(Finite(box.frame_from_box) && box.size_m.allFinite() && box.size_m.minCoeff() > 0,
             "box '" + box.name + "' has a non-finite pose or a size that is not positive");
   }
+  Require(std::isfinite(appearance.min_exposure_factor) && appearance.min_exposure_factor > 0 &&
+              std::isfinite(appearance.max_exposure_factor) &&
+              appearance.max_exposure_factor >= appearance.min_exposure_factor,
+          "appearance exposure factors must be positive, min <= max");
+  for (double share :
+       {appearance.painted_share, appearance.plastic_share, appearance.wrapped_load_share}) {
+    Require(std::isfinite(share) && share >= 0 && share <= 1,
+            "appearance shares must be in [0, 1]");
+  }
+  Require(appearance.painted_share + appearance.plastic_share <= 1,
+          "appearance painted_share + plastic_share must be at most 1");
+  for (double v : {pallet.material.weathering, pallet.material.dirt, pallet.material.wet}) {
+    Require(std::isfinite(v) && v >= 0 && v <= 1,
+            "pallet.material weathering, dirt and wet must be in [0, 1]");
+  }
+  Require(std::isfinite(pallet.material.grain_stretch) && pallet.material.grain_stretch >= 1,
+          "pallet.material.grain_stretch must be >= 1");
   for (int pocket : pallet.blocked_pockets) {
     Require(pocket == 0 || pocket == 1, "pallet.blocked_pockets must name 'left' or 'right'");
   }

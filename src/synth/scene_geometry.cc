@@ -37,6 +37,7 @@ void AddPallet(SceneGeometry* g, const Pose& camera_from_pallet, PalletSide side
     AddExtent(g, camera_from_pallet, box.min(), box.max(), material,
               seed * 131u + static_cast<uint32_t>(i), label);
     g->primitives[before].pallet_front = with_front && box.min().z() < 1e-9;
+    g->primitives[before].block = face.parts[i].kind == PartKind::kBlock;
   }
 }
 
@@ -308,7 +309,8 @@ cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shader
               }
               irradiance += static_cast<float>(light.intensity) * cosine / distance2;
             }
-            const float albedo = std::clamp(Albedo(shaders[prim.shader], prim, local), 0.0f, 1.0f);
+            const float albedo =
+                std::clamp(Albedo(shaders[prim.shader], prim, local, hit.axis), 0.0f, 1.0f);
             out[sx] = albedo * irradiance * exposure;
           }
         }

@@ -38,7 +38,9 @@ void ReadMaterial(const Reader& r, const YAML::Node& node, const std::string& ke
       for (MaterialKind candidate :
            {MaterialKind::kWoodNew, MaterialKind::kWoodDirty, MaterialKind::kPainted,
             MaterialKind::kTextureless, MaterialKind::kSlats, MaterialKind::kConcrete,
-            MaterialKind::kRackPaint, MaterialKind::kCardboard, MaterialKind::kSteel}) {
+            MaterialKind::kRackPaint, MaterialKind::kCardboard, MaterialKind::kSteel,
+            MaterialKind::kWood, MaterialKind::kChipboard, MaterialKind::kPlastic,
+            MaterialKind::kStretchWrap}) {
         known += std::string(known.empty() ? "" : ", ") + ToString(candidate);
       }
       r.Fail(n, k, "unknown material '" + n.Scalar() + "' (known: " + known + ")");
@@ -50,7 +52,9 @@ void ReadMaterial(const Reader& r, const YAML::Node& node, const std::string& ke
     return;
   }
   r.CheckKeys(node, key,
-              {"type", "albedo", "texture_contrast", "feature_size_mm", "slat_period_mm"});
+              {"type", "albedo", "texture_contrast", "feature_size_mm", "slat_period_mm",
+               "grain_contrast", "grain_stretch", "pore_contrast", "knots_per_m2", "block_face",
+               "weathering", "dirt", "wet", "stamps"});
   if (const YAML::Node n = node["type"]) *m = MaterialPreset(kind_of(n, key + ".type"));
   if (const YAML::Node n = node["albedo"]) {
     m->albedo = r.Number(n, key + ".albedo");
@@ -62,6 +66,38 @@ void ReadMaterial(const Reader& r, const YAML::Node& node, const std::string& ke
     m->feature_size_mm = r.Positive(n, key + ".feature_size_mm");
   if (const YAML::Node n = node["slat_period_mm"])
     m->slat_period_mm = r.Positive(n, key + ".slat_period_mm");
+  if (const YAML::Node n = node["grain_contrast"])
+    m->grain_contrast = r.NonNegative(n, key + ".grain_contrast");
+  if (const YAML::Node n = node["grain_stretch"]) {
+    m->grain_stretch = r.Number(n, key + ".grain_stretch");
+    if (m->grain_stretch < 1) r.Fail(n, key + ".grain_stretch", "must be at least 1");
+  }
+  if (const YAML::Node n = node["pore_contrast"])
+    m->pore_contrast = r.NonNegative(n, key + ".pore_contrast");
+  if (const YAML::Node n = node["knots_per_m2"])
+    m->knots_per_m2 = r.NonNegative(n, key + ".knots_per_m2");
+  if (const YAML::Node n = node["block_face"]) {
+    const std::string face = r.String(n, key + ".block_face");
+    if (face == "side_grain") {
+      m->block_face = Material::BlockFace::kSideGrain;
+    } else if (face == "end_grain") {
+      m->block_face = Material::BlockFace::kEndGrain;
+    } else if (face == "chipboard") {
+      m->block_face = Material::BlockFace::kChipboard;
+    } else {
+      r.Fail(n, key + ".block_face",
+             "unknown block face '" + face + "' (known: side_grain, end_grain, chipboard)");
+    }
+  }
+  for (auto [name, field] : {std::pair<const char*, double*>{"weathering", &m->weathering},
+                             {"dirt", &m->dirt},
+                             {"wet", &m->wet}}) {
+    if (const YAML::Node n = node[name]) {
+      *field = r.Number(n, key + "." + name);
+      if (*field < 0 || *field > 1) r.Fail(n, key + "." + name, "must be in [0, 1]");
+    }
+  }
+  if (const YAML::Node n = node["stamps"]) m->stamps = r.Bool(n, key + ".stamps");
 }
 
 // position_mm and yaw/pitch/roll_deg of a map, applied onto `*pose`.
@@ -200,8 +236,8 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
   }
   r.CheckKeys(
       root, "",
-      {"base", "name", "rig", "texture_seed", "camera", "sensor", "pallet", "load", "collar",
-       "rack", "neighbours", "forks", "lights", "ambient", "background", "boxes"});
+      {"base", "name", "rig", "texture_seed", "appearance", "camera", "sensor", "pallet", "load",
+       "collar", "rack", "neighbours", "forks", "lights", "ambient", "background", "boxes"});
   if (const YAML::Node n = root["base"]) {
     const std::string base = r.Path(n, "base");
     std::error_code error;  // a name too long for the file system is no such file, too
@@ -230,6 +266,33 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
     if (const YAML::Node n = map["lens_blur_sigma_px"])
       scene->camera.lens_blur_sigma_px = r.NonNegative(n, "camera.lens_blur_sigma_px");
     ReadBool(r, map, "camera", "raw_distorted", &scene->camera.raw_distorted);
+  }
+  if (const YAML::Node n = root["appearance"]) {
+    // `appearance: random`, or a map of AppearanceSpec's fields.
+    AppearanceSpec& a = scene->appearance;
+    if (n.IsScalar()) {
+      if (r.String(n, "appearance") != "random")
+        r.Fail(n, "appearance", "expected 'random' or a map of the draw's settings");
+      a.random = true;
+    } else {
+      r.CheckKeys(n, "appearance",
+                  {"random", "min_exposure_factor", "max_exposure_factor", "painted_share",
+                   "plastic_share", "wrapped_load_share"});
+      ReadBool(r, n, "appearance", "random", &a.random);
+      if (const YAML::Node v = n["min_exposure_factor"])
+        a.min_exposure_factor = r.Positive(v, "appearance.min_exposure_factor");
+      if (const YAML::Node v = n["max_exposure_factor"])
+        a.max_exposure_factor = r.Positive(v, "appearance.max_exposure_factor");
+      for (auto [name, field] : {std::pair<const char*, double*>{"painted_share", &a.painted_share},
+                                 {"plastic_share", &a.plastic_share},
+                                 {"wrapped_load_share", &a.wrapped_load_share}}) {
+        if (const YAML::Node v = n[name]) {
+          *field = r.Number(v, std::string("appearance.") + name);
+          if (*field < 0 || *field > 1)
+            r.Fail(v, std::string("appearance.") + name, "must be in [0, 1]");
+        }
+      }
+    }
   }
   if (const YAML::Node map = root["sensor"]) {
     r.CheckKeys(map, "sensor",

@@ -64,6 +64,125 @@ float Wood(const Material& m, const Primitive& prim, const Eigen::Vector3f& loca
   return albedo;
 }
 
+inline float SmoothStep(float edge0, float edge1, float x) {
+  const float t = std::clamp((x - edge0) / (edge1 - edge0), 0.0f, 1.0f);
+  return Smooth(t);
+}
+
+// The strokes of a 3 x 5 dot-matrix glyph cell (u, v in [0, 1)), the glyph chosen by `code`:
+// stands in for the letters of the EPAL / EUR marks, which a stereo matcher sees as dark strokes.
+bool GlyphStroke(uint32_t code, float u, float v) {
+  const int column = std::clamp(static_cast<int>(u * 3.0f), 0, 2);
+  const int row = std::clamp(static_cast<int>(v * 5.0f), 0, 4);
+  // Every glyph has a stem on its left; the other dots come from the code's bits.
+  if (column == 0) return true;
+  return ((Hash32(code) >> (row * 2 + column - 1)) & 1U) != 0;
+}
+
+// The darkening of the marks burnt into a block's front face: a row of glyphs in a frame.
+float StampDarkening(const Primitive& prim, const Eigen::Vector3f& local) {
+  const float hw = prim.half.x(), hh = prim.half.y();
+  const float x = local.x() / hw, y = local.y() / hh;  // -1 .. 1 across the face
+  constexpr float kFrameHalfWidth = 0.72f, kFrameHalfHeight = 0.42f, kLine = 0.06f;
+  if (std::abs(x) > kFrameHalfWidth || std::abs(y) > kFrameHalfHeight) return 0.0f;
+  if (std::abs(x) > kFrameHalfWidth - kLine || std::abs(y) > kFrameHalfHeight - kLine * 1.6f)
+    return 0.55f;  // the frame
+  constexpr int kGlyphs = 4;
+  const float u = (x + kFrameHalfWidth - kLine) / (2 * (kFrameHalfWidth - kLine)) * kGlyphs;
+  const float v = (y + kFrameHalfHeight - kLine * 1.6f) / (2 * (kFrameHalfHeight - kLine * 1.6f));
+  const int glyph = std::clamp(static_cast<int>(u), 0, kGlyphs - 1);
+  const float gu = (u - static_cast<float>(glyph)) * 1.35f - 0.15f;  // a gap between glyphs
+  const float gv = v * 1.3f - 0.15f;
+  if (gu < 0 || gu >= 1 || gv < 0 || gv >= 1) return 0.0f;
+  return GlyphStroke(prim.seed * 7u + static_cast<uint32_t>(glyph), gu, gv) ? 0.5f : 0.0f;
+}
+
+// Pressed wood chips: flat chips of their own brightness with sharp borders, a finer texture on
+// them.
+float Chips(const Eigen::Vector3f& p, float feature, float contrast, uint32_t seed) {
+  const float cell = ValueNoise(p / feature, seed);
+  const float level = std::floor((cell + 1.0f) * 3.0f) / 3.0f - 1.0f;
+  const float fine = ValueNoise(p / (feature * 0.3f), seed + 5);
+  return 1.0f + contrast * (0.8f * level + 0.3f * fine);
+}
+
+// Sawn wood (MaterialKind::kWood): streaks along the grain axis `g` much longer than wide, annual
+// rings that wander along the board, knots (branches across the grain), pores; weathering,
+// cracks, dirt, wet patches and stamps. `face_axis` is the axis of the box face being shaded.
+float SawnWood(const Material& m, const Primitive& prim, const Eigen::Vector3f& local,
+               int face_axis) {
+  int g = prim.grain_axis;
+  if (prim.block) {
+    if (m.block_face == Material::BlockFace::kSideGrain) g = 0;  // along the face, horizontal
+    if (m.block_face == Material::BlockFace::kEndGrain) g = 2;   // out of the face
+  }
+  const int a = (g + 1) % 3, b = (g + 2) % 3;
+  const uint32_t s = prim.seed;
+  const Eigen::Vector3f p = local + prim.texture_offset;
+  const float feature = static_cast<float>(m.feature_size_mm) * 1e-3f;
+  const float stretch = static_cast<float>(m.grain_stretch);
+  float shade;
+  if (prim.block && m.block_face == Material::BlockFace::kChipboard) {
+    shade = Chips(p, feature * 3.0f, static_cast<float>(m.grain_contrast) * 1.5f, s);
+  } else {
+    // Streaks: noise stretched along the grain.
+    Eigen::Vector3f q = p / feature;
+    q[g] /= stretch;
+    const float streak = 0.6f * ValueNoise(q, s) +
+                         0.4f * ValueNoise(q * 2.3f + Eigen::Vector3f(3.1f, 7.7f, 1.3f), s + 1);
+    // Rings around the tree's axis (along the grain, off the board), wandering slowly along it.
+    const float centre_a = (HashUnit(s * 3 + 1) - 0.5f) * 0.3f;
+    const float centre_b = (HashUnit(s * 3 + 2) - 0.5f) * 0.3f + 0.12f;
+    const float ring_spacing = 0.003f + 0.005f * HashUnit(s * 3 + 3);
+    Eigen::Vector3f w = p / 0.12f;
+    w[g] = p[g] / 0.25f;
+    const float wander = 0.004f * ValueNoise(w, s + 2);
+    const float r = std::hypot(local[a] - centre_a, local[b] - centre_b) + wander;
+    const float phase = 0.5f + 0.5f * std::sin(r * (6.2831853f / ring_spacing));
+    const float ring = phase * phase * phase * 2.0f - 1.0f;  // thin dark latewood bands
+    shade = 1.0f + static_cast<float>(m.grain_contrast) * (0.55f * streak + 0.45f * ring);
+    // Knots: branches across the grain (cylinders along axis b), dark cores with rings.
+    const float length = 2.0f * prim.half[g], across = 2.0f * prim.half[a];
+    const float expected = static_cast<float>(m.knots_per_m2) * length * across;
+    const int knots = static_cast<int>(expected + HashUnit(s * 5 + 9));
+    for (int k = 0; k < knots && k < 8; ++k) {
+      const uint32_t ks = s * 31u + static_cast<uint32_t>(k) * 977u;
+      const float radius = 0.006f + 0.014f * HashUnit(ks + 1);
+      const float du = (local[g] - (HashUnit(ks + 2) - 0.5f) * length) / (radius * 1.4f);
+      const float dv = (local[a] - (HashUnit(ks + 3) - 0.5f) * across) / radius;
+      const float e2 = du * du + dv * dv;
+      if (e2 > 16.0f) continue;
+      const float e = std::sqrt(e2);
+      shade *=
+          1.0f - 0.45f * std::exp(-2.0f * e2) + 0.12f * std::sin(e * 9.0f) * std::exp(-0.5f * e);
+    }
+  }
+  // Pores: fine isotropic texture.
+  shade += static_cast<float>(m.pore_contrast) * ValueNoise(p / 0.0011f, s + 4);
+  const float board = 0.85f + 0.3f * HashUnit(s * 3 + 4);
+  float albedo = static_cast<float>(m.albedo) * board * shade;
+  // Weathering greys the wood (less contrast, toward a flat grey) and opens cracks.
+  const float weathering = static_cast<float>(m.weathering);
+  if (weathering > 0.0f) {
+    albedo = albedo * (1.0f - 0.4f * weathering) + 0.4f * weathering * 0.4f;
+    Eigen::Vector3f c = p / 0.0015f;
+    c[g] = p[g] / 0.08f;
+    const float crack = std::abs(ValueNoise(c, s + 6));
+    if (crack < 0.05f * weathering) albedo *= 0.55f;
+  }
+  if (m.dirt > 0.0) {
+    const float blotch = ValueNoise(p * 30.0f, s + 11);
+    albedo *= 1.0f - static_cast<float>(m.dirt) * std::clamp(blotch * 1.5f + 0.3f, 0.0f, 1.0f);
+  }
+  if (m.wet > 0.0) {
+    const float patch = ValueNoise(p / 0.15f, s + 13);
+    albedo *= 1.0f - 0.4f * static_cast<float>(m.wet) * SmoothStep(0.05f, 0.35f, patch);
+  }
+  if (m.stamps && prim.block && face_axis == 2 && local.z() < 0.0f)
+    albedo *= 1.0f - StampDarkening(prim, local);
+  return albedo;
+}
+
 float Chessboard(const Shader& shader, const Eigen::Vector3f& local, const Primitive& prim) {
   // The board's frame has its origin at the box centre; squares are counted from its corner.
   const float x = local.x() + prim.half.x() - shader.margin_m;
@@ -101,7 +220,8 @@ float ValueNoise(const Eigen::Vector3f& p, uint32_t seed) {
   return y0 + w * (y1 - y0);
 }
 
-float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local) {
+float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local,
+             int face_axis) {
   if (shader.chessboard) return Chessboard(shader, local, prim);
   const Material& m = shader.material;
   const float albedo = static_cast<float>(m.albedo);
@@ -122,6 +242,17 @@ float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f&
       const float slat = phase < 0.5f ? 1.0f : -1.0f;
       return albedo * (1.0f + 0.35f * slat + 0.02f * ValueNoise(p / feature, prim.seed));
     }
+    case MaterialKind::kWood:
+      return SawnWood(m, prim, local, face_axis);
+    case MaterialKind::kChipboard:
+      return albedo * Chips(p, feature, contrast, prim.seed);
+    case MaterialKind::kStretchWrap: {
+      // Film round a load: soft vertical folds, bright where a fold faces the light.
+      const Eigen::Vector3f q(p.x() / feature, p.y() / (feature * 5.0f), p.z() / feature);
+      const float fold = ValueNoise(q, prim.seed);
+      return albedo * (1.0f + contrast * fold + 0.6f * std::max(0.0f, fold - 0.55f) * 2.0f);
+    }
+    case MaterialKind::kPlastic:
     case MaterialKind::kPainted:
     case MaterialKind::kConcrete:
     case MaterialKind::kRackPaint:

@@ -29,7 +29,8 @@ inline float HashUnit(uint32_t x) {
 float ValueNoise(const Eigen::Vector3f& p, uint32_t seed);
 
 // The albedo of a surface point. `local` is the point in the box's frame; `primitive` gives the
-// box, its seed and its grain axis.
-float Albedo(const Shader& shader, const Primitive& primitive, const Eigen::Vector3f& local);
+// box, its seed and its grain axis; `face_axis` the axis of the box face the point lies on.
+float Albedo(const Shader& shader, const Primitive& primitive, const Eigen::Vector3f& local,
+             int face_axis);
 
 }  // namespace pallet::synth

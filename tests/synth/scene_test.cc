@@ -125,7 +125,7 @@ TEST(SceneFile, WrongTypesAndValuesAreNamed) {
       {Minimal("", "camera: {supersampling: 20}\n"), "'camera.supersampling'", "between 1 and 8"},
       {Minimal("", "sensor: {bit_depth: 7}\n"), "'sensor.bit_depth'", "between 8 and 16"},
       {Minimal("", "sensor: {exposure_ms: -1}\n"), "'sensor.exposure_ms'", "positive"},
-      {Minimal("material: plastic", ""), "'pallet.material'", "unknown material"},
+      {Minimal("material: marble", ""), "'pallet.material'", "unknown material"},
       {Minimal("blocked_pockets: [middle]", ""), "'pallet.blocked_pockets[0]'",
        "'left' or 'right'"},
       {Minimal("", "lights: [{position_mm: [0, 0], intensity: 1}]\n"), "'lights[0].position_mm'",

@@ -56,6 +56,7 @@ struct RenderedFrame {
   std::array<cv::Point2d, 4> face_corners_px;
   std::array<PocketTruth, 2> pockets;  // left, right
   std::string scene_name;
+  std::string appearance;  // what the scene's random appearance drew (empty: none drawn)
   uint64_t seed = 0;
   int frame_index = 0;
 };

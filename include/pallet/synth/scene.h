@@ -29,6 +29,14 @@ enum class MaterialKind {
   kRackPaint,  // painted steel of beams and uprights
   kCardboard,
   kSteel,  // the forks
+  // Issue 15's appearance model: sawn wood whose grain runs along each board (streaks much
+  // longer than wide, rings that wander, knots, pores; the blocks' faces as below), the
+  // panels of pressed chips that many blocks are made of, dark plastic pallets with little
+  // texture, and the stretch film wrapped round a load (bright, smooth folds).
+  kWood,
+  kChipboard,
+  kPlastic,
+  kStretchWrap,
 };
 const char* ToString(MaterialKind kind);
 bool ParseMaterialKind(const std::string& text, MaterialKind* kind);
@@ -42,6 +50,23 @@ struct Material {
   double feature_size_mm = 2.5;
   // For kSlats: the period of the pattern along x.
   double slat_period_mm = 20.0;
+  // kWood: the grain's streaks along the board (their relative amplitude, and how many times
+  // longer than wide they are), the fine pores' relative amplitude (isotropic), and knots per
+  // square metre of board.
+  double grain_contrast = 0.12;
+  double grain_stretch = 20.0;
+  double pore_contrast = 0.03;
+  double knots_per_m2 = 3.0;
+  // What the pallet's blocks show on their faces (kWood): side grain as the boards, the end
+  // grain of a solid block (rings and pores), or pressed chips.
+  enum class BlockFace { kSideGrain, kEndGrain, kChipboard } block_face = BlockFace::kEndGrain;
+  // Ageing, each 0 (none) .. 1: weathering greys the wood toward a flat grey and opens cracks
+  // along the grain; dirt darkens blotches; wet darkens large soft patches.
+  double weathering = 0.0;
+  double dirt = 0.0;
+  double wet = 0.0;
+  // The EPAL / EUR marks burnt into the faces of the outer and middle blocks.
+  bool stamps = false;
 };
 // The default material of a kind.
 Material MaterialPreset(MaterialKind kind);
@@ -55,6 +80,21 @@ struct SceneBox {
   Pose frame_from_box = Pose::Identity();  // the box's centre and orientation
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
   Material material = MaterialPreset(MaterialKind::kCardboard);
+};
+
+// Appearance drawn at random for every frame (issue 15): with `random`, each render draws, from
+// the scene's texture seed, the pallet's material (new yellow, weathered grey or dirty wood with
+// grain of random direction-stretch, contrast and knots, wet patches, stamps, the blocks' face;
+// a painted blue or red face; dark plastic), whether a stretch-wrapped load stands on it, and a
+// factor on the exposure (log-uniform between the two bounds: from a dim window to one with a
+// few per cent saturated). The draw is a function of the seed alone: DrawAppearance().
+struct AppearanceSpec {
+  bool random = false;
+  double min_exposure_factor = 0.09;  // the nominal scenes' window at a mean grey of about 8
+  double max_exposure_factor = 1.3;   // about 10% of their window saturated
+  double painted_share = 0.12;        // of the frames: a painted face
+  double plastic_share = 0.06;        // a plastic pallet
+  double wrapped_load_share = 0.3;    // a stretch-wrapped load on the deck
 };
 
 struct PalletSpec {
@@ -163,11 +203,17 @@ struct Scene {
   std::vector<SceneBox> boxes;
   // Fixes the procedural textures; the sensor noise has its own seed per render.
   uint64_t texture_seed = 1;
+  AppearanceSpec appearance;
 
   // Throws std::invalid_argument for a scene that cannot be rendered: a non-finite number, a
   // pallet behind the camera, a non-positive size, invalid sensor or camera options.
   void Check() const;
 };
+
+// The scene with its appearance drawn (AppearanceSpec) from its texture seed: the pallet's and the
+// load's materials, the load, and the exposure set; the scene itself when appearance.random is
+// off. `*summary`, when given, gets a short text of what was drawn ("wood grain 0.08 x31 ...").
+Scene DrawAppearance(const Scene& scene, std::string* summary = nullptr);
 
 // Reads a scene file. A scene may name a `base:` scene file (relative to itself) whose values it
 // overrides key by key; lists are replaced whole. Throws InputError naming the file, the key and
