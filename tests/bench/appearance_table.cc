@@ -1,0 +1,291 @@
+// The depth stage (and, with --locate, the localizer) over randomly drawn appearances (issue 15):
+// every frame draws the pallet's material, the load and the exposure (scene key `appearance`),
+// and a placement within the envelope (+-25 x +-20 x +-20 mm, yaw +-3 deg). Per frame: what was
+// drawn, the window's mean grey and saturated share, the share of valid face pixels overall and
+// on the worst part (each deck, stringer, bottom board and block of the face alone), the
+// disparity error's RMS and bias against the truth, the share of pocket pixels given the face's
+// depth, and with --locate the status and the pose errors. A summary per side closes the table.
+// Face pixels: truth-labelled face pixels whose 3x3 neighbourhood is all face, assigned to the
+// part whose face rectangle holds them more than 2 px inside its edges; pockets as in
+// stereo_accuracy_table.
+// Usage: appearance_table [--side short|long|both] [--frames N] [--seed S] [--locate]
+//                         [--scene SCENE.yaml] [--verbose]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pallet/locate/localizer.h"
+#include "pallet/model/eur_pallet.h"
+#include "pallet/stereo/stereo_matcher.h"
+#include "pallet/synth/renderer.h"
+
+namespace {
+
+using namespace pallet;
+
+struct FrameRow {
+  double mean_grey = 0, saturated = 0;
+  double valid = 0, worst_part = 0, rms = 0, bias = 0, pocket = 0;
+  std::string worst_part_name;
+  int face_pixels = 0, valid_pixels = 0;
+  int part_pixels_total = 0;
+};
+
+std::string PartName(const PalletFace& face, int solid) {
+  const PalletPart& part = face.parts[face.solid_part_indices[solid]];
+  return std::string(ToString(part.kind)) + std::to_string(part.index);
+}
+
+FrameRow Measure(const RenderedFrame& frame, const StereoResult& r) {
+  FrameRow row;
+  const cv::Rect roi = r.window.roi_px;
+  const PalletFace& face = StandardEurPallet().Face(frame.side);
+  cv::Mat face_mask = frame.truth_labels == static_cast<uint8_t>(SurfaceLabel::kPalletFace);
+  cv::erode(face_mask, face_mask, cv::Mat::ones(3, 3, CV_8U));
+  const Rectification& rect = frame.rectification;
+  const double f = rect.FocalPx(), cx = rect.CxPx(), cy = rect.CyPx();
+  const Pose pallet_from_camera = frame.camera_from_pallet.inverse();
+  const size_t parts = face.solid_rects.size();
+  std::vector<int> part_n(parts, 0), part_valid(parts, 0);
+  double sum = 0, sum2 = 0, grey_sum = 0;
+  int grey_n = 0, saturated = 0;
+  const double max_grey = frame.left.depth() == CV_16U ? 65535.0 : 255.0;
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    for (int x = roi.x; x < roi.br().x; ++x) {
+      const double g = frame.left.depth() == CV_16U ? frame.left.at<uint16_t>(y, x)
+                                                    : frame.left.at<uint8_t>(y, x);
+      grey_sum += g * 255.0 / max_grey;
+      ++grey_n;
+      saturated += g >= max_grey;
+      if (!face_mask.at<uint8_t>(y, x)) continue;
+      const float d = r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x);
+      const bool valid = std::isfinite(d);
+      ++row.face_pixels;
+      if (valid) {
+        ++row.valid_pixels;
+        const double e = d - frame.truth_disparity_px.at<float>(y, x);
+        sum += e;
+        sum2 += e * e;
+      }
+      // Which part: the pixel's point on the face, in the pallet frame.
+      const double z = frame.truth_depth_m.at<float>(y, x);
+      const Eigen::Vector3d p =
+          pallet_from_camera * Eigen::Vector3d((x - cx) * z / f, (y - cy) * z / f, z);
+      const double margin = 2.0 * z / f;
+      for (size_t i = 0; i < parts; ++i) {
+        if (face.solid_rects[i].Inset(margin).Contains(p.x(), p.y())) {
+          ++part_n[i];
+          part_valid[i] += valid;
+          break;
+        }
+      }
+    }
+  }
+  row.mean_grey = grey_sum / std::max(1, grey_n);
+  row.saturated = 100.0 * saturated / std::max(1, grey_n);
+  row.valid = 100.0 * row.valid_pixels / std::max(1, row.face_pixels);
+  row.rms = std::sqrt(sum2 / std::max(1, row.valid_pixels));
+  row.bias = sum / std::max(1, row.valid_pixels);
+  row.worst_part = 100.0;
+  for (size_t i = 0; i < parts; ++i) {
+    if (part_n[i] < 50) continue;  // a sliver cut by the window's edge
+    const double share = 100.0 * part_valid[i] / part_n[i];
+    if (share < row.worst_part) {
+      row.worst_part = share;
+      row.worst_part_name = PartName(face, static_cast<int>(i));
+    }
+  }
+  // Pockets: pixels more than 2 px inside the pockets' rectangles that see the void.
+  const double fb = f * rect.BaselineM();
+  const double face_z = frame.camera_from_pallet.translation().z();
+  int pocket = 0, at_face = 0;
+  for (const PocketTruth& pt : frame.pockets) {
+    const cv::Rect2d& b = pt.bounding_box_px;
+    for (int y = static_cast<int>(std::ceil(b.y + 2)); y < b.br().y - 2; ++y) {
+      for (int x = static_cast<int>(std::ceil(b.x + 2)); x < b.br().x - 2; ++x) {
+        if (!roi.contains({x, y}) || face_mask.at<uint8_t>(y, x) ||
+            !(frame.truth_depth_m.at<float>(y, x) > face_z + 0.030)) {
+          continue;
+        }
+        ++pocket;
+        const float d = r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x);
+        at_face += std::isfinite(d) && std::abs(fb / d - face_z) < 0.030;
+      }
+    }
+  }
+  row.pocket = 100.0 * at_face / std::max(1, pocket);
+  return row;
+}
+
+struct Summary {
+  int frames = 0, found = 0, face_pixels = 0, valid_pixels = 0;
+  double worst_part = 100, sum_err2 = 0, sum_err = 0, worst_rms = 0, worst_bias = 0;
+  double worst_pocket = 0;
+  int parts_below_90 = 0;
+  std::string worst_part_frame;
+  std::vector<Eigen::Vector3d> errors_mm;
+  std::vector<double> yaw_errors_deg;
+  std::vector<std::string> statuses;
+};
+
+int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::string& scene_path,
+        bool verbose, const LocalizerOptions& options) {
+  const std::string dir = std::string(PALLET_SOURCE_DIR) + "/scenes";
+  const std::string base =
+      scene_path.empty()
+          ? std::string(side == PalletSide::kShort ? "short" : "long") + "_nominal.yaml"
+          : scene_path;
+  std::mt19937_64 rng(seed * 7919 + (side == PalletSide::kLong));
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Summary s;
+  const Eigen::Vector3d nominal = DefaultExpectedFaceCenter(EnvelopeOptions(), side);
+  std::printf("%s side, %d frames, scene %s, appearance drawn per frame\n", ToString(side), frames,
+              base.c_str());
+  std::printf(
+      "frame  grey  sat%%  valid%%  worst_part%%          rms_px   bias_px  pocket%%  status   "
+      "ex_mm   ey_mm   ez_mm  eyaw_deg  appearance\n");
+  for (int i = 0; i < frames; ++i) {
+    char text[512];
+    const Eigen::Vector3d offset_mm(25 * u(rng), 20 * u(rng), 20 * u(rng));
+    const double yaw = 3 * u(rng);
+    std::snprintf(text, sizeof(text),
+                  "base: %s\nappearance: random\ntexture_seed: %llu\n"
+                  "pallet: {position_mm: [%.2f, %.2f, %.2f], yaw_deg: %.3f}\n",
+                  base.c_str(), static_cast<unsigned long long>(seed * 100003 + i),
+                  nominal.x() * 1000 + offset_mm.x(), nominal.y() * 1000 + offset_mm.y(),
+                  nominal.z() * 1000 + offset_mm.z(), yaw);
+    const Scene scene = ParseScene(text, "appearance.yaml", dir);
+    const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);
+    const StereoMatcher matcher(frame.rig, options.stereo);
+    const StereoResult r = matcher.Run(frame.left, frame.right, side, nominal);
+    ++s.frames;
+    FrameRow row;
+    if (r.status == Status::kOk) row = Measure(frame, r);
+    std::string status = r.status == Status::kOk ? "-" : "stereo_bad_input";
+    Eigen::Vector3d e = Eigen::Vector3d::Constant(std::nan(""));
+    double eyaw = std::nan("");
+    if (locate) {
+      const Localizer localizer(frame.rig, options);
+      const LocalizeResult lr = localizer.Localize(frame.left, frame.right, side, nominal);
+      status = ToString(lr.status);
+      if (lr.status == Status::kFound && !lr.pallets.empty()) {
+        ++s.found;
+        const PalletEstimate& p = lr.pallets[0];
+        e = (p.camera_from_pallet.translation() - frame.camera_from_pallet.translation()) * 1000;
+        eyaw =
+            p.angles.yaw_deg - YawPitchRollFromRotation(frame.camera_from_pallet.linear()).yaw_deg;
+        s.errors_mm.push_back(e);
+        s.yaw_errors_deg.push_back(eyaw);
+      } else if (verbose) {
+        std::printf("       %s: %s\n", status.c_str(), lr.message.c_str());
+      }
+      s.statuses.push_back(status);
+    }
+    std::printf(
+        "%5d %5.1f %5.2f %7.2f %7.2f %-12s %7.3f %+9.4f %7.2f  %-8s %+7.3f %+7.3f %+7.3f "
+        "%+8.4f  %s\n",
+        i, row.mean_grey, row.saturated, row.valid, row.worst_part, row.worst_part_name.c_str(),
+        row.rms, row.bias, row.pocket, status.c_str(), e.x(), e.y(), e.z(), eyaw,
+        frame.appearance.c_str());
+    std::fflush(stdout);
+    s.face_pixels += row.face_pixels;
+    s.valid_pixels += row.valid_pixels;
+    s.sum_err += row.bias * row.valid_pixels;
+    s.sum_err2 += row.rms * row.rms * row.valid_pixels;
+    if (row.worst_part < s.worst_part) {
+      s.worst_part = row.worst_part;
+      s.worst_part_frame = std::to_string(i) + " " + row.worst_part_name;
+    }
+    s.parts_below_90 += row.worst_part < 90.0;
+    s.worst_rms = std::max(s.worst_rms, row.rms);
+    s.worst_bias = std::max(s.worst_bias, std::abs(row.bias));
+    s.worst_pocket = std::max(s.worst_pocket, row.pocket);
+  }
+  std::printf(
+      "summary %s: valid %.2f%% of %d face pixels; worst part %.2f%% (frame %s); frames with a "
+      "part below 90%%: %d of %d; disparity rms %.4f px, bias %+.5f px (worst frame rms %.4f, "
+      "|bias| %.5f); worst pocket at face %.2f%%\n",
+      ToString(side), 100.0 * s.valid_pixels / std::max(1, s.face_pixels), s.face_pixels,
+      s.worst_part, s.worst_part_frame.c_str(), s.parts_below_90, s.frames,
+      std::sqrt(s.sum_err2 / std::max(1, s.valid_pixels)), s.sum_err / std::max(1, s.valid_pixels),
+      s.worst_rms, s.worst_bias, s.worst_pocket);
+  if (locate) {
+    Eigen::Vector3d rms = Eigen::Vector3d::Zero(), worst = Eigen::Vector3d::Zero();
+    double yaw_rms = 0;
+    for (size_t k = 0; k < s.errors_mm.size(); ++k) {
+      rms += s.errors_mm[k].cwiseAbs2();
+      worst = worst.cwiseMax(s.errors_mm[k].cwiseAbs());
+      yaw_rms += s.yaw_errors_deg[k] * s.yaw_errors_deg[k];
+    }
+    const double n = std::max<size_t>(1, s.errors_mm.size());
+    rms = (rms / n).cwiseSqrt();
+    std::printf(
+        "summary %s: found %d of %d; rms x/y/z %.3f/%.3f/%.3f mm, yaw %.4f deg; worst "
+        "%.3f/%.3f/%.3f mm\n",
+        ToString(side), s.found, s.frames, rms.x(), rms.y(), rms.z(), std::sqrt(yaw_rms / n),
+        worst.x(), worst.y(), worst.z());
+  }
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string side_text = "both", scene;
+  int frames = 20;
+  uint64_t seed = 1;
+  bool locate = false, verbose = false;
+  LocalizerOptions options;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--side") {
+      side_text = next();
+    } else if (a == "--frames") {
+      frames = std::atoi(next().c_str());
+    } else if (a == "--seed") {
+      seed = std::strtoull(next().c_str(), nullptr, 10);
+    } else if (a == "--scene") {
+      scene = next();
+    } else if (a == "--locate") {
+      locate = true;
+    } else if (a == "--verbose") {
+      verbose = true;
+    } else if (a == "--min-texture") {  // experiments with the matcher's settings
+      options.stereo.disparity.min_texture = std::atof(next().c_str());
+    } else if (a == "--uniqueness") {
+      options.stereo.disparity.uniqueness_ratio_percent = std::atoi(next().c_str());
+    } else if (a == "--min-zncc") {
+      options.stereo.disparity.min_zncc = std::atof(next().c_str());
+    } else if (a == "--block") {
+      options.stereo.disparity.block_size_px = std::atoi(next().c_str());
+    } else {
+      std::fprintf(stderr,
+                   "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
+                   "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
+                   "[--uniqueness PERCENT] [--min-zncc X] [--block PX]\n");
+      return 2;
+    }
+  }
+  if (frames < 1 || (side_text != "short" && side_text != "long" && side_text != "both")) {
+    std::fprintf(stderr, "--frames must be positive and --side short, long or both\n");
+    return 2;
+  }
+  if (side_text != "long") Run(PalletSide::kShort, frames, seed, locate, scene, verbose, options);
+  if (side_text != "short") Run(PalletSide::kLong, frames, seed, locate, scene, verbose, options);
+  return 0;
+}
