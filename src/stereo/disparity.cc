@@ -992,13 +992,78 @@ void WindowRow(const float* __restrict__ d, const uint8_t* __restrict__ v, int n
   }
 }
 
+// The image noise's variance as a function of the grey level (8-bit scale), estimated on the
+// left work area itself: in each bin of grey levels, the median magnitude of the response to a
+// mask that cancels every linear and quadratic trend (Immerkaer's, 1 -2 1 / -2 4 -2 / 1 -2 1:
+// six times the noise's standard deviation for white noise). The median keeps edges and texture
+// out of it; where texture is fine it raises the estimate, which only makes the test below more
+// lenient where ZNCC already decides.
+struct NoiseModel {
+  static constexpr int kBins = 16;  // of 16 grey levels each
+  std::array<float, kBins> variance{};
+  float At(float grey) const {
+    return variance[static_cast<size_t>(std::clamp(static_cast<int>(grey) >> 4, 0, kBins - 1))];
+  }
+};
+
+NoiseModel EstimateNoise(const cv::Mat& left) {
+  constexpr int kMinSamples = 64;
+  constexpr float kQuantisationVariance = 1.0f / 12.0f;
+  std::array<std::vector<float>, NoiseModel::kBins> responses;
+  for (int y = 1; y + 1 < left.rows; y += 2) {
+    const float* up = left.ptr<float>(y - 1);
+    const float* mid = left.ptr<float>(y);
+    const float* down = left.ptr<float>(y + 1);
+    for (int x = 1; x + 1 < left.cols; x += 2) {
+      const float r = (up[x - 1] - 2 * up[x] + up[x + 1]) -
+                      2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
+                      (down[x - 1] - 2 * down[x] + down[x + 1]);
+      const int bin = std::clamp(static_cast<int>(mid[x]) >> 4, 0, NoiseModel::kBins - 1);
+      responses[static_cast<size_t>(bin)].push_back(std::abs(r));
+    }
+  }
+  NoiseModel model;
+  std::array<bool, NoiseModel::kBins> known{};
+  for (int b = 0; b < NoiseModel::kBins; ++b) {
+    std::vector<float>& v = responses[static_cast<size_t>(b)];
+    if (static_cast<int>(v.size()) < kMinSamples) continue;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    // |N(0, 36 s^2)| has its median at 0.6745 * 6 s.
+    const float sigma = v[v.size() / 2] / (0.6745f * 6.0f);
+    model.variance[static_cast<size_t>(b)] = std::max(sigma * sigma, kQuantisationVariance);
+    known[static_cast<size_t>(b)] = true;
+  }
+  // Bins without samples take the nearest known one's (the brightest known above the rest).
+  for (int b = 0; b < NoiseModel::kBins; ++b) {
+    if (known[static_cast<size_t>(b)]) continue;
+    float value = kQuantisationVariance;
+    for (int d = 1; d < NoiseModel::kBins; ++d) {
+      if (b - d >= 0 && known[static_cast<size_t>(b - d)]) {
+        value = model.variance[static_cast<size_t>(b - d)];
+        break;
+      }
+      if (b + d < NoiseModel::kBins && known[static_cast<size_t>(b + d)]) {
+        value = model.variance[static_cast<size_t>(b + d)];
+        break;
+      }
+    }
+    model.variance[static_cast<size_t>(b)] = value;
+  }
+  return model;
+}
+
 // Keeps the valid pixels of `keep` (a rectangle of the work area: only those are decided) whose
 // window matches at their disparity: ZNCC over the valid pixels of the refine window, from six
 // masked products summed over the window (by rows, then along the row); writes `keep`'s part to
 // the map (NaN where invalid). `keep`'s rows are done in two bands side by side; each band reads
 // the window's reach of rows beyond it.
+// A window whose ZNCC is below min_zncc is kept still when the two images agree within their
+// noise (NoiseModel): the left window's variance left unexplained by the warped right one at most
+// max_noise_residual_ratio times the pair's noise variance, and each window's variance at least
+// min_noise_signal_ratio times its noise variance (a flat void has none beyond its noise): low
+// contrast lowers ZNCC without making the match wrong.
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
-              const cv::Rect& keep, cv::Mat* valid, DisparityMap* map) {
+              const cv::Rect& keep, const NoiseModel& noise, cv::Mat* valid, DisparityMap* map) {
   cv::Mat mask;  // 1 where valid on entry
   valid->convertTo(mask, CV_32F, 1.0 / 255.0);
   // Fresh images (a caller may still hold the last call's).
@@ -1009,6 +1074,9 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
   const int bands = keep.height >= 64 ? 2 : 1;
   const float min_var = static_cast<float>(o.min_window_stddev * o.min_window_stddev);
   const float min_zncc = static_cast<float>(o.min_zncc);
+  const float min_signal = static_cast<float>(o.min_noise_signal_ratio);
+  // The residual of a correct match holds both images' noise: twice the variance.
+  const float max_residual = static_cast<float>(2.0 * o.max_noise_residual_ratio);
   constexpr int kPlanes = 6;
   // Columns summed over rows: those of `keep` and the window's reach, with zeros beyond the
   // work area (padded by reach on both sides).
@@ -1062,8 +1130,14 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
           const float var_l = box[3 * keep.width + x] * inverse - mean_l * mean_l;
           const float var_w = box[4 * keep.width + x] * inverse - mean_w * mean_w;
           const float cov = box[5 * keep.width + x] * inverse - mean_l * mean_w;
-          const bool textured = var_l > min_var && var_w > min_var && n >= o.arm_min_samples;
-          if (!textured || cov / std::sqrt(var_l * var_w) < min_zncc) v[x] = 0;
+          const bool enough = n >= o.arm_min_samples;
+          const bool textured = var_l > min_var && var_w > min_var && enough;
+          if (textured && cov / std::sqrt(var_l * var_w) >= min_zncc) continue;
+          const float s2 = noise.At(mean_l);
+          const float unexplained = var_l - cov * cov / std::max(var_w, 1e-6f);
+          const bool consistent = enough && cov > 0.0f && var_l >= min_signal * s2 &&
+                                  var_w >= min_signal * s2 && unexplained <= max_residual * s2;
+          if (!consistent) v[x] = 0;
         }
         WindowRow(disparity.ptr<float>(y) + keep.x, v, keep.width,
                   map->disparity_px.ptr<float>(y - keep.y), map->valid.ptr<uint8_t>(y - keep.y));
@@ -1203,6 +1277,8 @@ void DisparityOptions::Check() const {
               arm_min_samples >= 3 && grow_iterations >= 0 && grow_iterations <= 255,
           "arm settings out of range");
   Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
+  Require(min_noise_signal_ratio >= 1 && max_noise_residual_ratio > 0,
+          "min_noise_signal_ratio must be >= 1 and max_noise_residual_ratio > 0");
 }
 
 bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
@@ -1388,7 +1464,8 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
   start = SteadyClock::now();
   const cv::Rect roi_in_work = roi - work.tl();
-  Validate(o, area, disparity, roi_in_work, &valid, map);
+  const NoiseModel noise = o.noise_consistent_validation ? EstimateNoise(area.left) : NoiseModel();
+  Validate(o, area, disparity, roi_in_work, noise, &valid, map);
   map->timings.Add("validate", MsSince(start));
   return true;
 }

@@ -55,6 +55,15 @@ struct DisparityOptions {
   // window around it, at its refined disparity, is at least min_zncc.
   int refine_window_px = 9;
   double min_zncc = 0.85;
+  // A pixel below min_zncc is kept where the two images agree within the noise, which the depth
+  // stage estimates on the left image per grey level: the residual variance between the left
+  // window and the warped right one at most max_noise_residual_ratio times the pair's noise
+  // variance, and each window's variance at least min_noise_signal_ratio times its noise
+  // variance. Low contrast lowers ZNCC (signal / (signal + noise)) without making a match wrong;
+  // a flat void (no variance beyond its noise) is not kept. Off: ZNCC alone.
+  bool noise_consistent_validation = true;
+  double max_noise_residual_ratio = 1.5;
+  double min_noise_signal_ratio = 1.6;
   // Edge-aware check near the borders of the valid region: each pixel's support (a cross of
   // arms) stops where the grey value differs from the centre's by more than
   // max(arm_min_threshold, arm_relative_threshold * centre) (grey levels on the 8-bit scale), or
