@@ -94,6 +94,7 @@ LocateArgs ParseArgs(const Args& args) {
 void PrintSummary(const LocalizeResult& r, const Pose* truck) {
   char line[512];
   std::printf("status: %s\n%s\n", ToString(r.status), r.message.c_str());
+  if (r.camera_hint.present) std::printf("camera hint: %s\n", r.camera_hint.advice.c_str());
   for (const PalletEstimate& p : r.pallets) {
     const Eigen::Vector3d t = p.camera_from_pallet.translation() * 1e3;
     const Eigen::Vector3d off = p.offset_from_expected_m * 1e3;
@@ -291,6 +292,8 @@ int Run(const LocateArgs& args) {
   }
   if (result.status == Status::kBadInput) {
     std::cerr << "pallet locate: bad input: " << result.message << "\n";
+    if (result.camera_hint.present)
+      std::cerr << "pallet locate: camera hint: " << result.camera_hint.advice << "\n";
     return 1;
   }
   PrintSummary(result, truck.get());

@@ -32,10 +32,22 @@ std::string Mm(double metres) {
   return s.str();
 }
 
-// Why a window is too dark or too bright to tell whether a pallet is there ("" when it is
-// exposed well enough). `window` is in the input's grey units, `depth` the input's depth.
-std::string ExposureProblem(const LocalizerOptions& o, const cv::Mat& window, int depth) {
-  if (window.empty()) return "";
+// A camera hint's largest factor: beyond it the frame is black, not dim, and the camera's own
+// exposure range (not one step) is the question.
+constexpr double kMaxHintFactor = 16.0;
+
+// How the window is exposed: `problem` says why it is too dark or too bright to tell whether a
+// pallet is there ("" when it is exposed well enough), `hint` what the camera should change.
+struct ExposureCheck {
+  std::string problem;
+  CameraHint hint;
+};
+
+// `window` is in the input's grey units, `depth` the input's depth; `roi` the window's place.
+ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, int depth,
+                            const cv::Rect& roi) {
+  ExposureCheck check;
+  if (window.empty()) return check;
   double max_value = 0.0;
   cv::minMaxLoc(window, nullptr, &max_value);
   double full_scale = 255.0;
@@ -54,14 +66,34 @@ std::string ExposureProblem(const LocalizerOptions& o, const cv::Mat& window, in
   std::ostringstream why;
   why.setf(std::ios::fixed);
   why.precision(1);
+  CameraHint& hint = check.hint;
+  hint.mean_grey = mean;
+  hint.saturated_share = saturated;
+  hint.exposure_region_px = roi;
   if (mean < o.min_mean_grey) {
     why << "the search window is underexposed (mean grey level " << mean << " of 255, at least "
         << o.min_mean_grey << " needed)";
+    hint.present = true;
+    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 0.5), kMaxHintFactor);
   } else if (saturated > o.max_saturated_share) {
     why << "the search window is overexposed (" << saturated * 100 << "% of its pixels saturated, "
         << "at most " << o.max_saturated_share * 100 << "%)";
+    // The saturated pixels' true level is unknown: the factor that takes the mean to the target,
+    // and at least a halving, which a camera's auto-exposure loop repeats until it is in range.
+    hint.present = true;
+    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 1.0), 0.5);
   }
-  return why.str();
+  if (hint.present) {
+    std::ostringstream what;
+    what.setf(std::ios::fixed);
+    what.precision(2);
+    what << "set the exposure (time or gain) to " << hint.exposure_factor
+         << " times the current one, metering on the search window (" << roi.width << "x"
+         << roi.height << " px at " << roi.x << ", " << roi.y << ")";
+    hint.advice = what.str();
+  }
+  check.problem = why.str();
+  return check;
 }
 
 // The coarse pose's covariance: position to a template cell, depth to half the on-plane band,
@@ -156,6 +188,9 @@ void LocalizerOptions::Check() const {
   Require(std::isfinite(min_mean_grey) && min_mean_grey >= 0 && min_mean_grey < 255,
           "localizer: min_mean_grey must be in [0, 255)");
   Require(Share(max_saturated_share), "localizer: max_saturated_share must be in [0, 1]");
+  Require(
+      std::isfinite(target_mean_grey) && target_mean_grey > min_mean_grey && target_mean_grey < 255,
+      "localizer: target_mean_grey must be above min_mean_grey and below 255");
 }
 
 Localizer::Localizer(const StereoRig& rig, const LocalizerOptions& options)
@@ -174,25 +209,29 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   LocalizeResult result;
   result.side = side;
   result.expected_face_center_m = expected;
-  std::string exposure_problem;
+  ExposureCheck exposure;
   std::string second_pallet;  // a sentence when a second face was seen
   auto finish = [&](Status status, const std::string& message) {
     result.status = status;
     result.message = second_pallet.empty() ? message : message + "; " + second_pallet;
-    if (status == Status::kNoPallet && !exposure_problem.empty()) {
+    if (status == Status::kNoPallet && !exposure.problem.empty()) {
       result.status = Status::kBadInput;
       result.message =
-          exposure_problem + ": cannot tell whether a pallet is there (" + message + ")";
+          exposure.problem + ": cannot tell whether a pallet is there (" + message + ")";
     }
+    // What the camera should change goes with every frame whose exposure is out of range.
+    if (!exposure.problem.empty()) result.camera_hint = exposure.hint;
     return result;
   };
   try {
     const StereoResult stereo = stereo_.Run(left, right, side, expected);
     result.timings = stereo.timings;
     result.window = stereo.window;
+    // (A window too dark for the depth stage has its exposure checked too.)
+    exposure =
+        CheckExposure(options_, stereo.left_rectified_roi, left.depth(), stereo.window.roi_px);
     if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
     result.disparity_px = stereo.disparity.disparity_px;
-    exposure_problem = ExposureProblem(options_, stereo.left_rectified_roi, left.depth());
 
     const LocalizerOptions& o = options_;
     const PalletFace& face = StandardEurPallet().Face(side);

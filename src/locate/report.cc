@@ -81,6 +81,20 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
   json.Key("message").Value(result.message);
   json.Key("side").Value(ToString(result.side));
   json.Key("expected_face_center_mm").Numbers(Mm(result.expected_face_center_m));
+  if (result.camera_hint.present) {
+    const CameraHint& h = result.camera_hint;
+    const cv::Rect& r = h.exposure_region_px;
+    json.Key("camera_hint").BeginObject();
+    json.Key("exposure_factor").Value(h.exposure_factor);
+    json.Key("exposure_region_px").BeginObject();
+    json.Key("x").Value(r.x).Key("y").Value(r.y);
+    json.Key("width").Value(r.width).Key("height").Value(r.height);
+    json.EndObject();
+    json.Key("window_mean_grey").Value(h.mean_grey);
+    json.Key("window_saturated_share").Value(h.saturated_share);
+    json.Key("advice").Value(h.advice);
+    json.EndObject();
+  }
   json.Key("pallets").BeginArray();
   for (const PalletEstimate& p : result.pallets) {
     json.BeginObject();

@@ -132,6 +132,8 @@ struct LocalizerOptions {
   // scale of the smallest 2^n - 1 (n = 10 ... 16) that holds its window.
   double min_mean_grey = 16.0;
   double max_saturated_share = 0.02;
+  // The mean grey level (8-bit scale) a CameraHint's exposure factor aims the window at.
+  double target_mean_grey = 110.0;
   void Check() const;  // throws std::invalid_argument
 };
 
@@ -170,6 +172,20 @@ struct PalletEstimate {
   bool coarse_only = false;
 };
 
+// What the camera should change when the search window is too dark or too bright to decide:
+// the factor on the exposure (time or gain) that brings the window's mean grey level to
+// LocalizerOptions::target_mean_grey (for an overexposed window at most 0.5: the saturated
+// pixels' level is unknown, so a camera's exposure loop repeats it), and the window as the
+// auto-exposure (metering) region, in pixels of the rectified left image.
+struct CameraHint {
+  bool present = false;
+  double exposure_factor = 1.0;
+  cv::Rect exposure_region_px;
+  double mean_grey = 0.0;        // the window's, on the 8-bit scale
+  double saturated_share = 0.0;  // of the window's pixels
+  std::string advice;            // a sentence for the log
+};
+
 struct LocalizeResult {
   Status status = Status::kBadInput;
   std::string message;
@@ -182,6 +198,7 @@ struct LocalizeResult {
   SearchWindow window;
   cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
   std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
+  CameraHint camera_hint;                   // present when the window's exposure is out of range
   StageTimings timings;
 };
 

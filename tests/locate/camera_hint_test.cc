@@ -1,0 +1,61 @@
+// A window too bright or too dark to decide is bad_input with a camera hint (issue 15): the
+// exposure factor that takes the window to the target grey level, and the window as the
+// metering region; a well exposed frame has none.
+#include <gtest/gtest.h>
+
+#include "pallet/locate/localizer.h"
+#include "pallet/locate/report.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+namespace pallet {
+namespace {
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+LocalizeResult LocateShort(const std::string& overrides) {
+  const RenderedFrame frame = RenderStereoFrame(
+      ParseScene("base: short_nominal.yaml\n" + overrides, "hint_test.yaml", kScenes), 5);
+  const Localizer localizer(frame.rig);
+  return localizer.Localize(frame.left, frame.right, PalletSide::kShort,
+                            DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
+}
+
+TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
+  const LocalizeResult r = LocateShort("name: bright\nsensor: {exposure_ms: 24}\n");
+  ASSERT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_NE(r.message.find("overexposed"), std::string::npos) << r.message;
+  ASSERT_TRUE(r.camera_hint.present);
+  EXPECT_LE(r.camera_hint.exposure_factor, 0.5);
+  EXPECT_GT(r.camera_hint.exposure_factor, 0.05);
+  EXPECT_GT(r.camera_hint.saturated_share, LocalizerOptions().max_saturated_share);
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window.roi_px);
+  EXPECT_GT(r.window.roi_px.area(), 0);
+  const std::string json = LocalizeJson(r, nullptr);
+  EXPECT_NE(json.find("\"camera_hint\""), std::string::npos);
+  EXPECT_NE(json.find("\"exposure_region_px\""), std::string::npos);
+}
+
+TEST(CameraHint, DarkFrameAsksForTheFactorToTheTarget) {
+  const LocalizeResult r = LocateShort("name: dark\nsensor: {exposure_ms: 1.0}\n");
+  ASSERT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_NE(r.message.find("underexposed"), std::string::npos) << r.message;
+  ASSERT_TRUE(r.camera_hint.present);
+  const LocalizerOptions o;
+  EXPECT_LT(r.camera_hint.mean_grey, o.min_mean_grey);
+  EXPECT_NEAR(r.camera_hint.exposure_factor, o.target_mean_grey / r.camera_hint.mean_grey, 1e-6);
+  // The rendered exposure scales the signal linearly (above the dark level): the factor takes
+  // 1 ms to several ms, where the nominal scene (8 ms) is well exposed.
+  EXPECT_GT(r.camera_hint.exposure_factor, 4.0);
+  EXPECT_LT(r.camera_hint.exposure_factor, 16.0);
+}
+
+TEST(CameraHint, WellExposedFrameHasNone) {
+  const LocalizeResult r = LocateShort("name: nominal\n");
+  EXPECT_EQ(r.status, Status::kFound) << r.message;
+  EXPECT_FALSE(r.camera_hint.present);
+  EXPECT_EQ(LocalizeJson(r, nullptr).find("camera_hint"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pallet
