@@ -1009,7 +1009,11 @@ struct NoiseModel {
 NoiseModel EstimateNoise(const cv::Mat& left) {
   constexpr int kMinSamples = 64;
   constexpr float kQuantisationVariance = 1.0f / 12.0f;
-  std::array<std::vector<float>, NoiseModel::kBins> responses;
+  // The responses' magnitudes in histograms of kStep grey levels (the median read off them):
+  // every other pixel of every other row is plenty.
+  constexpr int kLevels = 256;
+  constexpr float kStep = 0.25f;
+  std::vector<uint32_t> histogram(static_cast<size_t>(NoiseModel::kBins) * kLevels, 0);
   for (int y = 1; y + 1 < left.rows; y += 2) {
     const float* up = left.ptr<float>(y - 1);
     const float* mid = left.ptr<float>(y);
@@ -1019,21 +1023,30 @@ NoiseModel EstimateNoise(const cv::Mat& left) {
                       2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
                       (down[x - 1] - 2 * down[x] + down[x + 1]);
       const int bin = std::clamp(static_cast<int>(mid[x]) >> 4, 0, NoiseModel::kBins - 1);
-      responses[static_cast<size_t>(bin)].push_back(std::abs(r));
+      const int level = std::min(static_cast<int>(std::abs(r) * (1.0f / kStep)), kLevels - 1);
+      ++histogram[static_cast<size_t>(bin) * kLevels + static_cast<size_t>(level)];
     }
   }
   NoiseModel model;
   std::array<bool, NoiseModel::kBins> known{};
   for (int b = 0; b < NoiseModel::kBins; ++b) {
-    std::vector<float>& v = responses[static_cast<size_t>(b)];
-    if (static_cast<int>(v.size()) < kMinSamples) continue;
-    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-    // |N(0, 36 s^2)| has its median at 0.6745 * 6 s.
-    const float sigma = v[v.size() / 2] / (0.6745f * 6.0f);
+    const uint32_t* h = &histogram[static_cast<size_t>(b) * kLevels];
+    uint32_t count = 0;
+    for (int l = 0; l < kLevels; ++l) count += h[l];
+    if (count < static_cast<uint32_t>(kMinSamples)) continue;
+    uint32_t below = 0;
+    int l = 0;
+    while (l < kLevels - 1 && 2 * (below + h[l]) < count) below += h[l++];
+    // The median inside its level, linearly; |N(0, 36 s^2)| has its median at 0.6745 * 6 s.
+    const float median =
+        (static_cast<float>(l) + (0.5f * static_cast<float>(count) - static_cast<float>(below)) /
+                                     static_cast<float>(std::max(h[l], 1U))) *
+        kStep;
+    const float sigma = median / (0.6745f * 6.0f);
     model.variance[static_cast<size_t>(b)] = std::max(sigma * sigma, kQuantisationVariance);
     known[static_cast<size_t>(b)] = true;
   }
-  // Bins without samples take the nearest known one's (the brightest known above the rest).
+  // Bins without samples take the nearest known one's (the darker one first).
   for (int b = 0; b < NoiseModel::kBins; ++b) {
     if (known[static_cast<size_t>(b)]) continue;
     float value = kQuantisationVariance;
@@ -1063,7 +1076,8 @@ NoiseModel EstimateNoise(const cv::Mat& left) {
 // min_noise_signal_ratio times its noise variance (a flat void has none beyond its noise): low
 // contrast lowers ZNCC without making the match wrong.
 void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& disparity,
-              const cv::Rect& keep, const NoiseModel& noise, cv::Mat* valid, DisparityMap* map) {
+              const cv::Rect& keep, const NoiseModel& noise, const cv::Mat& coarse, cv::Mat* valid,
+              DisparityMap* map) {
   cv::Mat mask;  // 1 where valid on entry
   valid->convertTo(mask, CV_32F, 1.0 / 255.0);
   // Fresh images (a caller may still hold the last call's).
@@ -1077,6 +1091,8 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
   const float min_signal = static_cast<float>(o.min_noise_signal_ratio);
   // The residual of a correct match holds both images' noise: twice the variance.
   const float max_residual = static_cast<float>(2.0 * o.max_noise_residual_ratio);
+  const bool has_coarse = !coarse.empty();
+  const float coarse_agreement = static_cast<float>(o.coarse_agreement_px);
   constexpr int kPlanes = 6;
   // Columns summed over rows: those of `keep` and the window's reach, with zeros beyond the
   // work area (padded by reach on both sides).
@@ -1122,6 +1138,8 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
                   &box[static_cast<size_t>(c) * keep.width]);
         }
         uint8_t* v = valid->ptr<uint8_t>(y) + keep.x;
+        const float* d_row = disparity.ptr<float>(y) + keep.x;
+        const float* coarse_row = has_coarse ? coarse.ptr<float>(y) + keep.x : nullptr;
         for (int x = 0; x < keep.width; ++x) {
           if (!v[x]) continue;
           const float n = box[x], inverse = 1.0f / (n + 1e-6f);
@@ -1137,7 +1155,12 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
           const float unexplained = var_l - cov * cov / std::max(var_w, 1e-6f);
           const bool consistent = enough && cov > 0.0f && var_l >= min_signal * s2 &&
                                   var_w >= min_signal * s2 && unexplained <= max_residual * s2;
-          if (!consistent) v[x] = 0;
+          // The coarse level validated its own disparity on windows four times as large.
+          // (Not a flat void, such as the shadow along a pocket's edge, which it may have
+          // fattened into.)
+          const bool coarse_agrees = has_coarse && var_l >= min_signal * s2 &&
+                                     std::abs(d_row[x] - coarse_row[x]) <= coarse_agreement;
+          if (!consistent && !coarse_agrees) v[x] = 0;
         }
         WindowRow(disparity.ptr<float>(y) + keep.x, v, keep.width,
                   map->disparity_px.ptr<float>(y - keep.y), map->valid.ptr<uint8_t>(y - keep.y));
@@ -1251,11 +1274,87 @@ int WorkMargin(const DisparityOptions& o) {
   return std::max(o.refine_window_px / 2, o.arm_max_length_px) + 1;
 }
 
+// The side of the box around a pixel over which the full-size level's valid share decides
+// whether the coarse level may seed it (a few blocks' width).
+constexpr int kCoarseDensityPx = 15;
+
+// The coarse level's options: the same settings one level fewer, without the sub-pixel
+// refinement and the growing (the full-size level refines what the coarse one seeds; its
+// fattening check and validation stay).
+DisparityOptions CoarseOptions(const DisparityOptions& o) {
+  DisparityOptions c = o;
+  c.coarse_levels = o.coarse_levels - 1;
+  c.subpixel_refinement = false;
+  c.grow_iterations = 0;
+  return c;
+}
+
+cv::Rect HalfRect(const cv::Rect& r) {
+  return cv::Rect(cv::Point(r.x / 2, r.y / 2), cv::Point((r.br().x + 1) / 2, (r.br().y + 1) / 2));
+}
+
+// The coarse level's disparities for the work area `work` (image coordinates) at full size:
+// twice the disparity of the coarse pixel that holds each pixel, NaN where that one is invalid
+// (or the coarse level could not run: its window black or textureless at that size).
+cv::Mat CoarseDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
+                        const SearchWindow& window, const cv::Rect& work) {
+  const DisparityOptions c = CoarseOptions(o);
+  const cv::Size half(left.cols / 2, left.rows / 2);
+  SearchWindow w = window;
+  w.roi_px = HalfRect(window.roi_px) & cv::Rect(cv::Point(0, 0), half);
+  w.min_disparity_px = window.min_disparity_px / 2;
+  w.max_disparity_px = window.max_disparity_px / 2;
+  cv::Mat out(work.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  if (w.roi_px.area() == 0) return out;
+  // Only the rows the coarse level reads are made (the rest stays as allocated, unread).
+  const cv::Range rows = RowsRead(c, w.roi_px, half.height);
+  cv::Mat half_left(half, CV_32F), half_right(half, CV_32F);
+  const cv::Rect fine(0, 2 * rows.start, 2 * half.width, 2 * rows.size());
+  const cv::Rect coarse(0, rows.start, half.width, rows.size());
+  SideBySide(
+      [&] { cv::resize(left(fine), half_left(coarse), coarse.size(), 0, 0, cv::INTER_AREA); },
+      [&] { cv::resize(right(fine), half_right(coarse), coarse.size(), 0, 0, cv::INTER_AREA); });
+  DisparityMap map;
+  std::string error;
+  if (!ComputeDisparity(c, half_left, half_right, w, &map, &error)) return out;
+  // A coarse pixel is used where its 3 x 3 neighbours are all valid and within
+  // coarse_smoothness_px (at full size) of each other: a coarse block blurs depth edges and
+  // slanted surfaces (a pocket's walls, the deck's underside seen edge-on) into its neighbours,
+  // but not a face.
+  const cv::Rect& roi = map.roi_px;
+  const cv::Mat& d = map.disparity_px;
+  cv::Mat lo, hi;
+  cv::erode(d, lo, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
+            cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  cv::dilate(d, hi, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
+             cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  const float smooth = static_cast<float>(o.coarse_smoothness_px / 2);
+  for (int y = 0; y < work.height; ++y) {
+    const int cy = (work.y + y) / 2 - roi.y;
+    if (cy < 0 || cy >= roi.height) continue;
+    const float* dr = d.ptr<float>(cy);
+    const float* lr = lo.ptr<float>(cy);
+    const float* hr = hi.ptr<float>(cy);
+    float* o_row = out.ptr<float>(y);
+    for (int x = 0; x < work.width; ++x) {
+      const int cx = (work.x + x) / 2 - roi.x;
+      if (cx >= 0 && cx < roi.width && hr[cx] - lr[cx] <= smooth) o_row[x] = 2.0f * dr[cx];
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_rows) {
   const int reach = WorkMargin(o) + o.block_size_px / 2 + 1;
-  return cv::Range(std::max(0, roi.y - reach), std::min(image_rows, roi.br().y + reach));
+  cv::Range rows(std::max(0, roi.y - reach), std::min(image_rows, roi.br().y + reach));
+  if (o.coarse_levels > 0) {  // the rows the coarse level reads, at full size
+    const cv::Range coarse = RowsRead(CoarseOptions(o), HalfRect(roi), image_rows / 2);
+    rows.start = std::min(rows.start, 2 * coarse.start);
+    rows.end = std::max(rows.end, std::min(image_rows, 2 * coarse.end));
+  }
+  return rows;
 }
 
 void DisparityOptions::Check() const {
@@ -1277,6 +1376,11 @@ void DisparityOptions::Check() const {
               arm_min_samples >= 3 && grow_iterations >= 0 && grow_iterations <= 255,
           "arm settings out of range");
   Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
+  Require(coarse_levels >= 0 && coarse_levels <= 3, "coarse_levels must be 0..3");
+  Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0,
+          "coarse_agreement_px and coarse_smoothness_px must be > 0");
+  Require(coarse_max_fine_share > 0 && coarse_max_fine_share <= 1,
+          "coarse_max_fine_share must be in (0, 1]");
   Require(min_noise_signal_ratio >= 1 && max_noise_residual_ratio > 0,
           "min_noise_signal_ratio must be >= 1 and max_noise_residual_ratio > 0");
 }
@@ -1422,6 +1526,36 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
                static_cast<float>(window.max_disparity_px + 1.0), &disparity, &valid);
   map->timings.Add("match", MsSince(start));
 
+  // Coarse to fine: the pixels left invalid take the coarse level's disparity, if it has one
+  // (checked for fattening at this size with the rest below).
+  start = SteadyClock::now();
+  cv::Mat coarse;
+  if (o.coarse_levels > 0) {
+    coarse = CoarseDisparity(o, left, right, window, work);
+    // Only where this level found little around the pixel: a surface it matched keeps its own
+    // disparities up to its edges (where a coarse block mixes the two sides).
+    cv::Mat density;
+    cv::boxFilter(valid, density, CV_32F, cv::Size(kCoarseDensityPx, kCoarseDensityPx),
+                  cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+    const float most = static_cast<float>(255.0 * o.coarse_max_fine_share);
+    // `coarse` keeps the seeds only: the validation's coarse agreement is for them alone.
+    for (int y = 0; y < work.height; ++y) {
+      float* c = coarse.ptr<float>(y);
+      const float* share = density.ptr<float>(y);
+      float* d = disparity.ptr<float>(y);
+      uint8_t* v = valid.ptr<uint8_t>(y);
+      for (int x = 0; x < work.width; ++x) {
+        if (!v[x] && std::isfinite(c[x]) && share[x] < most) {
+          d[x] = c[x];
+          v[x] = 255;
+        } else {
+          c[x] = std::numeric_limits<float>::quiet_NaN();
+        }
+      }
+    }
+  }
+  map->timings.Add("coarse", MsSince(start));
+
   start = SteadyClock::now();
   // The work area's rows of the right image; work is in those rows' coordinates.
   WorkArea area;
@@ -1439,7 +1573,21 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   start = SteadyClock::now();
   TileGrid grid;
   if (o.subpixel_refinement && o.refine_iterations > 0) {
+    // The coarse level's seeds get planes of their own, so they do not pull the planes of the
+    // surfaces matched at this size (which the growing step uses) at the edges where both meet.
+    cv::Mat seeds_d, seeds_valid;
+    const bool seeded = !coarse.empty() && cv::countNonZero(coarse == coarse) > 0;
+    if (seeded) {
+      seeds_valid = valid & (coarse == coarse);
+      valid.setTo(0, seeds_valid);
+      seeds_d = disparity.clone();
+    }
     grid = RefineByTilePlanes(o, area, &disparity, &valid);
+    if (seeded) {
+      RefineByTilePlanes(o, area, &seeds_d, &seeds_valid);
+      seeds_d.copyTo(disparity, seeds_valid);
+      valid.setTo(255, seeds_valid);
+    }
   }
   map->timings.Add("refine", MsSince(start));
 
@@ -1465,7 +1613,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   start = SteadyClock::now();
   const cv::Rect roi_in_work = roi - work.tl();
   const NoiseModel noise = o.noise_consistent_validation ? EstimateNoise(area.left) : NoiseModel();
-  Validate(o, area, disparity, roi_in_work, noise, &valid, map);
+  Validate(o, area, disparity, roi_in_work, noise, coarse, &valid, map);
   map->timings.Add("validate", MsSince(start));
   return true;
 }

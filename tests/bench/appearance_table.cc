@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pallet/locate/localizer.h"
@@ -29,6 +30,8 @@
 namespace {
 
 using namespace pallet;
+
+std::string g_dump_dir;  // --dump: each frame's window and valid pixels as pictures
 
 struct FrameRow {
   double mean_grey = 0, saturated = 0;
@@ -166,6 +169,16 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
     const StereoMatcher matcher(frame.rig, options.stereo);
     const StereoResult r = matcher.Run(frame.left, frame.right, side, nominal);
     ++s.frames;
+    if (!g_dump_dir.empty() && r.status == Status::kOk) {
+      // The window of the left image beside the valid pixels (white), for a look.
+      const std::string name = g_dump_dir + "/" + ToString(side) + "_" + std::to_string(i);
+      cv::Mat left8, valid8;
+      frame.left(r.window.roi_px)
+          .convertTo(left8, CV_8U, frame.left.depth() == CV_16U ? 1 / 257.0 : 1);
+      cv::normalize(left8, left8, 0, 255, cv::NORM_MINMAX);
+      cv::imwrite(name + "_left.png", left8);
+      cv::imwrite(name + "_valid.png", r.disparity.valid);
+    }
     FrameRow row;
     if (r.status == Status::kOk) row = Measure(frame, r);
     std::string status = r.status == Status::kOk ? "-" : "stereo_bad_input";
@@ -263,6 +276,8 @@ int main(int argc, char** argv) {
       scene = next();
     } else if (a == "--locate") {
       locate = true;
+    } else if (a == "--dump") {
+      g_dump_dir = next();
     } else if (a == "--verbose") {
       verbose = true;
     } else if (a == "--min-texture") {  // experiments with the matcher's settings
@@ -271,13 +286,20 @@ int main(int argc, char** argv) {
       options.stereo.disparity.uniqueness_ratio_percent = std::atoi(next().c_str());
     } else if (a == "--min-zncc") {
       options.stereo.disparity.min_zncc = std::atof(next().c_str());
+    } else if (a == "--zncc-only") {
+      options.stereo.disparity.noise_consistent_validation = false;
+    } else if (a == "--coarse") {
+      options.stereo.disparity.coarse_levels = std::atoi(next().c_str());
+    } else if (a == "--coarse-agreement-px") {
+      options.stereo.disparity.coarse_agreement_px = std::atof(next().c_str());
     } else if (a == "--block") {
       options.stereo.disparity.block_size_px = std::atoi(next().c_str());
     } else {
       std::fprintf(stderr,
                    "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
                    "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
-                   "[--uniqueness PERCENT] [--min-zncc X] [--block PX]\n");
+                   "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
+                   "[--zncc-only] [--dump DIR]\n");
       return 2;
     }
   }

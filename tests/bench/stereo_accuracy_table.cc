@@ -7,6 +7,7 @@
 // whose truth is more than 30 mm behind the face: the void, not the blocks' inner side faces,
 // which the camera sees in perspective, from the face's depth backwards.
 // Usage: stereo_accuracy_table [--no-refinement] [--matcher bm|sad|sgbm] [--match-row-step 1|2]
+//                              [--coarse-levels N] [--coarse-agreement-px X]
 //                              [--dump DIR]
 // --dump writes each frame's disparity (TIFF, full size, NaN where invalid) and a picture of the
 // pocket pixels that got the face's depth (red) and of the face pixels off by more than 1 px
@@ -145,6 +146,10 @@ int main(int argc, char** argv) {
       options.disparity.subpixel_refinement = false;
     } else if (!std::strcmp(argv[i], "--match-row-step") && i + 1 < argc) {
       options.disparity.match_row_step = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--coarse-levels") && i + 1 < argc) {
+      options.disparity.coarse_levels = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--coarse-agreement-px") && i + 1 < argc) {
+      options.disparity.coarse_agreement_px = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) {
       dump_dir = argv[++i];
     } else if (!std::strcmp(argv[i], "--matcher") && i + 1 < argc) {

@@ -237,7 +237,9 @@ TEST(LocalizerTest, BadInputGetsAStatusNotAnException) {
 }
 
 // Too dark or too bright to tell an empty slot from a pallet: bad_input with the reason, never
-// no_pallet (the truck must not conclude that the slot is empty) and never a pose.
+// no_pallet (the truck must not conclude that the slot is empty) and never a pose; or, where the
+// pallet is there and was measured all the same, found with the right pose. Both with a camera
+// hint.
 TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
   struct Case {
     const char* yaml;
@@ -252,6 +254,17 @@ TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
   for (const Case& c : cases) {
     const RenderedFrame frame = Render(c.yaml);
     const LocalizeResult r = Localizer(frame.rig).Localize(frame.left, frame.right, frame.side);
+    // Either way the camera is told what to change.
+    EXPECT_TRUE(r.camera_hint.present) << c.yaml;
+    if (r.status == Status::kFound && frame.pallet_present) {
+      // The depth stage measured enough of the face despite the exposure: then the pose must be
+      // right.
+      ASSERT_FALSE(r.pallets.empty());
+      const Eigen::Vector3d error =
+          r.pallets[0].camera_from_pallet.translation() - frame.camera_from_pallet.translation();
+      EXPECT_LT(error.norm(), 0.002) << c.yaml;
+      continue;
+    }
     EXPECT_EQ(r.status, Status::kBadInput) << c.yaml << r.message;
     EXPECT_NE(r.message.find(c.reason), std::string::npos) << r.message;
     EXPECT_NE(r.message.find("cannot tell whether a pallet is there"), std::string::npos);

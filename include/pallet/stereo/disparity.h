@@ -75,6 +75,20 @@ struct DisparityOptions {
   int arm_max_length_px = 8;
   int arm_min_samples = 9;
   int grow_iterations = 5;
+  // Coarse to fine: the whole stage is run on images of half the size (recursively,
+  // coarse_levels times), where the noise is halved and a block covers four times the area; a
+  // pixel the full-size matching left invalid (faint or low-contrast texture) takes twice the
+  // coarse disparity, is refined with the others by the tile planes, and is kept when its
+  // refined disparity stays within coarse_agreement_px of that (the coarse level validated it
+  // on its own, larger windows) or when it passes the validation above.
+  // A coarse pixel is used only where its 3 x 3 coarse neighbours are valid and within
+  // coarse_smoothness_px of each other (full-size pixels): coarse blocks blur depth edges; and
+  // only where the full-size matching left valid less than coarse_max_fine_share of the 15 x 15
+  // pixels around: a surface matched at full size keeps its own disparities up to its edges.
+  int coarse_levels = 1;
+  double coarse_agreement_px = 1.0;
+  double coarse_smoothness_px = 0.5;
+  double coarse_max_fine_share = 0.3;
   // The grey-level spread (8-bit scale) below which the window counts as textureless.
   double min_window_stddev = 1.5;
 
