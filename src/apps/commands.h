@@ -15,5 +15,6 @@ int RunStereo(const Args& args);
 int RunCalibrate(const Args& args);
 int RunLocate(const Args& args);
 int RunEval(const Args& args);
+int RunModel(const Args& args);
 
 }  // namespace pallet::apps

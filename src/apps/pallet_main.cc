@@ -7,29 +7,30 @@
 namespace {
 
 void PrintUsage() {
-  std::cout
-      << "usage: pallet <command> [options]\n"
-         "commands:\n"
-         "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
-         "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
-         "         [--json OUT] [--overlay OUT.png]\n"
-         "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
-         "  render SCENE.yaml --out DIR [--seed N] [--frames N]\n"
-         "      render a synthetic stereo scene with its ground truth\n"
-         "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
-         "  rig show RIG.yaml\n"
-         "      import a ZED factory calibration, or print a rig and its rectification\n"
-         "  stereo --rig RIG.yaml (--left L --right R | --sbs FRAME) [--side short|long]\n"
-         "         [--expect-mm X,Y,Z] --out DIR\n"
-         "      disparity and point cloud of the search window of one stereo frame\n"
-         "  calibrate (--left 'L*.png' --right 'R*.png' | --sbs 'F*.png')\n"
-         "            --board 9x6 --square-mm 25 --out RIG.yaml\n"
-         "            [--report REPORT.json] [--pictures DIR]\n"
-         "  calibrate --check RIG.yaml (--left ... --right ... | --sbs ...)\n"
-         "            --board 9x6 --square-mm 25\n"
-         "      calibrate a stereo rig from chessboard views, or check one\n"
-         "  eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N] [--variants LIST]\n"
-         "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n";
+  std::cout << "usage: pallet <command> [options]\n"
+               "commands:\n"
+               "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
+               "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
+               "         [--json OUT] [--overlay OUT.png]\n"
+               "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
+               "  render SCENE.yaml --out DIR [--seed N] [--frames N]\n"
+               "      render a synthetic stereo scene with its ground truth\n"
+               "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
+               "  rig show RIG.yaml\n"
+               "      import a ZED factory calibration, or print a rig and its rectification\n"
+               "  stereo --rig RIG.yaml (--left L --right R | --sbs FRAME) [--side short|long]\n"
+               "         [--expect-mm X,Y,Z] --out DIR\n"
+               "      disparity and point cloud of the search window of one stereo frame\n"
+               "  calibrate (--left 'L*.png' --right 'R*.png' | --sbs 'F*.png')\n"
+               "            --board 9x6 --square-mm 25 --out RIG.yaml\n"
+               "            [--report REPORT.json] [--pictures DIR]\n"
+               "  calibrate --check RIG.yaml (--left ... --right ... | --sbs ...)\n"
+               "            --board 9x6 --square-mm 25\n"
+               "      calibrate a stereo rig from chessboard views, or check one\n"
+               "  eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N] [--variants LIST]\n"
+               "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n"
+               "  model --json [--side short|long]\n"
+               "      the EPAL model's parts and faces as JSON, for tools outside the product\n";
 }
 
 }  // namespace
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   if (command == "calibrate") return pallet::apps::RunCalibrate(args);
   if (command == "locate") return pallet::apps::RunLocate(args);
   if (command == "eval") return pallet::apps::RunEval(args);
+  if (command == "model") return pallet::apps::RunModel(args);
   std::cerr << "pallet: unknown command '" << command << "'\n";
   PrintUsage();
   return 2;
