@@ -249,6 +249,23 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
   return 0;
 }
 
+// --frame DIR: the localizer with these options on a frame written by `pallet render` or by
+// scripts/blender_crosscheck.sh (images, rig and truth.json's pose; no truth maps needed).
+int LocateFrame(const std::string& dir, PalletSide side, const LocalizerOptions& options) {
+  const RenderedFrame frame = ReadRenderedFrame(dir);
+  const Localizer localizer(frame.rig, options);
+  const LocalizeResult r = localizer.Localize(frame.left, frame.right, side,
+                                              DefaultExpectedFaceCenter(EnvelopeOptions(), side));
+  std::printf("%s: %s: %s\n", dir.c_str(), ToString(r.status), r.message.c_str());
+  if (!r.pallets.empty() && frame.pallet_present) {
+    const Eigen::Vector3d e =
+        (r.pallets[0].camera_from_pallet.translation() - frame.camera_from_pallet.translation()) *
+        1000;
+    std::printf("  error x %+.3f y %+.3f z %+.3f mm\n", e.x(), e.y(), e.z());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -257,6 +274,7 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   bool locate = false, verbose = false;
   LocalizerOptions options;
+  std::string frame_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -276,6 +294,8 @@ int main(int argc, char** argv) {
       scene = next();
     } else if (a == "--locate") {
       locate = true;
+    } else if (a == "--frame") {
+      frame_dir = next();
     } else if (a == "--dump") {
       g_dump_dir = next();
     } else if (a == "--verbose") {
@@ -306,6 +326,10 @@ int main(int argc, char** argv) {
   if (frames < 1 || (side_text != "short" && side_text != "long" && side_text != "both")) {
     std::fprintf(stderr, "--frames must be positive and --side short, long or both\n");
     return 2;
+  }
+  if (!frame_dir.empty()) {
+    return LocateFrame(frame_dir, side_text == "long" ? PalletSide::kLong : PalletSide::kShort,
+                       options);
   }
   if (side_text != "long") Run(PalletSide::kShort, frames, seed, locate, scene, verbose, options);
   if (side_text != "short") Run(PalletSide::kLong, frames, seed, locate, scene, verbose, options);
