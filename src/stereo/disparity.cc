@@ -1002,7 +1002,9 @@ struct NoiseModel {
   static constexpr int kBins = 16;  // of 16 grey levels each
   std::array<float, kBins> variance{};
   float At(float grey) const {
-    return variance[static_cast<size_t>(std::clamp(static_cast<int>(grey) >> 4, 0, kBins - 1))];
+    // (Clamped as a float first: a NaN or out-of-range level must not reach the cast.)
+    const float level = std::isfinite(grey) ? std::clamp(grey, 0.0f, 255.0f) : 0.0f;
+    return variance[static_cast<size_t>(std::min(static_cast<int>(level) >> 4, kBins - 1))];
   }
 };
 
@@ -1022,8 +1024,11 @@ NoiseModel EstimateNoise(const cv::Mat& left) {
       const float r = (up[x - 1] - 2 * up[x] + up[x + 1]) -
                       2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
                       (down[x - 1] - 2 * down[x] + down[x + 1]);
-      const int bin = std::clamp(static_cast<int>(mid[x]) >> 4, 0, NoiseModel::kBins - 1);
-      const int level = std::min(static_cast<int>(std::abs(r) * (1.0f / kStep)), kLevels - 1);
+      if (!std::isfinite(r)) continue;  // (a NaN in the image: no sample)
+      const int bin =
+          std::min(static_cast<int>(std::clamp(mid[x], 0.0f, 255.0f)) >> 4, NoiseModel::kBins - 1);
+      const int level =
+          static_cast<int>(std::min(std::abs(r) * (1.0f / kStep), static_cast<float>(kLevels - 1)));
       ++histogram[static_cast<size_t>(bin) * kLevels + static_cast<size_t>(level)];
     }
   }
@@ -1328,6 +1333,11 @@ cv::Mat CoarseDisparity(const DisparityOptions& o, const cv::Mat& left, const cv
             cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   cv::dilate(d, hi, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
              cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  // (Whether NaN takes part in a float minimum is not defined: the valid mask is eroded on its
+  // own.)
+  cv::Mat all_valid = d == d;
+  cv::erode(all_valid, all_valid, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
   const float smooth = static_cast<float>(o.coarse_smoothness_px / 2);
   for (int y = 0; y < work.height; ++y) {
     const int cy = (work.y + y) / 2 - roi.y;
@@ -1335,10 +1345,13 @@ cv::Mat CoarseDisparity(const DisparityOptions& o, const cv::Mat& left, const cv
     const float* dr = d.ptr<float>(cy);
     const float* lr = lo.ptr<float>(cy);
     const float* hr = hi.ptr<float>(cy);
+    const uint8_t* ok = all_valid.ptr<uint8_t>(cy);
     float* o_row = out.ptr<float>(y);
     for (int x = 0; x < work.width; ++x) {
       const int cx = (work.x + x) / 2 - roi.x;
-      if (cx >= 0 && cx < roi.width && hr[cx] - lr[cx] <= smooth) o_row[x] = 2.0f * dr[cx];
+      if (cx >= 0 && cx < roi.width && ok[cx] && hr[cx] - lr[cx] <= smooth) {
+        o_row[x] = 2.0f * dr[cx];
+      }
     }
   }
   return out;
