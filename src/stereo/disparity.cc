@@ -1097,6 +1097,7 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
   // The residual of a correct match holds both images' noise: twice the variance.
   const float max_residual = static_cast<float>(2.0 * o.max_noise_residual_ratio);
   const bool has_coarse = !coarse.empty();
+  const bool has_noise = o.noise_consistent_validation;
   const float coarse_agreement = static_cast<float>(o.coarse_agreement_px);
   constexpr int kPlanes = 6;
   // Columns summed over rows: those of `keep` and the window's reach, with zeros beyond the
@@ -1156,15 +1157,17 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
           const bool enough = n >= o.arm_min_samples;
           const bool textured = var_l > min_var && var_w > min_var && enough;
           if (textured && cov / std::sqrt(var_l * var_w) >= min_zncc) continue;
-          const float s2 = noise.At(mean_l);
+          // Without the noise model, "not flat" is the texture check alone.
+          const float s2 = has_noise ? noise.At(mean_l) : 0.0f;
+          const bool signal_l = has_noise ? var_l >= min_signal * s2 : textured;
           const float unexplained = var_l - cov * cov / std::max(var_w, 1e-6f);
-          const bool consistent = enough && cov > 0.0f && var_l >= min_signal * s2 &&
+          const bool consistent = has_noise && enough && cov > 0.0f && signal_l &&
                                   var_w >= min_signal * s2 && unexplained <= max_residual * s2;
           // The coarse level validated its own disparity on windows four times as large.
           // (Not a flat void, such as the shadow along a pocket's edge, which it may have
           // fattened into.)
-          const bool coarse_agrees = has_coarse && var_l >= min_signal * s2 &&
-                                     std::abs(d_row[x] - coarse_row[x]) <= coarse_agreement;
+          const bool coarse_agrees =
+              has_coarse && signal_l && std::abs(d_row[x] - coarse_row[x]) <= coarse_agreement;
           if (!consistent && !coarse_agrees) v[x] = 0;
         }
         WindowRow(disparity.ptr<float>(y) + keep.x, v, keep.width,
@@ -1589,9 +1592,10 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     // The coarse level's seeds get planes of their own, so they do not pull the planes of the
     // surfaces matched at this size (which the growing step uses) at the edges where both meet.
     cv::Mat seeds_d, seeds_valid;
-    const bool seeded = !coarse.empty() && cv::countNonZero(coarse == coarse) > 0;
+    // (The seeds that the edge check kept.)
+    if (!coarse.empty()) seeds_valid = valid & (coarse == coarse);
+    const bool seeded = !seeds_valid.empty() && cv::countNonZero(seeds_valid) > 0;
     if (seeded) {
-      seeds_valid = valid & (coarse == coarse);
       valid.setTo(0, seeds_valid);
       seeds_d = disparity.clone();
     }
