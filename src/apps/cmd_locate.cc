@@ -2,7 +2,10 @@
 //               [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]
 //               [--json OUT] [--overlay OUT.png]
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -10,6 +13,8 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -46,7 +51,8 @@ const char kUsage[] =
     "  --json       writes the result as JSON; --overlay writes the overlay picture\n"
     "exit status: 0 found, 3 a frame without a usable pallet (no_pallet, pocket_blocked,\n"
     "  outside_envelope, low_confidence), 1 bad input, 2 usage; a sequence exits 0 once it has\n"
-    "  been read to the end, whatever its frames gave\n";
+    "  been read to the end, whatever its frames gave (1 when a video ends before the frames\n"
+    "  its header announced)\n";
 
 constexpr int kExitNotFound = 3;
 
@@ -133,6 +139,32 @@ void WriteText(const std::string& path, const std::string& text) {
   if (!out) throw InputError(path + ": cannot write");
 }
 
+// An output that cannot be written is found before the work starts: the file, or where it does
+// not exist yet, its folder, must be writable.
+void CheckWritable(const std::string& path, const char* what) {
+  if (path.empty()) return;
+  const fs::path p(path);
+  std::error_code error;
+  const bool exists = fs::exists(p, error);
+  const fs::path target = exists ? p : (p.has_parent_path() ? p.parent_path() : fs::path("."));
+  if (!exists && !fs::is_directory(target, error)) {
+    throw InputError(path + ": cannot write the " + what + ": the folder " + target.string() +
+                     " does not exist");
+  }
+  if (exists && fs::is_directory(p, error)) {
+    throw InputError(path + ": cannot write the " + what + ": it is a folder");
+  }
+  if (access(target.c_str(), W_OK) != 0) {
+    throw InputError(path + ": cannot write the " + what + ": " + std::strerror(errno));
+  }
+}
+
+std::string Lower(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return text;
+}
+
 // A bad_input result for a frame that could not even be read.
 LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
                         const std::string& why) {
@@ -157,6 +189,7 @@ std::string WithSource(const std::string& json, int index, const std::string& so
 struct SequenceFrame {
   std::string name;
   std::string left, right, sbs;  // files
+  std::string orphan;            // why the frame cannot be read (an image without its partner)
 };
 
 bool IsImageFile(const fs::path& path) {
@@ -167,6 +200,8 @@ bool IsImageFile(const fs::path& path) {
          ext == ".pgm" || ext == ".ppm" || ext == ".bmp";
 }
 
+// The frames of a folder: pairs named *left*/*right* (in any case), or side-by-side images. An
+// image of a pair without its partner is a frame of its own, reported as bad_input by name.
 std::vector<SequenceFrame> ListFolder(const std::string& folder) {
   std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(folder)) {
@@ -175,20 +210,42 @@ std::vector<SequenceFrame> ListFolder(const std::string& folder) {
   std::sort(files.begin(), files.end());
   std::vector<SequenceFrame> frames;
   bool pairs = false;
-  for (const fs::path& f : files) pairs |= f.filename().string().find("left") != std::string::npos;
+  for (const fs::path& f : files) {
+    const std::string lower = Lower(f.filename().string());
+    pairs |= lower.find("left") != std::string::npos || lower.find("right") != std::string::npos;
+  }
+  // The files by their lower-case name, to find a partner whatever its case.
+  std::map<std::string, fs::path> by_lower;
+  for (const fs::path& f : files) by_lower[Lower(f.filename().string())] = f;
   for (const fs::path& f : files) {
     const std::string name = f.filename().string();
+    const std::string lower = Lower(name);
     SequenceFrame frame;
     frame.name = name;
     if (!pairs) {
       frame.sbs = f.string();
-    } else {
-      const size_t at = name.find("left");
-      if (at == std::string::npos) continue;  // the right images, taken with their left ones
-      std::string right = name;
-      right.replace(at, 4, "right");
+      frames.push_back(frame);
+      continue;
+    }
+    const size_t at_left = lower.find("left");
+    const size_t at_right = lower.find("right");
+    if (at_left != std::string::npos) {
+      std::string partner = lower;
+      partner.replace(at_left, 4, "right");
+      const auto found = by_lower.find(partner);
       frame.left = f.string();
-      frame.right = (f.parent_path() / right).string();
+      if (found == by_lower.end()) {
+        frame.orphan = "no right image for " + name;
+      } else {
+        frame.right = found->second.string();
+      }
+    } else if (at_right != std::string::npos) {
+      std::string partner = lower;
+      partner.replace(at_right, 5, "left");
+      if (by_lower.count(partner)) continue;  // taken with its left image
+      frame.orphan = "no left image for " + name;
+    } else {
+      frame.orphan = name + " is neither a left nor a right image (the folder holds pairs)";
     }
     frames.push_back(frame);
   }
@@ -205,6 +262,7 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
   std::ostream& out = args.json_path.empty() ? std::cout : file;
   std::map<std::string, int> counts;
   int index = 0;
+  bool ended_early = false;
   auto emit = [&](const LocalizeResult& r, const std::string& source) {
     out << WithSource(LocalizeJson(r, truck), index++, source) << "\n";
     out.flush();
@@ -219,6 +277,10 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
     const std::vector<SequenceFrame> frames = ListFolder(args.sequence);
     if (frames.empty()) throw InputError(args.sequence + ": no image files in the folder");
     for (const SequenceFrame& f : frames) {
+      if (!f.orphan.empty()) {
+        emit(BadFrame(args, expected, f.orphan), f.name);
+        continue;
+      }
       cv::Mat left, right;
       try {
         ReadStereoInput({f.left, f.right, f.sbs, args.input.rig_path}, rig, &left, &right);
@@ -235,6 +297,7 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
     } catch (const cv::Exception&) {
     }
     if (!video.isOpened()) throw InputError(args.sequence + ": cannot be opened as a video");
+    const double announced = video.get(cv::CAP_PROP_FRAME_COUNT);
     for (;;) {
       cv::Mat frame;
       bool ok = false;
@@ -260,17 +323,52 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
       emit(localize(left, right), name);
     }
     if (index == 0) throw InputError(args.sequence + ": the video has no frame that can be read");
+    if (announced > 0 && index < static_cast<int>(announced)) {
+      // A truncated file: its header announced more frames than could be read.
+      const int read = index;
+      emit(BadFrame(args, expected,
+                    "the video ended early: " + std::to_string(read) + " of " +
+                        std::to_string(static_cast<int>(announced)) +
+                        " frames announced by its header could be read"),
+           args.sequence + "#end");
+      std::cerr << "pallet locate: " << args.sequence << ": the stream ended early after " << read
+                << " of " << static_cast<int>(announced) << " frames\n";
+      ended_early = true;
+    }
   } else {
     throw InputError(args.sequence + ": no such folder or video file");
   }
   std::cerr << "pallet locate: " << index << " frames:";
   for (const auto& [status, n] : counts) std::cerr << " " << status << " " << n;
   std::cerr << "\n";
-  return 0;
+  return ended_early ? 1 : 0;
 }
 
+int RunOnce(const LocateArgs& args);
+
+// Every run writes its JSON when it has a --json path, bad input too (so an earlier result never
+// stays there); an output that cannot be written is found before the work starts.
 int Run(const LocateArgs& args) {
+  CheckWritable(args.json_path, "JSON result");
+  CheckWritable(args.overlay_path, "overlay picture");
+  try {
+    return RunOnce(args);
+  } catch (const std::exception& e) {
+    if (!args.json_path.empty() && args.sequence.empty()) {
+      const Eigen::Vector3d expected =
+          args.frame.has_expected ? args.frame.expected_m
+                                  : DefaultExpectedFaceCenter(EnvelopeOptions(), args.frame.side);
+      WriteText(args.json_path, LocalizeJson(BadFrame(args, expected, e.what()), nullptr) + "\n");
+    }
+    throw;
+  }
+}
+
+int RunOnce(const LocateArgs& args) {
   const StereoRig rig = ReadStereoRig(args.input.rig_path);
+  for (const std::string& warning : CheckRigUnits(rig).warnings) {
+    std::cerr << "pallet locate: warning: " << warning << "\n";
+  }
   std::unique_ptr<Pose> truck;
   if (!args.truck_path.empty())
     truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));

@@ -2,8 +2,10 @@
 //               [--expect-mm X,Y,Z] --out DIR
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -199,8 +201,46 @@ void PrintSummary(const StereoResult& result, const Eigen::Vector3d& expected_m,
             << "/{disparity.tiff, disparity.png, cloud.ply, cloud.pcd, stereo.json}\n";
 }
 
+// stereo.json with the status and the message of a run that did not get to the depth stage's
+// result (bad input), so no earlier run's result stays in the folder.
+void WriteBadInputJson(const std::string& path, const std::string& message, PalletSide side) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("status").Value(ToString(Status::kBadInput));
+  json.Key("message").Value(message);
+  json.Key("side").Value(ToString(side));
+  json.EndObject();
+  std::ofstream out(path);
+  out << json.str() << "\n";
+}
+
+int RunOnce(const StereoArgs& args);
+
+// The output folder is made (and found writable) before the work starts; stereo.json is written
+// for bad input too.
 int Run(const StereoArgs& args) {
+  std::error_code error;
+  std::filesystem::create_directories(args.out, error);
+  if (error) throw InputError(args.out + ": cannot create the directory: " + error.message());
+  const std::string json_path = args.out + "/stereo.json";
+  {
+    std::ofstream probe(json_path, std::ios::app);
+    if (!probe) throw InputError(json_path + ": cannot write: " + std::strerror(errno));
+  }
+  try {
+    const int status = RunOnce(args);
+    return status;
+  } catch (const std::exception& e) {
+    WriteBadInputJson(json_path, e.what(), args.frame.side);
+    throw;
+  }
+}
+
+int RunOnce(const StereoArgs& args) {
   const StereoRig rig = ReadStereoRig(args.rig_path);
+  for (const std::string& warning : CheckRigUnits(rig).warnings) {
+    std::cerr << "pallet stereo: warning: " << warning << "\n";
+  }
   cv::Mat left, right;
   ReadStereoInput({args.left_path, args.right_path, args.sbs_path, args.rig_path}, rig, &left,
                   &right);
@@ -212,16 +252,13 @@ int Run(const StereoArgs& args) {
   const StereoMatcher matcher(rig, options);
   StereoResult result = matcher.Run(left, right, args.frame.side, expected_m);
   if (result.status == Status::kBadInput) {
+    WriteBadInputJson(args.out + "/stereo.json", result.message, args.frame.side);
     std::cerr << "pallet stereo: " << result.message << "\n";
     return 1;
   }
   if (result.cloud.points_m.empty() && !result.disparity.disparity_px.empty()) {
     result.cloud = MakeOrganizedCloud(result.disparity, matcher.rectification());
   }
-
-  std::error_code error;
-  std::filesystem::create_directories(args.out, error);
-  if (error) throw InputError(args.out + ": cannot create the directory: " + error.message());
 
   const cv::Size image_size = rig.image_size;  // rectification keeps the image size
   const cv::Mat full_disparity = FullSizeDisparity(result.disparity, image_size);

@@ -203,6 +203,42 @@ void StereoRig::Check() const {
   }
 }
 
+RigUnitCheck CheckRigUnits(const StereoRig& rig) {
+  RigUnitCheck check;
+  const double baseline_mm = cv::norm(rig.T) * 1000.0;
+  std::ostringstream text;
+  text.setf(std::ios::fixed);
+  text.precision(3);
+  if (baseline_mm < 1.0 || baseline_mm > 10000.0) {
+    text << "the rig's baseline is " << baseline_mm << " mm, which no stereo camera has: T must be "
+         << "in metres ("
+         << (baseline_mm < 1.0 ? "was it given in kilometres, or scaled?"
+                               : "was it given in millimetres?")
+         << ")";
+    check.error = text.str();
+    return check;
+  }
+  if (baseline_mm < 20.0 || baseline_mm > 1000.0) {
+    text << "the rig's baseline is " << baseline_mm << " mm, outside the 20-1000 mm of stereo "
+         << "cameras for this work (a ZED's is 120 mm): is T in metres?";
+    check.warnings.push_back(text.str());
+  }
+  const double width = rig.image_size.width;
+  for (const CameraIntrinsics* camera : {&rig.left, &rig.right}) {
+    const double f = camera->K(0, 0);
+    if (width > 0 && (f < 0.2 * width || f > 5.0 * width)) {
+      std::ostringstream w;
+      w.setf(std::ios::fixed);
+      w.precision(1);
+      w << "the " << (camera == &rig.left ? "left" : "right") << " camera's focal length is " << f
+        << " px for an image " << rig.image_size.width << " px wide (plausible: " << 0.2 * width
+        << "-" << 5.0 * width << " px): is it in pixels, and for this image size?";
+      check.warnings.push_back(w.str());
+    }
+  }
+  return check;
+}
+
 bool StereoRig::IsRectified(double tolerance) const {
   const double scale = std::max(1.0, cv::norm(left.K, cv::NORM_INF));
   if (cv::norm(left.K - right.K, cv::NORM_INF) > tolerance * scale) return false;

@@ -331,6 +331,9 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   };
   match.camera_from_pallet = pose_at(first.center);
   match.matched = true;
+  // A face beyond the search range is found at its edge, not where it is.
+  match.at_search_edge =
+      std::abs(first.center.x) >= range_x - cell || std::abs(first.center.y) >= range_y - cell;
 
   // A second face: the best coarse position whose face does not overlap the first's.
   if (o.report_second_pallet && !coarse.empty()) {

@@ -11,6 +11,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "locate_internal.h"
+#include "pallet/stereo/point_cloud.h"
 
 namespace pallet {
 namespace {
@@ -41,6 +42,7 @@ constexpr double kMaxHintFactor = 16.0;
 struct ExposureCheck {
   std::string problem;
   CameraHint hint;
+  double full_scale = 255.0;  // the input's largest grey level
 };
 
 // `window` is in the input's grey units, `depth` the input's depth; `roi` the window's place.
@@ -60,6 +62,7 @@ ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, in
       }
     }
   }
+  check.full_scale = full_scale;
   const double mean = cv::mean(window)[0] * 255.0 / full_scale;
   const double saturated =
       static_cast<double>(cv::countNonZero(window >= 0.995 * full_scale)) / window.total();
@@ -175,15 +178,27 @@ void PoseRefinementOptions::Check() const {
           "refinement: correlation_inflation must be at least 1");
 }
 
+void WideSearchOptions::Check() const {
+  Require(Positive(lateral_mm) && lateral_mm <= 1000 && Positive(vertical_mm) &&
+              vertical_mm <= 1000 && Positive(depth_mm) && depth_mm <= 1000,
+          "wide_search: lateral_mm, vertical_mm and depth_mm must be in (0, 1000]");
+  Require(max_window_px >= 1 && max_window_px <= 50000000,
+          "wide_search: max_window_px must be in [1, 5e7]");
+}
+
 void LocalizerOptions::Check() const {
   stereo.Check();
   plane.Check();
   pockets.Check();
   refinement.Check();
+  window_check.Check();
+  wide_search.Check();
   Require(std::isfinite(envelope_tolerance_mm) && envelope_tolerance_mm >= 0 &&
               std::isfinite(envelope_tolerance_deg) && envelope_tolerance_deg >= 0,
           "localizer: envelope tolerances must not be negative");
   Require(Share(min_found_score), "localizer: min_found_score must be in [0, 1]");
+  Require(std::isfinite(outside_envelope_sigma_floor_mm) && outside_envelope_sigma_floor_mm >= 0,
+          "localizer: outside_envelope_sigma_floor_mm must not be negative");
   Require(Positive(max_sigma_mm), "localizer: max_sigma_mm must be positive");
   Require(std::isfinite(min_mean_grey) && min_mean_grey >= 0 && min_mean_grey < 255,
           "localizer: min_mean_grey must be in [0, 255)");
@@ -206,11 +221,76 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right,
 
 LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                    const Eigen::Vector3d& expected) const {
+  SearchInfo info;
+  LocalizeResult first =
+      Search(left, right, side, expected, expected, options_.stereo.window, true, &info);
+  const WideSearchOptions& w = options_.wide_search;
+  const bool cannot_tell = first.status == Status::kLowConfidence && first.window_check.ran;
+  // A pose at the edge of the search range (a face found there, clamped to it).
+  const bool at_edge = info.at_edge && !first.pallets.empty();
+  auto edge_is_no_pose = [&](const std::string& why) {
+    // A face at the first search's edge is clamped there: no pose to act on.
+    first.status = Status::kLowConfidence;
+    first.pallets.clear();
+    first.message = "a face at the edge of the search range (" + first.message + ")" + why;
+    return first;
+  };
+  if (!w.enabled) return at_edge ? edge_is_no_pose(", the wider search is off") : first;
+  if (!(first.status == Status::kNoPallet || cannot_tell || at_edge)) return first;
+  auto with_timings = [&](LocalizeResult* r, const LocalizeResult& pass,
+                          const std::string& prefix) {
+    for (const auto& stage : pass.timings.stages_ms)
+      r->timings.Add(prefix + stage.first, stage.second);
+  };
+
+  // The wider search: the same expected centre, a wider envelope for the window, the template
+  // and the window check.
+  SearchWindowOptions wide = options_.stereo.window;
+  const EnvelopeOptions& e = options_.stereo.window.envelope;
+  wide.envelope.misplacement_lateral_mm = std::max(w.lateral_mm, e.MaxLateralMm());
+  wide.envelope.truck_side_shift_mm = 0.0;
+  wide.envelope.misplacement_vertical_mm = std::max(w.vertical_mm, e.MaxVerticalMm());
+  wide.envelope.misplacement_depth_mm = std::max(w.depth_mm, e.MaxDepthMm());
+  wide.envelope.truck_travel_mm = 0.0;
+  wide.max_window_px = std::max(wide.max_window_px, w.max_window_px);
+  SearchInfo wide_info;
+  const LocalizeResult second =
+      Search(left, right, side, expected, expected, wide, false, &wide_info);
+  with_timings(&first, second, "wide_");
+  if (wide_info.matched && !wide_info.at_edge &&
+      wide_info.score >= options_.pockets.min_match_score) {
+    // Where the wider search saw the face, a search with the options' own window centred there
+    // measures it whole (the wider window may cut it); the status judges the pose against the
+    // expected position and the options' envelope.
+    SearchInfo centred_info;
+    LocalizeResult centred = Search(left, right, side, wide_info.face_center_m, expected,
+                                    options_.stereo.window, false, &centred_info);
+    if (!centred.pallets.empty() && centred.status != Status::kBadInput && !centred_info.at_edge) {
+      LocalizeResult r = centred;
+      r.timings = first.timings;
+      with_timings(&r, centred, "centred_");
+      r.message += " (found by the wider search)";
+      return r;
+    }
+  }
+  // No face in the wider window either: the first search's verdict on the envelope stands (the
+  // wider window's unmeasured parts are beyond the envelope, where no pallet of this slot is).
+  if (at_edge) return edge_is_no_pose(", not found by the wider search (" + second.message + ")");
+  return first;
+}
+
+LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                                 const Eigen::Vector3d& expected, const Eigen::Vector3d& judged,
+                                 const SearchWindowOptions& window_options, bool check_window,
+                                 SearchInfo* info) const {
+  *info = SearchInfo();
   LocalizeResult result;
   result.side = side;
-  result.expected_face_center_m = expected;
+  result.expected_face_center_m = judged;
   ExposureCheck exposure;
-  std::string second_pallet;  // a sentence when a second face was seen
+  std::string second_pallet;               // a sentence when a second face was seen
+  const StereoResult* measured = nullptr;  // the depth stage's result, once it has one
+  const PalletFace& face = StandardEurPallet().Face(side);
   auto finish = [&](Status status, const std::string& message) {
     result.status = status;
     result.message = second_pallet.empty() ? message : message + "; " + second_pallet;
@@ -218,13 +298,27 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       result.status = Status::kBadInput;
       result.message =
           exposure.problem + ": cannot tell whether a pallet is there (" + message + ")";
+    } else if (status == Status::kNoPallet && measured != nullptr && check_window) {
+      // no_pallet says the slot is empty: only when the frame can show that.
+      const auto start = SteadyClock::now();
+      const locate::Camera camera(stereo_.rectification());
+      result.window_check = CheckWindow(
+          options_.window_check, measured->left_rectified, measured->right_rectified,
+          measured->rows_read, 255.0 / exposure.full_scale, measured->window,
+          measured->disparity.disparity_px, face, window_options.envelope,
+          Eigen::Vector2d(camera.f, camera.fy), Eigen::Vector2d(camera.cx, camera.cy), expected);
+      result.timings.Add("window_check", MsSince(start));
+      if (result.window_check.verdict != Status::kOk) {
+        result.status = result.window_check.verdict;
+        result.message = result.window_check.reason + " (" + result.message + ")";
+      }
     }
     // What the camera should change goes with every frame whose exposure is out of range.
     if (!exposure.problem.empty()) result.camera_hint = exposure.hint;
     return result;
   };
   try {
-    const StereoResult stereo = stereo_.Run(left, right, side, expected);
+    const StereoResult stereo = stereo_.Run(left, right, side, expected, window_options);
     result.timings = stereo.timings;
     result.window = stereo.window;
     // (A window too dark for the depth stage has its exposure checked too.)
@@ -232,26 +326,50 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
         CheckExposure(options_, stereo.left_rectified_roi, left.depth(), stereo.window.roi_px);
     if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
     result.disparity_px = stereo.disparity.disparity_px;
+    measured = &stereo;
 
     const LocalizerOptions& o = options_;
-    const PalletFace& face = StandardEurPallet().Face(side);
     const locate::Camera camera(stereo_.rectification());
     double solid_area = 0.0;
     for (const FaceRect& r : face.solid_rects) solid_area += r.Width() * r.Height();
     const double px_per_m = camera.f / expected.z();
     const double face_pixels = solid_area * px_per_m * px_per_m;
 
+    // The detection's evidence: the depth stage's cloud, and where it left blocks invalid that
+    // match confidently within the window's disparities, those blocks too. The refinement
+    // measures on the depth stage's own pixels.
     auto start = SteadyClock::now();
+    const OrganizedCloud* evidence = &stereo.cloud;
+    OrganizedCloud block_cloud;
+    if (o.window_check.detection_uses_block_matches) {
+      DisparityMap filled = stereo.disparity;
+      int rescued = 0;
+      filled.disparity_px = BlockMatchedDisparity(
+          o.window_check, stereo.left_rectified, stereo.right_rectified, stereo.rows_read,
+          255.0 / exposure.full_scale, stereo.window, stereo.disparity.disparity_px, &rescued);
+      if (rescued > 0) {
+        filled.valid = filled.disparity_px == filled.disparity_px;  // not NaN
+        block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
+        evidence = &block_cloud;
+      }
+    }
+    result.timings.Add("block_evidence", MsSince(start));
+
+    start = SteadyClock::now();
     locate::Plane plane;
     std::string why;
     const bool has_plane =
-        locate::FitFacePlane(o.plane, stereo.cloud, stereo.window, face_pixels, &plane, &why);
+        locate::FitFacePlane(o.plane, *evidence, stereo.window, face_pixels, &plane, &why);
     result.timings.Add("plane", MsSince(start));
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
 
     start = SteadyClock::now();
     const locate::FaceMatch match = locate::MatchFaceTemplate(
-        o.pockets, o.plane, o.stereo.window.envelope, face, camera, stereo.cloud, plane, expected);
+        o.pockets, o.plane, window_options.envelope, face, camera, *evidence, plane, expected);
+    info->matched = match.matched;
+    info->at_edge = match.matched && match.at_search_edge;
+    info->score = match.score;
+    info->face_center_m = match.camera_from_pallet.translation();
     result.timings.Add("pockets", MsSince(start));
     std::ostringstream message;
     message.precision(2);
@@ -305,7 +423,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
         ro.sigma_floor_depth_mm / 1000.0,      0.0,
         ro.sigma_floor_yaw_deg * M_PI / 180.0, 0.0};
     for (int i = 0; i < 6; ++i) estimate.covariance(i, i) += floors[i] * floors[i];
-    DeriveFromPose(expected, &estimate);
+    DeriveFromPose(judged, &estimate);
 
     // The pockets: closed at the face, or a surface close behind it.
     start = SteadyClock::now();
@@ -363,7 +481,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       second.template_score = match.second_score;
       second.score = std::clamp(match.second_score, 0.0, 1.0);
       second.covariance = CoarseCovariance(o, face);
-      DeriveFromPose(expected, &second);
+      DeriveFromPose(judged, &second);
       for (int p = 0; p < 2; ++p) {
         const FaceRect& rect = face.pockets[p];
         second.pockets[p].center_m =
@@ -398,6 +516,12 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
               << ")";
     }
     if (!outside.str().empty()) {
+      // The sigma floors hold inside the envelope, where they were measured; beyond it the face
+      // is seen from elsewhere, with errors of its own.
+      PalletEstimate& reported = result.pallets[0];
+      const double floor = o.outside_envelope_sigma_floor_mm / 1000.0;
+      for (int i = 0; i < 3; ++i) reported.covariance(i, i) += floor * floor;
+      DeriveFromPose(judged, &reported);
       return finish(Status::kOutsideEnvelope, "a pallet outside the envelope: " + outside.str());
     }
     if (!blocked.empty()) {
@@ -418,6 +542,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
             << Mm(estimate.camera_from_pallet.translation().z());
     return finish(Status::kFound, message.str());
   } catch (const std::exception& e) {
+    measured = nullptr;
     result.pallets.clear();
     return finish(Status::kBadInput, e.what());
   }

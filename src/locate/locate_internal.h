@@ -66,6 +66,8 @@ struct FaceMatch {
   double solid_fill = 0.0;
   double block_fill = 0.0;  // the weakest block (pillar) part
   std::array<double, 2> pocket_fill{0.0, 0.0};
+  // The best placement lies at the edge of the search range (the face may be beyond it).
+  bool at_search_edge = false;
   // A second face elsewhere in the window (PocketDetectionOptions::report_second_pallet) that
   // passes the same checks; its pose is the template's.
   bool second_found = false;

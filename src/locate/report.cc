@@ -95,6 +95,27 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
     json.Key("advice").Value(h.advice);
     json.EndObject();
   }
+  if (result.window_check.ran) {
+    // What the frame showed of the window when no pallet face was found (sample blocks).
+    const WindowCheckResult& c = result.window_check;
+    json.Key("window_check").BeginObject();
+    json.Key("verdict").Value(ToString(c.verdict));
+    json.Key("samples").Value(c.samples);
+    json.Key("measured_share").Value(c.measured_share);
+    json.Key("textureless_share").Value(c.textureless_share);
+    json.Key("textured").Value(c.textured).Key("dense_valid").Value(c.dense_valid);
+    json.Key("matched_nearer").Value(c.matched_nearer);
+    json.Key("matched_farther").Value(c.matched_farther);
+    json.Key("lost_in_range").Value(c.lost_in_range);
+    json.Key("fault_searched").Value(c.fault_searched);
+    json.Key("fault_matched").Value(c.fault_matched);
+    json.Key("fault_negative").Value(c.fault_negative);
+    json.Key("identical").Value(c.identical);
+    json.Key("row_offset_px").Value(c.row_offset_px);
+    json.Key("right_mean_grey").Value(c.right_mean_grey);
+    json.Key("right_stddev_grey").Value(c.right_stddev_grey);
+    json.EndObject();
+  }
   json.Key("pallets").BeginArray();
   for (const PalletEstimate& p : result.pallets) {
     json.BeginObject();

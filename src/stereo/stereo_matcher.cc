@@ -22,6 +22,7 @@ StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options)
     : rig_(rig), options_(options) {
   rig_.Check();
   options_.Check();
+  unit_error_ = CheckRigUnits(rig_).error;
   rectification_ = rig_.ComputeRectification();
   needs_remap_ = !rig_.IsRectified();
   if (needs_remap_) {
@@ -36,12 +37,19 @@ StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options)
 
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                 const Eigen::Vector3d& expected) const {
+  return Run(left, right, side, expected, options_.window);
+}
+
+StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                                const Eigen::Vector3d& expected,
+                                const SearchWindowOptions& window_options) const {
   StereoResult result;
   auto fail = [&result](const std::string& message) {
     result.status = Status::kBadInput;
     result.message = message;
     return result;
   };
+  if (!unit_error_.empty()) return fail(unit_error_);
   if (left.empty() || right.empty()) return fail("an image is empty");
   if (left.size() != right.size()) {
     std::ostringstream m;
@@ -56,7 +64,7 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
     return fail(m.str());
   }
   std::string error;
-  if (!ComputeSearchWindow(options_.window, rectification_, rig_.image_size, side, expected,
+  if (!ComputeSearchWindow(window_options, rectification_, rig_.image_size, side, expected,
                            &result.window, &error)) {
     return fail(error);
   }

@@ -147,6 +147,10 @@ TEST_F(LocateCliTest, SequenceKeepsGoingPastBadFrames) {
   // Good again.
   fs::copy_file(Path("left.png"), seq / "0007_left.png");
   fs::copy_file(Path("right.png"), seq / "0007_right.png");
+  // A right view without its left one; a pair named in upper case.
+  fs::copy_file(Path("right.png"), seq / "0008_RIGHT.png");
+  fs::copy_file(Path("left.png"), seq / "0009_LEFT.png");
+  fs::copy_file(Path("right.png"), seq / "0009_Right.png");
 
   const auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + seq.string() +
                            " --json " + Path("seq.jsonl"));
@@ -154,9 +158,10 @@ TEST_F(LocateCliTest, SequenceKeepsGoingPastBadFrames) {
   std::vector<std::string> lines;
   std::stringstream text(ReadText(Path("seq.jsonl")));
   for (std::string line; std::getline(text, line);) lines.push_back(line);
-  ASSERT_EQ(lines.size(), 7u) << r.output;
-  const std::vector<std::string> expected = {"found",     "bad_input", "bad_input", "bad_input",
-                                             "bad_input", "bad_input", "found"};
+  ASSERT_EQ(lines.size(), 9u) << r.output;
+  const std::vector<std::string> expected = {"found",     "bad_input", "bad_input",
+                                             "bad_input", "bad_input", "bad_input",
+                                             "found",     "bad_input", "found"};
   for (size_t i = 0; i < lines.size(); ++i) {
     EXPECT_EQ(JsonString(lines[i], "status"), expected[i]) << lines[i];
     EXPECT_NE(lines[i].find("\"frame\": " + std::to_string(i)), std::string::npos) << lines[i];
@@ -167,7 +172,62 @@ TEST_F(LocateCliTest, SequenceKeepsGoingPastBadFrames) {
   }
   EXPECT_NE(lines[3].find("calibrated for"), std::string::npos) << lines[3];
   EXPECT_NE(lines[4].find("black"), std::string::npos) << lines[4];
-  EXPECT_NE(lines[5].find("no such file"), std::string::npos) << lines[5];
+  EXPECT_NE(lines[5].find("no right image for 0006_left.png"), std::string::npos) << lines[5];
+  EXPECT_NE(lines[7].find("no left image for 0008_RIGHT.png"), std::string::npos) << lines[7];
+}
+
+TEST_F(LocateCliTest, TruncatedVideoEndsWithALineAndFails) {
+  cv::Mat sbs;
+  cv::hconcat(frame_->left, frame_->right, sbs);
+  cv::Mat colour;
+  cv::cvtColor(sbs, colour, cv::COLOR_GRAY2BGR);
+  cv::VideoWriter writer(Path("long.avi"), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30,
+                         colour.size());
+  if (!writer.isOpened()) GTEST_SKIP() << "this OpenCV cannot write MJPG video";
+  for (int i = 0; i < 6; ++i) writer.write(colour);
+  writer.release();
+  const std::string bytes = ReadText(Path("long.avi"));
+  WriteText(Path("cut.avi"), bytes.substr(0, bytes.size() / 2));
+  cv::VideoCapture probe(Path("cut.avi"));
+  if (!probe.isOpened() || probe.get(cv::CAP_PROP_FRAME_COUNT) < 6) {
+    GTEST_SKIP() << "this OpenCV does not open a truncated AVI with its frame count";
+  }
+  const auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + Path("cut.avi"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("the video ended early"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("of 6 frames"), std::string::npos) << r.output;
+}
+
+TEST_F(LocateCliTest, EveryRunWritesItsJsonAndUnwritableOutputFailsFirst) {
+  // A result from an earlier run never stays at the path.
+  WriteText(Path("stale.json"), "{\"status\": \"found\"}\n");
+  auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("left.png") +
+                     " --right " + Path("nothing.png") + " --json " + Path("stale.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const std::string json = ReadText(Path("stale.json"));
+  EXPECT_EQ(JsonString(json, "status"), "bad_input") << json;
+  EXPECT_NE(JsonString(json, "message").find("nothing.png"), std::string::npos) << json;
+  // A garbage rig too.
+  WriteText(Path("garbage_rig.yaml"), "%YAML:1.0\nM1: 7\n");
+  r = RunPallet("locate --rig " + Path("garbage_rig.yaml") + " --left " + Path("left.png") +
+                " --right " + Path("right.png") + " --json " + Path("stale.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(JsonString(ReadText(Path("stale.json")), "status"), "bad_input");
+  // An output folder that does not exist is found before the work.
+  r = RunPallet("locate " + PairArgs() + " --json " + Path("no_such_dir/out.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("status: found"), std::string::npos) << r.output;
+}
+
+TEST_F(LocateCliTest, SwappedViewsAreBadInputNotAnEmptySlot) {
+  const auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --left " + Path("right.png") +
+                           " --right " + Path("left.png") + " --json " + Path("swapped.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("swapped"), std::string::npos) << r.output;
+  const std::string json = ReadText(Path("swapped.json"));
+  EXPECT_EQ(JsonString(json, "status"), "bad_input") << json;
+  EXPECT_NE(json.find("\"window_check\""), std::string::npos) << json;
 }
 
 TEST_F(LocateCliTest, SideBySideSequenceFromAVideoFile) {

@@ -11,6 +11,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "pallet/core/error.h"
+#include "pallet/stereo/stereo_matcher.h"
 
 namespace pallet {
 namespace {
@@ -212,6 +213,30 @@ std::string RigYaml(std::map<std::string, std::string> overrides) {
     if (!value.empty()) text += key + ": " + value + "\n";
   }
   return text;
+}
+
+// Units: a baseline in millimetres where metres belong cannot be right (an error); one outside
+// the usual range, or a focal length implausible for the image width, is a warning naming the
+// likely mistake.
+TEST(StereoRigUnits, NameTheLikelyMistake) {
+  EXPECT_TRUE(CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 0.12)).warnings.empty());
+  EXPECT_TRUE(CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 0.12)).error.empty());
+  const RigUnitCheck millimetres = CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 120));
+  EXPECT_NE(millimetres.error.find("millimetres"), std::string::npos) << millimetres.error;
+  const RigUnitCheck tiny = CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 1.2e-4));
+  EXPECT_FALSE(tiny.error.empty());
+  const RigUnitCheck wide = CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 1.5));
+  EXPECT_TRUE(wide.error.empty());
+  ASSERT_EQ(wide.warnings.size(), 1u);
+  EXPECT_NE(wide.warnings[0].find("in metres"), std::string::npos) << wide.warnings[0];
+  const RigUnitCheck focal = CheckRigUnits(MakeRectifiedRig(cv::Size(1280, 720), 7.0, 0.12));
+  EXPECT_EQ(focal.warnings.size(), 2u);  // both cameras
+  // A frame through a rig that cannot be right is bad_input, with the reason.
+  const StereoMatcher matcher(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 120), StereoOptions());
+  const cv::Mat image(720, 1280, CV_8U, cv::Scalar(100));
+  const StereoResult r = matcher.Run(image, image, PalletSide::kShort, Eigen::Vector3d(0, 0, 0.95));
+  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_NE(r.message.find("baseline"), std::string::npos) << r.message;
 }
 
 TEST(StereoRigIo, TheTemplateFileReads) {

@@ -204,6 +204,45 @@ TEST(LocalizerTest, OutsideTheEnvelopeIsReportedWithItsPose) {
   EXPECT_NE(r.message.find("lateral"), std::string::npos) << r.message;
 }
 
+// Farther off than the first search reaches (its template searches 40 mm beyond the envelope):
+// the wider search finds the face and a search centred on it measures it, so the pose is where
+// the pallet is (within its 3-sigma), never clamped to the search range's edge (issue 16).
+TEST(LocalizerTest, FarOutsideTheEnvelopeIsMeasuredNotClampedOrMissed) {
+  const struct {
+    const char* scene;
+    Eigen::Vector3d truth_offset_m;
+  } cases[] = {
+      {"pallet: {position_mm: [120, 0, 950]}\n", {0.120, 0.0, 0.0}},
+      {"pallet: {position_mm: [-100, 0, 950]}\n", {-0.100, 0.0, 0.0}},
+      {"pallet: {position_mm: [0, 0, 1090]}\n", {0.0, 0.0, 0.140}},
+      {"pallet: {position_mm: [0, -110, 950]}\n", {0.0, -0.110, 0.0}},
+  };
+  for (const auto& c : cases) {
+    const RenderedFrame frame = Render(std::string("base: short_nominal.yaml\n") + c.scene);
+    const Localizer localizer(frame.rig);
+    const LocalizeResult r = localizer.Localize(frame.left, frame.right, PalletSide::kShort);
+    ASSERT_EQ(r.status, Status::kOutsideEnvelope) << c.scene << r.message;
+    ASSERT_FALSE(r.pallets.empty());
+    const PalletEstimate& p = r.pallets[0];
+    EXPECT_FALSE(p.coarse_only);
+    const Eigen::Vector3d error =
+        p.camera_from_pallet.translation() - frame.camera_from_pallet.translation();
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LE(std::abs(error[k]), 3 * p.sigma_position_m[k]) << c.scene << " axis " << k;
+    }
+    EXPECT_LT((p.offset_from_expected_m - c.truth_offset_m).norm(), 0.002) << c.scene;
+  }
+  // With the wider search off, a face found at the first search's edge is no pose to act on.
+  LocalizerOptions options;
+  options.wide_search.enabled = false;
+  const RenderedFrame frame =
+      Render("base: short_nominal.yaml\npallet: {position_mm: [-100, 0, 950]}\n");
+  const LocalizeResult r =
+      Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kShort);
+  EXPECT_NE(r.status, Status::kFound) << r.message;
+  EXPECT_TRUE(r.pallets.empty()) << r.message;
+}
+
 TEST(LocalizerTest, BadInputGetsAStatusNotAnException) {
   const RenderedFrame frame = Render("base: short_nominal.yaml\n");
   const Localizer localizer(frame.rig);

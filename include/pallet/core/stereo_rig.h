@@ -64,6 +64,16 @@ StereoRig MakeRectifiedRig(cv::Size image_size, double focal_px, double baseline
 // Images rendered or remapped into the rectified frame go with this rig.
 StereoRig RectifiedRigOf(const StereoRig& rig);
 
+// The rig's units against what a stereo camera can be (issue 16): `warnings` name a likely unit
+// mistake in a rig that may still be right (a baseline outside 20-1000 mm, a focal length outside
+// 0.2-5 times the image width); `error` one that cannot be right (a baseline under 1 mm or over
+// 10 m: millimetres read as metres, or metres as millimetres).
+struct RigUnitCheck {
+  std::vector<std::string> warnings;
+  std::string error;
+};
+RigUnitCheck CheckRigUnits(const StereoRig& rig);
+
 // Reads a rig from a YAML (or JSON) file as OpenCV's FileStorage writes it, with the keys
 // OpenCV's stereo calibration sample writes: M1 D1 M2 D2 R T (T in metres), plus image_width and
 // image_height. R1 R2 P1 P2 Q may be present and are ignored on reading (they are recomputed).

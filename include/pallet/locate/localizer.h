@@ -10,6 +10,7 @@
 #include "pallet/core/pose.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
+#include "pallet/locate/window_check.h"
 #include "pallet/model/eur_pallet.h"
 #include "pallet/stereo/stereo_matcher.h"
 
@@ -112,15 +113,38 @@ struct PoseRefinementOptions {
   void Check() const;
 };
 
+// A second search over a wider envelope, when the first finds no pallet face (or cannot tell) or
+// finds one at the edge of its search range: a pallet farther off its expected position than the
+// envelope is then outside_envelope with the pose measured where it is, neither missed nor
+// clamped to the window's edge. The wider window costs a second depth stage on such frames only.
+struct WideSearchOptions {
+  bool enabled = true;
+  // The wider envelope's largest offsets from the expected face centre, +/-.
+  double lateral_mm = 160.0;
+  double vertical_mm = 160.0;
+  double depth_mm = 200.0;
+  // The wider window's limit (the long side at HD1080 takes the image's whole width).
+  int max_window_px = 2500000;
+  void Check() const;
+};
+
 struct LocalizerOptions {
   StereoOptions stereo;
   FacePlaneOptions plane;
   PocketDetectionOptions pockets;
   PoseRefinementOptions refinement;
+  // What a frame without a pallet face must show before it is no_pallet.
+  WindowCheckOptions window_check;
+  WideSearchOptions wide_search;
   // A pallet whose offset from the expected pose exceeds the envelope (StereoOptions' window
   // envelope) by more than this is outside_envelope.
   double envelope_tolerance_mm = 3.0;
   double envelope_tolerance_deg = 0.5;
+  // Added in quadrature to an outside_envelope pose's position 1-sigma: the refinement's floors
+  // were measured inside the envelope; 60-150 mm beyond it (fault_table, docs/RESULTS.md) the
+  // face is seen from another angle (the deck's top from above, the blocks' sides) and errors of
+  // up to 0.5 mm were measured.
+  double outside_envelope_sigma_floor_mm = 0.2;
   // found needs a score of at least min_found_score and 1-sigma position errors of at most
   // max_sigma_mm; otherwise low_confidence.
   double min_found_score = 0.5;
@@ -199,6 +223,7 @@ struct LocalizeResult {
   cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
   std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
   CameraHint camera_hint;                   // present when the window's exposure is out of range
+  WindowCheckResult window_check;           // ran when no pallet face was found
   StageTimings timings;
 };
 
@@ -221,6 +246,21 @@ class Localizer {
   LocalizeResult Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side) const;
 
  private:
+  // What a search's template match found, for the wider search.
+  struct SearchInfo {
+    bool matched = false;
+    bool at_edge = false;  // the face was found at the edge of the search range
+    double score = 0.0;
+    Eigen::Vector3d face_center_m = Eigen::Vector3d::Zero();
+  };
+  // One search with the window's options `window` around `expected`; the pose is judged (offset,
+  // envelope) against `judged`. `check_window`: a frame without a face runs the window check
+  // (the first search; the wider ones only look for a face).
+  LocalizeResult Search(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                        const Eigen::Vector3d& expected, const Eigen::Vector3d& judged,
+                        const SearchWindowOptions& window, bool check_window,
+                        SearchInfo* info) const;
+
   LocalizerOptions options_;
   StereoMatcher stereo_;
 };

@@ -48,12 +48,17 @@ class StereoMatcher {
   // `left` and `right` are the raw images of the rig (rectified images for a rectified rig).
   StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                    const Eigen::Vector3d& expected_face_center_m) const;
+  // The same with another search window's options (a wider envelope) than the matcher's.
+  StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                   const Eigen::Vector3d& expected_face_center_m,
+                   const SearchWindowOptions& window_options) const;
 
  private:
   StereoRig rig_;
   StereoOptions options_;
   Rectification rectification_;
   bool needs_remap_ = false;
+  std::string unit_error_;  // CheckRigUnits' error: every frame is bad_input
   cv::Mat map_left_x_, map_left_y_, map_right_x_, map_right_y_;  // CV_32F, full size
 };
 

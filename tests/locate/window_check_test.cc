@@ -1,0 +1,133 @@
+// no_pallet only when the frame can show that the slot is empty (issue 16): faulty cameras get
+// bad_input with the fault named, a face the depth stage could not measure low_confidence, and an
+// empty slot whose background was measured stays no_pallet.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pallet/locate/localizer.h"
+#include "pallet/locate/report.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+namespace pallet {
+namespace {
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+RenderedFrame Render(const std::string& text) {
+  return RenderStereoFrame(ParseScene(text, "window_check_test.yaml", kScenes), 11);
+}
+
+const RenderedFrame& Nominal() {
+  static const RenderedFrame frame = Render("base: short_nominal.yaml\n");
+  return frame;
+}
+
+LocalizeResult Locate(const RenderedFrame& frame, const cv::Mat& left, const cv::Mat& right) {
+  const Localizer localizer(frame.rig);
+  return localizer.Localize(left, right, PalletSide::kShort);
+}
+
+bool Says(const LocalizeResult& r, const std::string& text) {
+  return r.message.find(text) != std::string::npos;
+}
+
+TEST(WindowCheck, SwappedImagesAreBadInput) {
+  const RenderedFrame& f = Nominal();
+  const LocalizeResult r = Locate(f, f.right, f.left);
+  EXPECT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_TRUE(Says(r, "swapped")) << r.message;
+  EXPECT_TRUE(r.pallets.empty());
+  EXPECT_GT(r.window_check.fault_negative, r.window_check.fault_matched / 2);
+}
+
+TEST(WindowCheck, OneImageTwiceIsBadInput) {
+  const RenderedFrame& f = Nominal();
+  const LocalizeResult r = Locate(f, f.left, f.left);
+  EXPECT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_TRUE(Says(r, "same image")) << r.message;
+}
+
+TEST(WindowCheck, DeadRightCameraIsBadInput) {
+  const RenderedFrame& f = Nominal();
+  const double full = f.right.depth() == CV_16U ? 65535 : 255;
+  cv::Mat black = cv::Mat::zeros(f.right.size(), f.right.type());
+  cv::Mat white(f.right.size(), f.right.type(), cv::Scalar(full));
+  cv::Mat noise(f.right.size(), f.right.type());
+  cv::randu(noise, 0, full);
+  for (const cv::Mat& right : {black, white}) {
+    const LocalizeResult r = Locate(f, f.left, right);
+    EXPECT_EQ(r.status, Status::kBadInput) << r.message;
+    EXPECT_TRUE(Says(r, "right image is blank")) << r.message;
+  }
+  const LocalizeResult r = Locate(f, f.left, noise);
+  EXPECT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_TRUE(Says(r, "does not show what the left one shows")) << r.message;
+}
+
+cv::Mat ShiftedDown(const cv::Mat& image, double rows) {
+  cv::Mat shifted;
+  cv::warpAffine(image, shifted, cv::Matx23d(1, 0, 0, 0, 1, rows), image.size(), cv::INTER_LINEAR,
+                 cv::BORDER_REPLICATE);
+  return shifted;
+}
+
+TEST(WindowCheck, VerticallyMisalignedRigAsksForRecalibration) {
+  const RenderedFrame& f = Nominal();
+  for (double rows : {-2.0, 1.2}) {
+    const LocalizeResult r = Locate(f, f.left, ShiftedDown(f.right, rows));
+    ASSERT_EQ(r.status, Status::kBadInput) << rows << ": " << r.message;
+    EXPECT_TRUE(Says(r, "recalibrate")) << r.message;
+    EXPECT_NEAR(r.window_check.row_offset_px, rows, 0.25) << r.message;
+  }
+}
+
+TEST(WindowCheck, SmallRowOffsetIsStillFound) {
+  const RenderedFrame& f = Nominal();
+  const LocalizeResult r = Locate(f, f.left, ShiftedDown(f.right, 0.3));
+  EXPECT_EQ(r.status, Status::kFound) << r.message;
+}
+
+TEST(WindowCheck, EmptySlotWithMeasuredBackgroundIsNoPallet) {
+  const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
+  const LocalizeResult r = Locate(f, f.left, f.right);
+  ASSERT_EQ(r.status, Status::kNoPallet) << r.message;
+  ASSERT_TRUE(r.window_check.ran);
+  EXPECT_GE(r.window_check.measured_share, LocalizerOptions().window_check.min_measured_share);
+  // Seen through the slot: the back wall, farther than the window's depths.
+  EXPECT_GT(r.window_check.matched_farther, r.window_check.samples / 4);
+  EXPECT_NE(LocalizeJson(r, nullptr).find("\"window_check\""), std::string::npos);
+}
+
+TEST(WindowCheck, UnmeasuredFaceCannotTell) {
+  // A face in flat paint: the depth stage measures its edges only. Whatever it is, it is not
+  // the empty slot.
+  const RenderedFrame f = Render("base: short_textureless.yaml\n");
+  const LocalizeResult r = Locate(f, f.left, f.right);
+  EXPECT_NE(r.status, Status::kNoPallet) << r.message;
+  if (r.status != Status::kFound) {
+    EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+    EXPECT_TRUE(Says(r, "cannot tell")) << r.message;
+    EXPECT_LT(r.window_check.measured_share, LocalizerOptions().window_check.min_measured_share);
+  }
+}
+
+TEST(WindowCheck, OptionsAreChecked) {
+  EXPECT_NO_THROW(WindowCheckOptions().Check());
+  WindowCheckOptions o;
+  o.block_px = 14;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = WindowCheckOptions();
+  o.min_measured_share = 1.5;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = WindowCheckOptions();
+  o.max_row_offset_px = 5;  // beyond the row search
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  LocalizerOptions lo;
+  lo.window_check.max_cost_ratio = 0;
+  EXPECT_THROW(lo.Check(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace pallet
