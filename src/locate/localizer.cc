@@ -335,42 +335,64 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     const double px_per_m = camera.f / expected.z();
     const double face_pixels = solid_area * px_per_m * px_per_m;
 
-    // The detection's evidence: the depth stage's cloud, and where it left blocks invalid that
-    // match confidently within the window's disparities, those blocks too. The refinement
-    // measures on the depth stage's own pixels.
-    auto start = SteadyClock::now();
-    const OrganizedCloud* evidence = &stereo.cloud;
-    OrganizedCloud block_cloud;
-    if (o.window_check.detection_uses_block_matches) {
+    // Detection: the face plane and the template on the depth stage's cloud; where that finds no
+    // face, again with the blocks the depth stage left invalid but that match confidently within
+    // the window's disparities (the refinement measures on the depth stage's own pixels).
+    locate::Plane plane;
+    std::string why;
+    locate::FaceMatch match;
+    auto detect = [&](const OrganizedCloud& cloud, const char* plane_stage,
+                      const char* pockets_stage) {
+      auto start = SteadyClock::now();
+      const bool has_plane =
+          locate::FitFacePlane(o.plane, cloud, stereo.window, face_pixels, &plane, &why);
+      result.timings.Add(plane_stage, MsSince(start));
+      match = locate::FaceMatch();
+      if (!has_plane) return false;
+      start = SteadyClock::now();
+      match = locate::MatchFaceTemplate(o.pockets, o.plane, window_options.envelope, face, camera,
+                                        cloud, plane, expected);
+      result.timings.Add(pockets_stage, MsSince(start));
+      return true;
+    };
+    auto is_face = [&]() {
+      return match.matched && match.score >= o.pockets.min_match_score &&
+             !(match.pocket_fill[0] > o.pockets.max_pocket_fill &&
+               match.pocket_fill[1] > o.pockets.max_pocket_fill) &&
+             match.block_fill >= o.pockets.min_part_fill &&
+             match.solid_fill >= o.pockets.min_part_fill;
+    };
+    bool has_plane = detect(stereo.cloud, "plane", "pockets");
+    if (!is_face() && o.window_check.detection_uses_block_matches) {
+      auto start = SteadyClock::now();
       DisparityMap filled = stereo.disparity;
       int rescued = 0;
       filled.disparity_px = BlockMatchedDisparity(
           o.window_check, stereo.left_rectified, stereo.right_rectified, stereo.rows_read,
           255.0 / exposure.full_scale, stereo.window, stereo.disparity.disparity_px, &rescued);
+      result.timings.Add("block_evidence", MsSince(start));
       if (rescued > 0) {
         filled.valid = filled.disparity_px == filled.disparity_px;  // not NaN
-        block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
-        evidence = &block_cloud;
+        const OrganizedCloud block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
+        const locate::Plane dense_plane = plane;
+        const locate::FaceMatch dense_match = match;
+        const std::string dense_why = why;
+        const bool dense_has_plane = has_plane;
+        has_plane = detect(block_cloud, "block_plane", "block_pockets");
+        if (!is_face()) {
+          // No face either way: the depth stage's own verdict stands.
+          plane = dense_plane;
+          match = dense_match;
+          why = dense_why;
+          has_plane = dense_has_plane;
+        }
       }
     }
-    result.timings.Add("block_evidence", MsSince(start));
-
-    start = SteadyClock::now();
-    locate::Plane plane;
-    std::string why;
-    const bool has_plane =
-        locate::FitFacePlane(o.plane, *evidence, stereo.window, face_pixels, &plane, &why);
-    result.timings.Add("plane", MsSince(start));
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
-
-    start = SteadyClock::now();
-    const locate::FaceMatch match = locate::MatchFaceTemplate(
-        o.pockets, o.plane, window_options.envelope, face, camera, *evidence, plane, expected);
     info->matched = match.matched;
     info->at_edge = match.matched && match.at_search_edge;
     info->score = match.score;
     info->face_center_m = match.camera_from_pallet.translation();
-    result.timings.Add("pockets", MsSince(start));
     std::ostringstream message;
     message.precision(2);
     message.setf(std::ios::fixed);
@@ -396,7 +418,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       return finish(Status::kNoPallet, message.str());
     }
 
-    start = SteadyClock::now();
+    auto start = SteadyClock::now();
     const locate::Refinement refined =
         o.refinement.enabled
             ? locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,

@@ -1,12 +1,14 @@
 // no_pallet only when the frame can show that the slot is empty (issue 16): faulty cameras get
 // bad_input with the fault named, a face the depth stage could not measure low_confidence, and an
 // empty slot whose background was measured stays no_pallet.
-#include <gtest/gtest.h>
+#include <cmath>
 
+#include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "pallet/locate/localizer.h"
 #include "pallet/locate/report.h"
+#include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
 #include "pallet/synth/scene.h"
 
@@ -111,6 +113,56 @@ TEST(WindowCheck, UnmeasuredFaceCannotTell) {
     EXPECT_TRUE(Says(r, "cannot tell")) << r.message;
     EXPECT_LT(r.window_check.measured_share, LocalizerOptions().window_check.min_measured_share);
   }
+}
+
+// The detection's block evidence: blocks the depth stage left invalid get the disparity of their
+// confident match, which agrees with the truth; blocks it measured keep its disparities.
+TEST(WindowCheck, BlockEvidenceFillsLostBlocksWithTheirTrueDisparity) {
+  const RenderedFrame& f = Nominal();
+  const StereoMatcher matcher(f.rig, StereoOptions());
+  const StereoResult s =
+      matcher.Run(f.left, f.right, PalletSide::kShort,
+                  DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
+  ASSERT_EQ(s.status, Status::kOk) << s.message;
+  // Lose the depth stage's disparities on the left block's face (as a faint texture would).
+  cv::Mat lost = s.disparity.disparity_px.clone();
+  const cv::Rect roi = s.window.roi_px;
+  const cv::Mat labels = f.truth_labels(roi);
+  int removed = 0;
+  for (int y = 0; y < lost.rows; ++y) {
+    for (int x = 0; x < lost.cols / 3; ++x) {
+      if (labels.at<uint8_t>(y, x) == static_cast<uint8_t>(SurfaceLabel::kPalletFace)) {
+        lost.at<float>(y, x) = std::nanf("");
+        ++removed;
+      }
+    }
+  }
+  ASSERT_GT(removed, 1000);
+  const WindowCheckOptions o;
+  int rescued = 0;
+  const cv::Mat filled = BlockMatchedDisparity(o, s.left_rectified, s.right_rectified, s.rows_read,
+                                               1.0, s.window, lost, &rescued);
+  EXPECT_GT(rescued, 10);
+  int compared = 0, close = 0;
+  for (int y = 0; y < lost.rows; ++y) {
+    for (int x = 0; x < lost.cols; ++x) {
+      const float before = s.disparity.disparity_px.at<float>(y, x);
+      if (std::isfinite(lost.at<float>(y, x))) {
+        // Measured pixels are kept as they were.
+        ASSERT_EQ(filled.at<float>(y, x), before);
+        continue;
+      }
+      const float truth = f.truth_disparity_px(roi).at<float>(y, x);
+      if (!std::isfinite(filled.at<float>(y, x)) || !std::isfinite(truth) ||
+          labels.at<uint8_t>(y, x) != static_cast<uint8_t>(SurfaceLabel::kPalletFace)) {
+        continue;
+      }
+      ++compared;
+      close += std::abs(filled.at<float>(y, x) - truth) < 0.5 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(compared, removed / 2);
+  EXPECT_GT(close, 0.95 * compared);
 }
 
 TEST(WindowCheck, OptionsAreChecked) {

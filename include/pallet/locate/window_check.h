@@ -26,7 +26,7 @@ struct WindowCheckOptions {
   // that the depth stage left invalid but that match confidently, by the test below, within the
   // window's disparities: a faint or grain-along-the-row texture the depth stage's checks reject
   // is still evidence of a surface there (issue 15). Their disparity fills the block's pixels.
-  bool detection_uses_block_matches = false;
+  bool detection_uses_block_matches = true;
   // Blocks of block_px x block_px on a grid over the window (at least block_px apart, at most
   // max_map_samples of them) make the map of what was measured; fault_samples of the textured
   // ones, spread over the window, are searched for the faults.
