@@ -99,6 +99,12 @@ CalibrationBoard ParseBoard(const ArgParser& parser) {
     throw UsageError("--board needs the inner corners as WxH, e.g. 9x6, got '" + text + "'");
   }
   board.square_m = ParsePositive(parser, "square-mm", 0.0, " of millimetres") * 1e-3;
+  if (board.square_m < 0.005) {
+    // Printed boards have squares of 10-100 mm: 0.025 is metres given for millimetres.
+    std::cerr << "pallet calibrate: warning: --square-mm " << board.square_m * 1e3
+              << " is under 5 mm; the square's side is in millimetres (was it given in metres? 25 "
+              << "mm is --square-mm 25)\n";
+  }
   try {
     board.Check();
   } catch (const std::invalid_argument& e) {

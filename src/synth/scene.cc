@@ -229,6 +229,25 @@ void Scene::Check() const {
   sensor.Check();
   Require(camera.supersampling >= 1 && camera.supersampling <= 8,
           "camera.supersampling must be between 1 and 8");
+  // What one frame may cost (issue 16): the renderer holds about 40 bytes per rendered pixel
+  // and per view, so the image is bounded by its rendered pixels, and the lists by their count.
+  const double rendered_px =
+      static_cast<double>(rig.image_size.area()) * camera.supersampling * camera.supersampling;
+  Require(rig.image_size.width <= kMaxImageSidePx && rig.image_size.height <= kMaxImageSidePx &&
+              rendered_px <= kMaxRenderedPx,
+          "the image (" + std::to_string(rig.image_size.width) + "x" +
+              std::to_string(rig.image_size.height) + " px, supersampling " +
+              std::to_string(camera.supersampling) + ") is larger than a frame may be: at most " +
+              std::to_string(kMaxImageSidePx) + " px a side and " +
+              std::to_string(static_cast<int>(kMaxRenderedPx / 1e6)) +
+              " Mpx rendered (width x height x supersampling^2)");
+  Require(neighbours.offsets_m.size() <= kMaxNeighbours,
+          "neighbours.offsets_mm has " + std::to_string(neighbours.offsets_m.size()) +
+              " entries, at most " + std::to_string(kMaxNeighbours));
+  Require(lights.size() <= kMaxLights, "lights has " + std::to_string(lights.size()) +
+                                           " entries, at most " + std::to_string(kMaxLights));
+  Require(boxes.size() <= kMaxBoxes, "boxes has " + std::to_string(boxes.size()) +
+                                         " entries, at most " + std::to_string(kMaxBoxes));
   Require(std::isfinite(camera.lens_blur_sigma_px) && camera.lens_blur_sigma_px >= 0,
           "camera.lens_blur_sigma_px must be >= 0");
   Require(!camera.raw_distorted || rig.left.distortion.size() <= 8,

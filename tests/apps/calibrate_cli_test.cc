@@ -225,6 +225,13 @@ TEST_F(CalibrateCliTest, BadInputGetsASpecificMessage) {
     EXPECT_EQ(result.exit_code, 1) << result.output;
     EXPECT_NE(result.output.find("no file matches"), std::string::npos) << result.output;
   }
+  {  // a square size given in metres: warned, naming the unit
+    const auto result = RunPallet(
+        "calibrate --left '" + Path("pairs") + "/nothing_*.png' --right '" + Path("pairs") +
+        "/right_*.png' --board 9x6 --square-mm 0.025 --out " + (work_ / "rig.yaml").string());
+    EXPECT_NE(result.output.find("under 5 mm"), std::string::npos) << result.output;
+    EXPECT_NE(result.output.find("in metres"), std::string::npos) << result.output;
+  }
 }
 
 TEST_F(CalibrateCliTest, UsageErrorsExitWithTwo) {

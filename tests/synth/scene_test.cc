@@ -113,6 +113,33 @@ std::string Minimal(const std::string& pallet_extra, const std::string& top_extr
          (pallet_extra.empty() ? "" : ", " + pallet_extra) + "}\n" + top_extra;
 }
 
+// A scene cannot ask for more than a frame may cost (issue 16: 1000 neighbours rendered
+// 1.6 GB): the image's size and the lists' lengths are bounded, with the limit in the message.
+TEST(SceneFile, WhatAFrameMayCostIsBounded) {
+  std::string offsets;
+  for (int i = 0; i < 1000; ++i) offsets += (i ? ", " : "") + std::to_string(1000 * (i + 1));
+  const std::string texts[] = {
+      Minimal("", "neighbours: {offsets_mm: [" + offsets + "]}\n"),
+      "rig: {width: 20000, height: 360, focal_px: 350, baseline_mm: 120}\n"
+      "pallet: {side: short, position_mm: [0, 0, 950]}\n",
+      "rig: {width: 6000, height: 4000, focal_px: 3000, baseline_mm: 120}\n"
+      "pallet: {side: short, position_mm: [0, 0, 950]}\ncamera: {supersampling: 2}\n",
+  };
+  for (const std::string& text : texts) {
+    try {
+      ParseScene(text, "limits.yaml", ".");
+      ADD_FAILURE() << "accepted: " << text.substr(0, 80);
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("at most"), std::string::npos) << e.what();
+    }
+  }
+  // A ZED's 2K frames at the default supersampling are within the bounds.
+  EXPECT_NO_THROW(
+      ParseScene("rig: {width: 2208, height: 1242, focal_px: 1400, baseline_mm: 120}\n"
+                 "pallet: {side: short, position_mm: [0, 0, 950]}\n",
+                 "zed2k.yaml", "."));
+}
+
 TEST(SceneFile, WrongTypesAndValuesAreNamed) {
   struct Case {
     std::string text;

@@ -182,6 +182,15 @@ struct CameraSpec {
   bool raw_distorted = false;
 };
 
+// The most a scene may ask of the renderer (Scene::Check): the image's side and its rendered
+// pixels (width x height x supersampling^2; a ZED's 2K at supersampling 2 is 11 Mpx), and the
+// lists' lengths.
+constexpr int kMaxImageSidePx = 8192;
+constexpr double kMaxRenderedPx = 40e6;
+constexpr size_t kMaxNeighbours = 16;
+constexpr size_t kMaxLights = 16;
+constexpr size_t kMaxBoxes = 64;
+
 struct Scene {
   std::string name;
   std::string source_path;  // the file it was read from
