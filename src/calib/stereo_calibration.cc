@@ -112,6 +112,40 @@ std::vector<CalibrationViewResult> DetectViews(const CornerDetectionOptions& det
   return results;
 }
 
+// When the board was found in no image at all: the sizes a user most often gives instead of
+// the board's inner corners (its squares counted, one count off), tried on the left images of
+// the first few views. "" when none is found either (or the board was found somewhere).
+std::string BoardSizeHint(const CornerDetectionOptions& detection, const CalibrationBoard& board,
+                          const std::vector<CalibrationView>& views,
+                          const std::vector<CalibrationViewResult>& results) {
+  for (const CalibrationViewResult& r : results) {
+    if (r.found_left || r.found_right) return "";
+  }
+  constexpr size_t kViewsTried = 3;
+  const int w = board.inner_corners.width, h = board.inner_corners.height;
+  const cv::Size candidates[] = {{w - 1, h - 1}, {w + 1, h + 1}, {w - 1, h},
+                                 {w, h - 1},     {w + 1, h},     {w, h + 1}};
+  const size_t tried = std::min(kViewsTried, views.size());
+  for (const cv::Size& size : candidates) {
+    if (size.width < 2 || size.height < 2) continue;
+    CalibrationBoard other = board;
+    other.inner_corners = size;
+    size_t found = 0;
+    for (size_t i = 0; i < tried; ++i) {
+      std::vector<cv::Point2f> corners;
+      found += FindBoardCorners(detection, other, views[i].left, &corners) ? 1 : 0;
+    }
+    if (found > 0) {
+      return "; no " + std::to_string(w) + "x" + std::to_string(h) + " board in any view, but a " +
+             std::to_string(size.width) + "x" + std::to_string(size.height) +
+             " board was found in " + std::to_string(found) + " of the " + std::to_string(tried) +
+             " views tried: --board counts the inner corners (where four squares meet), not "
+             "the squares";
+    }
+  }
+  return "";
+}
+
 std::vector<std::string> NotFoundNames(const std::vector<CalibrationViewResult>& views) {
   std::vector<std::string> names;
   for (const CalibrationViewResult& view : views) {
@@ -481,6 +515,7 @@ StereoCalibrationResult CalibrateStereo(const StereoCalibrationOptions& options,
                      " views; the calibration needs at least " + std::to_string(options.min_views);
     const std::vector<std::string> not_found = NotFoundNames(result.views);
     if (!not_found.empty()) result.message += " (not found in " + NameList(not_found, 10) + ")";
+    result.message += BoardSizeHint(options.detection, options.board, views, result.views);
     return result;
   }
 
@@ -614,6 +649,7 @@ CalibrationCheckResult CheckStereoCalibration(const CalibrationCheckOptions& opt
                      std::to_string(options.min_views);
     const std::vector<std::string> not_found = NotFoundNames(result.views);
     if (!not_found.empty()) result.message += " (not found in " + NameList(not_found, 10) + ")";
+    result.message += BoardSizeHint(options.detection, options.board, views, result.views);
     return result;
   }
   result.epipolar_rms_px = std::sqrt(epipolar_sum / epipolar_count);

@@ -225,6 +225,15 @@ TEST_F(CalibrateCliTest, BadInputGetsASpecificMessage) {
     EXPECT_EQ(result.exit_code, 1) << result.output;
     EXPECT_NE(result.output.find("no file matches"), std::string::npos) << result.output;
   }
+  {  // the squares counted instead of the inner corners: the size that is there is named
+    const auto result = RunPallet(
+        "calibrate --left '" + Path("pairs") + "/left_*.png' --right '" + Path("pairs") +
+        "/right_*.png' --board 10x7 --square-mm 25 --out " + (work_ / "rig.yaml").string());
+    EXPECT_EQ(result.exit_code, 1) << result.output;
+    EXPECT_NE(result.output.find("no 10x7 board in any view, but a 9x6 board was found"),
+              std::string::npos)
+        << result.output;
+  }
   {  // a square size given in metres: warned, naming the unit
     const auto result = RunPallet(
         "calibrate --left '" + Path("pairs") + "/nothing_*.png' --right '" + Path("pairs") +
