@@ -3,6 +3,10 @@
 // pallet calibrate --check RIG.yaml (--left ... --right ... | --sbs ...) --board ... --square-mm
 // ...
 #include <glob.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <cmath>
 #include <filesystem>
@@ -224,6 +228,33 @@ void PrintViews(const std::vector<CalibrationViewResult>& views) {
   }
 }
 
+// An output that cannot be written is found before the work (a calibration takes minutes): the
+// file, or where it does not exist yet, its folder, must be writable.
+void CheckWritable(const std::string& path, const char* what) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  std::error_code error;
+  const bool exists = fs::exists(p, error);
+  const fs::path target = exists ? p : (p.has_parent_path() ? p.parent_path() : fs::path("."));
+  if (!exists && !fs::is_directory(target, error)) {
+    throw InputError(path + ": cannot write the " + what + ": the folder " + target.string() +
+                     " does not exist");
+  }
+  if (access(target.c_str(), W_OK) != 0) {
+    throw InputError(path + ": cannot write the " + what + ": " + std::strerror(errno));
+  }
+}
+
+// The pictures' folder, made now so that it fails before the work, not after the rig is written.
+void PreparePicturesFolder(const std::string& dir) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) throw InputError(dir + ": cannot create the pictures' folder: " + error.message());
+  if (access(dir.c_str(), W_OK) != 0) {
+    throw InputError(dir + ": cannot write the pictures: " + std::strerror(errno));
+  }
+}
+
 int Calibrate(const ArgParser& parser) {
   StereoCalibrationOptions options;
   options.board = ParseBoard(parser);
@@ -240,8 +271,16 @@ int Calibrate(const ArgParser& parser) {
     options.fix_intrinsics = true;
     options.fixed_intrinsics = ReadStereoRig(parser.Get("fix-intrinsics"));
   }
+  CheckWritable(out, "rig");
+  if (parser.Has("report")) CheckWritable(parser.Get("report"), "report");
+  if (parser.Has("pictures")) PreparePicturesFolder(parser.Get("pictures"));
   const std::vector<CalibrationView> views = ReadViews(parser);
-  const StereoCalibrationResult result = CalibrateStereo(options, views);
+  StereoCalibrationResult result;
+  try {
+    result = CalibrateStereo(options, views);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());  // the views' data, not the command line
+  }
 
   if (parser.Has("report")) {
     JsonWriter json;
@@ -278,10 +317,9 @@ int Calibrate(const ArgParser& parser) {
     std::cerr << "pallet calibrate: " << result.message << "\n";
     return 1;
   }
-  WriteStereoRig(out, result.rig);
+  // The pictures first: the rig is written only once every other output is.
   if (parser.Has("pictures")) {
     const std::filesystem::path dir = parser.Get("pictures");
-    std::filesystem::create_directories(dir);
     for (const auto& [name, picture] :
          {std::pair<std::string, cv::Mat>{"coverage_left.png", result.coverage.left_picture},
           {"coverage_right.png", result.coverage.right_picture}}) {
@@ -290,6 +328,7 @@ int Calibrate(const ArgParser& parser) {
       }
     }
   }
+  WriteStereoRig(out, result.rig);
   std::cout << std::fixed << "wrote " << out << ": " << result.message << "\n";
   PrintViews(result.views);
   std::cout << std::setprecision(4) << "rms " << result.rms_px << " px (left " << result.left_rms_px
@@ -310,8 +349,14 @@ int Check(const ArgParser& parser) {
   options.max_scale_error_percent =
       ParsePositive(parser, "max-scale-error-percent", options.max_scale_error_percent);
   const StereoRig rig = ReadStereoRig(parser.Get("check"));
+  if (parser.Has("report")) CheckWritable(parser.Get("report"), "report");
   const std::vector<CalibrationView> views = ReadViews(parser);
-  const CalibrationCheckResult result = CheckStereoCalibration(options, rig, views);
+  CalibrationCheckResult result;
+  try {
+    result = CheckStereoCalibration(options, rig, views);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());  // the views' data, not the command line
+  }
   if (parser.Has("report")) {
     JsonWriter json;
     json.BeginObject()
@@ -383,6 +428,9 @@ int RunCalibrate(const Args& args) {
   } catch (const std::invalid_argument& e) {  // ArgParser's errors and bad options
     std::cerr << "pallet calibrate: " << e.what() << "\n" << kUsage;
     return 2;
+  } catch (const std::exception& e) {  // a file system or OpenCV error: never uncaught
+    std::cerr << "pallet calibrate: " << e.what() << "\n";
+    return 1;
   }
 }
 

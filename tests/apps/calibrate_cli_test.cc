@@ -234,6 +234,26 @@ TEST_F(CalibrateCliTest, BadInputGetsASpecificMessage) {
               std::string::npos)
         << result.output;
   }
+  {  // a pictures' folder that cannot be made: found before the work, and no rig written
+    std::ofstream(work_ / "a_file") << "x";
+    const fs::path rig = work_ / "never.yaml";
+    const auto result = RunPallet("calibrate " + PairArgs() + " --out " + rig.string() +
+                                  " --pictures " + (work_ / "a_file" / "pictures").string());
+    EXPECT_EQ(result.exit_code, 1) << result.output;
+    EXPECT_NE(result.output.find("pictures"), std::string::npos) << result.output;
+    EXPECT_FALSE(fs::exists(rig));
+    const auto no_dir = RunPallet("calibrate " + PairArgs() + " --out " +
+                                  (work_ / "no_such_dir" / "rig.yaml").string());
+    EXPECT_EQ(no_dir.exit_code, 1) << no_dir.output;
+    EXPECT_NE(no_dir.output.find("does not exist"), std::string::npos) << no_dir.output;
+  }
+  {  // left and right swapped: a data error, exit 1 with the reason, not the usage text
+    const auto result = RunPallet("calibrate --left '" + Path("pairs") + "/right_*.png' --right '" +
+                                  Path("pairs") + "/left_*.png' --board 9x6 --square-mm 25 --out " +
+                                  (work_ / "swapped.yaml").string());
+    EXPECT_EQ(result.exit_code, 1) << result.output;
+    EXPECT_EQ(result.output.find("usage:"), std::string::npos) << result.output;
+  }
   {  // a square size given in metres: warned, naming the unit
     const auto result = RunPallet(
         "calibrate --left '" + Path("pairs") + "/nothing_*.png' --right '" + Path("pairs") +
