@@ -69,6 +69,10 @@ void CornerDetectionOptions::Check() const {
   if (subpixel_max_iterations < 1 || !(subpixel_epsilon_px > 0.0)) {
     throw std::invalid_argument("the sub-pixel refinement needs iterations >= 1 and epsilon > 0");
   }
+  if (std::isnan(max_seconds_per_image) || max_timeouts < 1) {
+    throw std::invalid_argument(
+        "max_seconds_per_image must be a number (0 or less: no bound), max_timeouts at least 1");
+  }
 }
 
 bool FindBoardCorners(const CornerDetectionOptions& options, const CalibrationBoard& board,

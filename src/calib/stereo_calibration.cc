@@ -4,12 +4,18 @@
 #include "pallet/calib/stereo_calibration.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -60,6 +66,57 @@ std::vector<cv::Point3f> BoardCorners(const CalibrationBoard& board) {
   return corners;
 }
 
+// FindBoardCorners within options.max_seconds_per_image: the search runs on a thread of its
+// own; when it takes longer, *timed_out is set, false returned, and the thread is added to
+// `stragglers`, which the caller joins before it returns (a thread inside OpenCV must not
+// outlive the program's static objects).
+bool FindBoardCornersWithin(const CornerDetectionOptions& options, const CalibrationBoard& board,
+                            const cv::Mat& image, std::vector<cv::Point2f>* corners,
+                            bool* timed_out, std::vector<std::thread>* stragglers) {
+  *timed_out = false;
+  if (!(options.max_seconds_per_image > 0)) {
+    return FindBoardCorners(options, board, image, corners);
+  }
+  struct Shared {
+    std::mutex mutex;
+    std::condition_variable done_cv;
+    bool done = false;
+    bool found = false;
+    std::vector<cv::Point2f> corners;
+    std::exception_ptr error;
+  };
+  auto shared = std::make_shared<Shared>();
+  std::thread search([shared, options, board, image]() {
+    std::vector<cv::Point2f> found_corners;
+    bool found = false;
+    std::exception_ptr error;
+    try {
+      found = FindBoardCorners(options, board, image, &found_corners);
+    } catch (...) {
+      error = std::current_exception();
+    }
+    const std::lock_guard<std::mutex> lock(shared->mutex);
+    shared->found = found;
+    shared->corners = std::move(found_corners);
+    shared->error = error;
+    shared->done = true;
+    shared->done_cv.notify_all();
+  });
+  std::unique_lock<std::mutex> lock(shared->mutex);
+  const auto limit = std::chrono::duration<double>(options.max_seconds_per_image);
+  if (!shared->done_cv.wait_for(lock, limit, [&] { return shared->done; })) {
+    *timed_out = true;
+    lock.unlock();
+    stragglers->push_back(std::move(search));
+    return false;
+  }
+  lock.unlock();
+  search.join();
+  if (shared->error) std::rethrow_exception(shared->error);
+  *corners = std::move(shared->corners);
+  return shared->found;
+}
+
 // Finds the corners of every view in both images. The two lists of a view are put in the same
 // order (OpenCV may start either image's list at either end of the board): the cameras look
 // nearly the same way, so the first-to-last corner vectors must point the same way.
@@ -68,6 +125,17 @@ std::vector<CalibrationViewResult> DetectViews(const CornerDetectionOptions& det
                                                const std::vector<CalibrationView>& views,
                                                cv::Size* image_size) {
   std::vector<CalibrationViewResult> results;
+  int timeouts = 0;
+  bool any_found = false;
+  // The searches that ran out of time finish on their own threads while the next views are
+  // searched; they are joined before this returns (or throws).
+  std::vector<std::thread> stragglers;
+  struct Joiner {
+    std::vector<std::thread>* threads;
+    ~Joiner() {
+      for (std::thread& t : *threads) t.join();
+    }
+  } joiner{&stragglers};
   for (size_t i = 0; i < views.size(); ++i) {
     const CalibrationView& view = views[i];
     if (view.left.empty() || view.right.empty()) {
@@ -93,8 +161,21 @@ std::vector<CalibrationViewResult> DetectViews(const CornerDetectionOptions& det
     CalibrationViewResult result;
     result.left_name = view.left_name;
     result.right_name = view.right_name;
-    result.found_left = FindBoardCorners(detection, board, view.left, &result.left_corners);
-    result.found_right = FindBoardCorners(detection, board, view.right, &result.right_corners);
+    // After max_timeouts images ran out of time with no board found anywhere, the rest are not
+    // searched: a wrong --board would take minutes per view.
+    if (timeouts >= detection.max_timeouts && !any_found) {
+      result.timed_out = true;
+      results.push_back(std::move(result));
+      continue;
+    }
+    bool left_late = false, right_late = false;
+    result.found_left = FindBoardCornersWithin(detection, board, view.left, &result.left_corners,
+                                               &left_late, &stragglers);
+    result.found_right = FindBoardCornersWithin(detection, board, view.right, &result.right_corners,
+                                                &right_late, &stragglers);
+    result.timed_out = left_late || right_late;
+    timeouts += (left_late ? 1 : 0) + (right_late ? 1 : 0);
+    any_found |= result.found_left || result.found_right;
     if (result.found_left && result.found_right) {
       const cv::Point2f left_axis = result.left_corners.back() - result.left_corners.front();
       const cv::Point2f right_axis = result.right_corners.back() - result.right_corners.front();
@@ -144,6 +225,19 @@ std::string BoardSizeHint(const CornerDetectionOptions& detection, const Calibra
     }
   }
   return "";
+}
+
+// "; N views were skipped ..." when the detector ran out of time on some images.
+std::string TimeoutNote(const CornerDetectionOptions& detection,
+                        const std::vector<CalibrationViewResult>& results) {
+  int late = 0;
+  for (const CalibrationViewResult& r : results) late += r.timed_out ? 1 : 0;
+  if (late == 0) return "";
+  std::ostringstream note;
+  note << "; " << late << " views were skipped: the board's search took longer than "
+       << detection.max_seconds_per_image << " s per image (OpenCV's detector is slow when the "
+       << "board is not the size --board gives)";
+  return note.str();
 }
 
 std::vector<std::string> NotFoundNames(const std::vector<CalibrationViewResult>& views) {
@@ -392,6 +486,8 @@ void AddWarnings(const StereoCalibrationOptions& options, StereoCalibrationResul
                        "; those views were skipped (keep the whole board, margin included, "
                        "in both images)");
   }
+  const std::string late = TimeoutNote(options.detection, result->views);
+  if (!late.empty()) warnings.push_back(late.substr(2));
   std::vector<std::string> outliers, small, tilted;
   double largest_tilt_deg = 0.0;
   for (const CalibrationViewResult& view : result->views) {
@@ -515,6 +611,7 @@ StereoCalibrationResult CalibrateStereo(const StereoCalibrationOptions& options,
                      " views; the calibration needs at least " + std::to_string(options.min_views);
     const std::vector<std::string> not_found = NotFoundNames(result.views);
     if (!not_found.empty()) result.message += " (not found in " + NameList(not_found, 10) + ")";
+    result.message += TimeoutNote(options.detection, result.views);
     result.message += BoardSizeHint(options.detection, options.board, views, result.views);
     return result;
   }
@@ -649,6 +746,7 @@ CalibrationCheckResult CheckStereoCalibration(const CalibrationCheckOptions& opt
                      std::to_string(options.min_views);
     const std::vector<std::string> not_found = NotFoundNames(result.views);
     if (!not_found.empty()) result.message += " (not found in " + NameList(not_found, 10) + ")";
+    result.message += TimeoutNote(options.detection, result.views);
     result.message += BoardSizeHint(options.detection, options.board, views, result.views);
     return result;
   }

@@ -4,7 +4,6 @@
 #include "pallet/calib/stereo_calibration.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -400,6 +399,28 @@ TEST_F(StereoCalibrationTest, ViewsWithoutTheBoardAreSkippedAndNamed) {
              warning.find("view_07_left.png") != std::string::npos;
   }
   EXPECT_TRUE(named);
+}
+
+// A detector that runs out of its time per image skips the image, and after max_timeouts such
+// images without any board found the remaining views are not searched (a wrong --board made
+// OpenCV take about a minute per view). A bound far below any search's time stands in for it.
+TEST_F(StereoCalibrationTest, SlowDetectionIsBoundedPerImage) {
+  const Set& set = GetSet("zed_hd720");
+  StereoCalibrationOptions options;
+  options.detection.max_seconds_per_image = 1e-9;
+  const StereoCalibrationResult result = CalibrateStereo(options, set.views);
+  EXPECT_EQ(result.status, CalibrationStatus::kTooFewViews);
+  EXPECT_NE(result.message.find("views were skipped"), std::string::npos) << result.message;
+  int searched = 0;
+  for (const CalibrationViewResult& view : result.views) {
+    EXPECT_TRUE(view.timed_out);
+    EXPECT_FALSE(view.found_left || view.found_right);
+    searched += view.timed_out ? 1 : 0;
+  }
+  EXPECT_EQ(searched, static_cast<int>(set.views.size()));
+  StereoCalibrationOptions bad;
+  bad.detection.max_timeouts = 0;
+  EXPECT_THROW(bad.detection.Check(), std::invalid_argument);
 }
 
 TEST_F(StereoCalibrationTest, TooFewViewsIsAResult) {

@@ -30,6 +30,14 @@ struct CornerDetectionOptions {
   int max_subpixel_half_window_px = 10;
   int subpixel_max_iterations = 100;
   double subpixel_epsilon_px = 1e-4;
+  // OpenCV's detector can take a minute on an image whose board has more squares than asked
+  // for (a wrong --board): an image not done within this is skipped as "board not found" (its
+  // search finishes on its own thread while the next views are searched, and is waited for at
+  // the end), and after max_timeouts such images with no board found anywhere yet the remaining
+  // views are not searched: a wrong --board costs about one search, not one per view. 0 or
+  // less: no bound.
+  double max_seconds_per_image = 5.0;
+  int max_timeouts = 3;
 
   void Check() const;
 };
@@ -99,6 +107,7 @@ struct CalibrationViewResult {
   std::string right_name;
   bool found_left = false;
   bool found_right = false;
+  bool timed_out = false;  // a search ran out of CornerDetectionOptions::max_seconds_per_image
   bool used = false;
   bool outlier = false;
   double rms_px = 0.0;
