@@ -255,7 +255,42 @@ void PreparePicturesFolder(const std::string& dir) {
   }
 }
 
+// The report of a run that stopped on bad input (status and message), so that no earlier run's
+// report stays at the path.
+void WriteBadInputReport(const ArgParser& parser, const std::string& message) {
+  if (!parser.Has("report")) return;
+  JsonWriter json;
+  json.BeginObject().Key("status").Value("bad_input").Key("message").Value(message).EndObject();
+  std::ofstream out(parser.Get("report"));
+  out << json.str() << "\n";
+}
+
+int CalibrateOrThrow(const ArgParser& parser);
+int CheckOrThrow(const ArgParser& parser);
+
 int Calibrate(const ArgParser& parser) {
+  try {
+    return CalibrateOrThrow(parser);
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::exception& e) {
+    WriteBadInputReport(parser, e.what());
+    throw;
+  }
+}
+
+int Check(const ArgParser& parser) {
+  try {
+    return CheckOrThrow(parser);
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::exception& e) {
+    WriteBadInputReport(parser, e.what());
+    throw;
+  }
+}
+
+int CalibrateOrThrow(const ArgParser& parser) {
   StereoCalibrationOptions options;
   options.board = ParseBoard(parser);
   const std::string out = parser.Get("out");
@@ -341,7 +376,7 @@ int Calibrate(const ArgParser& parser) {
   return 0;
 }
 
-int Check(const ArgParser& parser) {
+int CheckOrThrow(const ArgParser& parser) {
   CalibrationCheckOptions options;
   options.board = ParseBoard(parser);
   options.max_epipolar_rms_px =

@@ -363,7 +363,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
              match.solid_fill >= o.pockets.min_part_fill;
     };
     bool has_plane = detect(stereo.cloud, "plane", "pockets");
-    if (!is_face() && o.window_check.detection_uses_block_matches) {
+    // (The first search only: the wider ones look for a face that the depth stage measured, and
+    // their windows are large.)
+    if (!is_face() && o.window_check.detection_uses_block_matches && check_window) {
       auto start = SteadyClock::now();
       DisparityMap filled = stereo.disparity;
       int rescued = 0;

@@ -218,12 +218,17 @@ TEST_F(CalibrateCliTest, BadInputGetsASpecificMessage) {
     EXPECT_EQ(result.exit_code, 1) << result.output;
     EXPECT_NE(result.output.find("left_04.png"), std::string::npos) << result.output;
   }
-  {  // a pattern that matches nothing
+  {  // a pattern that matches nothing; the report says so (no earlier report stays there)
+    std::ofstream(work_ / "stale_report.json") << "{\"status\": \"ok\"}\n";
     const auto result = RunPallet(
         "calibrate --left '" + Path("pairs") + "/nothing_*.png' --right '" + Path("pairs") +
-        "/right_*.png' --board 9x6 --square-mm 25 --out " + (work_ / "rig.yaml").string());
+        "/right_*.png' --board 9x6 --square-mm 25 --out " + (work_ / "rig.yaml").string() +
+        " --report " + (work_ / "stale_report.json").string());
     EXPECT_EQ(result.exit_code, 1) << result.output;
     EXPECT_NE(result.output.find("no file matches"), std::string::npos) << result.output;
+    const std::string report = ReadText((work_ / "stale_report.json").string());
+    EXPECT_NE(report.find("\"status\": \"bad_input\""), std::string::npos) << report;
+    EXPECT_NE(report.find("no file matches"), std::string::npos) << report;
   }
   {  // the squares counted instead of the inner corners: the size that is there is named
     const auto result = RunPallet(

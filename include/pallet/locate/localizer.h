@@ -255,7 +255,8 @@ class Localizer {
   };
   // One search with the window's options `window` around `expected`; the pose is judged (offset,
   // envelope) against `judged`. `check_window`: a frame without a face runs the window check
-  // (the first search; the wider ones only look for a face).
+  // and the block evidence (the first search; the wider ones only look for a face that the
+  // depth stage measured).
   LocalizeResult Search(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                         const Eigen::Vector3d& expected, const Eigen::Vector3d& judged,
                         const SearchWindowOptions& window, bool check_window,
