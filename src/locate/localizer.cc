@@ -243,8 +243,8 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
       r->timings.Add(prefix + stage.first, stage.second);
   };
 
-  // The wider search: the same expected centre, a wider envelope for the window, the template
-  // and the window check.
+  // The wider search: the same expected centre, a wider envelope for the window and the
+  // template; it only looks for a face (no window check, no block evidence).
   SearchWindowOptions wide = options_.stereo.window;
   const EnvelopeOptions& e = options_.stereo.window.envelope;
   wide.envelope.misplacement_lateral_mm = std::max(w.lateral_mm, e.MaxLateralMm());
