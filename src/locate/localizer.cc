@@ -184,6 +184,7 @@ void WideSearchOptions::Check() const {
           "wide_search: lateral_mm, vertical_mm and depth_mm must be in (0, 1000]");
   Require(max_window_px >= 1 && max_window_px <= 50000000,
           "wide_search: max_window_px must be in [1, 5e7]");
+  Require(Share(min_nearby_share), "wide_search: min_nearby_share must be in [0, 1]");
 }
 
 void LocalizerOptions::Check() const {
@@ -237,6 +238,21 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   };
   if (!w.enabled) return at_edge ? edge_is_no_pose(", the wider search is off") : first;
   if (!(first.status == Status::kNoPallet || cannot_tell || at_edge)) return first;
+  // A frame with nothing near the window (no plane in it, and what was matched outside its
+  // depths lies beyond the wider search's too: an empty slot's back wall) has no pallet for the
+  // wider search to find; it is spared that second depth stage.
+  if (first.status == Status::kNoPallet && !info.has_plane && first.window_check.ran) {
+    const double fb = stereo_.rectification().FocalPx() * stereo_.rectification().BaselineM();
+    const double reach_m =
+        std::max(w.depth_mm, options_.stereo.window.envelope.MaxDepthMm()) / 1000.0 +
+        options_.stereo.window.depth_margin_mm / 1000.0;
+    int near_window = 0;
+    for (const float d : first.window_check.outside_disparities_px) {
+      const double z = d > 0 ? fb / d : 1e9;
+      near_window += std::abs(z - expected.z()) <= reach_m ? 1 : 0;
+    }
+    if (near_window < w.min_nearby_share * first.window_check.samples) return first;
+  }
   auto with_timings = [&](LocalizeResult* r, const LocalizeResult& pass,
                           const std::string& prefix) {
     for (const auto& stage : pass.timings.stages_ms)
@@ -390,6 +406,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         }
       }
     }
+    info->has_plane = has_plane;
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
     info->matched = match.matched;
     info->at_edge = match.matched && match.at_search_edge;

@@ -315,9 +315,11 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
     } else if (s.matched) {
       if (s.disparity_px < window.min_disparity_px - 1.0) {
         ++r.matched_farther;
+        r.outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
         measured[i] = 1;
       } else if (s.disparity_px > window.max_disparity_px + 1.0) {
         ++r.matched_nearer;
+        r.outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
         measured[i] = 1;
       } else {
         ++r.lost_in_range;

@@ -125,6 +125,10 @@ struct WideSearchOptions {
   double depth_mm = 200.0;
   // The wider window's limit (the long side at HD1080 takes the image's whole width).
   int max_window_px = 2500000;
+  // A frame without a plane in the window is searched wider only when at least this share of
+  // the window check's blocks matched a surface within the wider search's depths (a face beyond
+  // the window's depths covers a third or more of it; an empty slot's beam a few percent).
+  double min_nearby_share = 0.15;
   void Check() const;
 };
 
@@ -249,7 +253,8 @@ class Localizer {
   // What a search's template match found, for the wider search.
   struct SearchInfo {
     bool matched = false;
-    bool at_edge = false;  // the face was found at the edge of the search range
+    bool has_plane = false;  // a plane facing the camera within the window's depths
+    bool at_edge = false;    // the face was found at the edge of the search range
     double score = 0.0;
     Eigen::Vector3d face_center_m = Eigen::Vector3d::Zero();
   };

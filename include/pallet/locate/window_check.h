@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -87,6 +88,8 @@ struct WindowCheckResult {
   int matched_nearer = 0;   // confidently matched at a larger disparity than the window's
   int matched_farther = 0;  // ... at a smaller one
   int lost_in_range = 0;    // ... within the window's, but not measured by the depth stage
+  // The disparities of the blocks matched outside the window's range (farther or nearer).
+  std::vector<float> outside_disparities_px;
   // The fault search: blocks searched, confident matches, of them at negative disparities, and
   // blocks that match at exactly zero shift.
   int fault_searched = 0;
