@@ -1,6 +1,13 @@
 #include "args.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "pallet/core/error.h"
 
 namespace pallet::apps {
 
@@ -63,6 +70,25 @@ int ArgParser::GetInt(const std::string& name, int fallback) const {
     throw std::invalid_argument("option --" + name + " needs an integer, got '" + it->second + "'");
   }
   return value;
+}
+
+void CheckWritable(const std::string& path, const char* what) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return;
+  const fs::path p(path);
+  std::error_code error;
+  const bool exists = fs::exists(p, error);
+  const fs::path target = exists ? p : (p.has_parent_path() ? p.parent_path() : fs::path("."));
+  if (!exists && !fs::is_directory(target, error)) {
+    throw InputError(path + ": cannot write the " + what + ": the folder " + target.string() +
+                     " does not exist");
+  }
+  if (exists && fs::is_directory(p, error)) {
+    throw InputError(path + ": cannot write the " + what + ": it is a folder");
+  }
+  if (access(target.c_str(), W_OK) != 0) {
+    throw InputError(path + ": cannot write the " + what + ": " + std::strerror(errno));
+  }
 }
 
 }  // namespace pallet::apps

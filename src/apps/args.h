@@ -34,6 +34,10 @@ class ArgParser {
   std::vector<std::string> positional_;
 };
 
+// An output that cannot be written is found before the work starts (InputError naming `what`
+// and the reason): the file, or where it does not exist yet, its folder, must be writable.
+void CheckWritable(const std::string& path, const char* what);
+
 // The frame of a subcommand: `--help` prints the usage (exit 0); a std::invalid_argument from
 // `parse` is a usage error (the message and the usage on stderr, exit 2); any exception from
 // `run` is printed as it is (exit 1). Otherwise `run`'s exit code.

@@ -228,23 +228,6 @@ void PrintViews(const std::vector<CalibrationViewResult>& views) {
   }
 }
 
-// An output that cannot be written is found before the work (a calibration takes minutes): the
-// file, or where it does not exist yet, its folder, must be writable.
-void CheckWritable(const std::string& path, const char* what) {
-  namespace fs = std::filesystem;
-  const fs::path p(path);
-  std::error_code error;
-  const bool exists = fs::exists(p, error);
-  const fs::path target = exists ? p : (p.has_parent_path() ? p.parent_path() : fs::path("."));
-  if (!exists && !fs::is_directory(target, error)) {
-    throw InputError(path + ": cannot write the " + what + ": the folder " + target.string() +
-                     " does not exist");
-  }
-  if (access(target.c_str(), W_OK) != 0) {
-    throw InputError(path + ": cannot write the " + what + ": " + std::strerror(errno));
-  }
-}
-
 // The pictures' folder, made now so that it fails before the work, not after the rig is written.
 void PreparePicturesFolder(const std::string& dir) {
   std::error_code error;

@@ -3,9 +3,7 @@
 //               [--json OUT] [--overlay OUT.png]
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,8 +11,6 @@
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <unistd.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -137,26 +133,6 @@ void WriteText(const std::string& path, const std::string& text) {
   out << text;
   out.close();
   if (!out) throw InputError(path + ": cannot write");
-}
-
-// An output that cannot be written is found before the work starts: the file, or where it does
-// not exist yet, its folder, must be writable.
-void CheckWritable(const std::string& path, const char* what) {
-  if (path.empty()) return;
-  const fs::path p(path);
-  std::error_code error;
-  const bool exists = fs::exists(p, error);
-  const fs::path target = exists ? p : (p.has_parent_path() ? p.parent_path() : fs::path("."));
-  if (!exists && !fs::is_directory(target, error)) {
-    throw InputError(path + ": cannot write the " + what + ": the folder " + target.string() +
-                     " does not exist");
-  }
-  if (exists && fs::is_directory(p, error)) {
-    throw InputError(path + ": cannot write the " + what + ": it is a folder");
-  }
-  if (access(target.c_str(), W_OK) != 0) {
-    throw InputError(path + ": cannot write the " + what + ": " + std::strerror(errno));
-  }
 }
 
 std::string Lower(std::string text) {

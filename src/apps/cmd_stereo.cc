@@ -2,10 +2,8 @@
 //               [--expect-mm X,Y,Z] --out DIR
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -223,10 +221,7 @@ int Run(const StereoArgs& args) {
   std::filesystem::create_directories(args.out, error);
   if (error) throw InputError(args.out + ": cannot create the directory: " + error.message());
   const std::string json_path = args.out + "/stereo.json";
-  {
-    std::ofstream probe(json_path, std::ios::app);
-    if (!probe) throw InputError(json_path + ": cannot write: " + std::strerror(errno));
-  }
+  CheckWritable(json_path, "stereo.json");
   try {
     const int status = RunOnce(args);
     return status;
