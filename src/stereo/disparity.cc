@@ -18,6 +18,7 @@
 
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
+#include "image_noise.h"
 #include "speckle_filter.h"
 
 namespace pallet {
@@ -67,8 +68,12 @@ struct WorkArea {
 
 // Whether pixel (x, y) of the work area, at disparity d, matches on its cross-shaped support.
 // The arms are found on the left image first (a cross too small to judge costs nothing more),
-// then their samples are compared with the right image shifted by d.
-bool CrossMatches(const DisparityOptions& o, const WorkArea& a, int x, int y, float d) {
+// then their samples are compared with the right image shifted by d: a ZNCC of at least min_zncc,
+// or (with `noise`: the growing step) a cross of at least grow_noise_min_samples samples whose two
+// sides agree within their noise as Validate judges a window, so that a faint texture is not
+// taken for a void. A flat void (no variance beyond its noise) matches neither way.
+bool CrossMatches(const DisparityOptions& o, const WorkArea& a, const NoiseModel* noise, int x,
+                  int y, float d) {
   const cv::Mat& l = a.left;
   const float* l_row = l.ptr<float>(y);
   const float centre = l_row[x];
@@ -122,7 +127,14 @@ bool CrossMatches(const DisparityOptions& o, const WorkArea& a, int x, int y, fl
   const float min_var = static_cast<float>(o.min_window_stddev * o.min_window_stddev);
   if (var_l < min_var || var_r < min_var) return false;  // nothing to verify the match with
   const float cov = sum_lr / n - (sum_l / n) * (sum_r / n);
-  return cov / std::sqrt(var_l * var_r) >= static_cast<float>(o.min_zncc);
+  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(o.min_zncc)) return true;
+  if (noise == nullptr || count < o.grow_noise_min_samples) return false;
+  const float s2 = noise->At(sum_l / n);
+  const float min_signal = static_cast<float>(o.min_noise_signal_ratio) * s2;
+  // The residual of a correct match holds both images' noise: twice the variance.
+  const float max_residual = static_cast<float>(2.0 * o.max_noise_residual_ratio) * s2;
+  return cov > 0.0f && var_l >= min_signal && var_r >= min_signal &&
+         var_l - cov * cov / var_r <= max_residual;
 }
 
 // Removes valid pixels near the border of the valid region whose cross does not match at their
@@ -156,7 +168,7 @@ void RemoveFattening(const DisparityOptions& o, const WorkArea& a, const cv::Mat
       const uint8_t* in = interior.ptr<uint8_t>(y);
       const float* d = disparity.ptr<float>(y);
       for (int x = 0; x < valid->cols; ++x) {
-        if (v[x] && !in[x] && !CrossMatches(o, a, x, y, d[x])) v[x] = 0;
+        if (v[x] && !in[x] && !CrossMatches(o, a, nullptr, x, y, d[x])) v[x] = 0;
       }
     }
   });
@@ -166,8 +178,8 @@ void RemoveFattening(const DisparityOptions& o, const WorkArea& a, const cv::Mat
 // `hypothesis(x, y, neighbour_mean)` proposes (NaN: none): face pixels that block matching lost at
 // depth edges.
 template <typename Hypothesis>
-void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& hypothesis,
-               cv::Mat* disparity, cv::Mat* valid) {
+void GrowValid(const DisparityOptions& o, const WorkArea& a, const NoiseModel* noise,
+               const Hypothesis& hypothesis, cv::Mat* disparity, cv::Mat* valid) {
   const int rows = valid->rows, cols = valid->cols;
   std::vector<cv::Point> frontier;
   // The first ring: invalid pixels with a valid 4-neighbour, row by row.
@@ -221,7 +233,7 @@ void GrowValid(const DisparityOptions& o, const WorkArea& a, const Hypothesis& h
         }
         if (n == 0) continue;
         const float d = hypothesis(p.x, p.y, sum / n);
-        if (std::isfinite(d) && CrossMatches(o, a, p.x, p.y, d)) verdict[i] = d;
+        if (std::isfinite(d) && CrossMatches(o, a, noise, p.x, p.y, d)) verdict[i] = d;
       }
     });
     accepted.clear();
@@ -992,84 +1004,6 @@ void WindowRow(const float* __restrict__ d, const uint8_t* __restrict__ v, int n
   }
 }
 
-// The image noise's variance as a function of the grey level (8-bit scale), estimated on the
-// left work area itself: in each bin of grey levels, the median magnitude of the response to a
-// mask that cancels every linear and quadratic trend (Immerkaer's, 1 -2 1 / -2 4 -2 / 1 -2 1:
-// six times the noise's standard deviation for white noise). The median keeps edges and texture
-// out of it; where texture is fine it raises the estimate, which only makes the test below more
-// lenient where ZNCC already decides.
-struct NoiseModel {
-  static constexpr int kBins = 16;  // of 16 grey levels each
-  std::array<float, kBins> variance{};
-  float At(float grey) const {
-    // (Clamped as a float first: a NaN or out-of-range level must not reach the cast.)
-    const float level = std::isfinite(grey) ? std::clamp(grey, 0.0f, 255.0f) : 0.0f;
-    return variance[static_cast<size_t>(std::min(static_cast<int>(level) >> 4, kBins - 1))];
-  }
-};
-
-NoiseModel EstimateNoise(const cv::Mat& left) {
-  constexpr int kMinSamples = 64;
-  constexpr float kQuantisationVariance = 1.0f / 12.0f;
-  // The responses' magnitudes in histograms of kStep grey levels (the median read off them):
-  // every other pixel of every other row is plenty.
-  constexpr int kLevels = 256;
-  constexpr float kStep = 0.25f;
-  std::vector<uint32_t> histogram(static_cast<size_t>(NoiseModel::kBins) * kLevels, 0);
-  for (int y = 1; y + 1 < left.rows; y += 2) {
-    const float* up = left.ptr<float>(y - 1);
-    const float* mid = left.ptr<float>(y);
-    const float* down = left.ptr<float>(y + 1);
-    for (int x = 1; x + 1 < left.cols; x += 2) {
-      const float r = (up[x - 1] - 2 * up[x] + up[x + 1]) -
-                      2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
-                      (down[x - 1] - 2 * down[x] + down[x + 1]);
-      if (!std::isfinite(r)) continue;  // (a NaN in the image: no sample)
-      const int bin =
-          std::min(static_cast<int>(std::clamp(mid[x], 0.0f, 255.0f)) >> 4, NoiseModel::kBins - 1);
-      const int level =
-          static_cast<int>(std::min(std::abs(r) * (1.0f / kStep), static_cast<float>(kLevels - 1)));
-      ++histogram[static_cast<size_t>(bin) * kLevels + static_cast<size_t>(level)];
-    }
-  }
-  NoiseModel model;
-  std::array<bool, NoiseModel::kBins> known{};
-  for (int b = 0; b < NoiseModel::kBins; ++b) {
-    const uint32_t* h = &histogram[static_cast<size_t>(b) * kLevels];
-    uint32_t count = 0;
-    for (int l = 0; l < kLevels; ++l) count += h[l];
-    if (count < static_cast<uint32_t>(kMinSamples)) continue;
-    uint32_t below = 0;
-    int l = 0;
-    while (l < kLevels - 1 && 2 * (below + h[l]) < count) below += h[l++];
-    // The median inside its level, linearly; |N(0, 36 s^2)| has its median at 0.6745 * 6 s.
-    const float median =
-        (static_cast<float>(l) + (0.5f * static_cast<float>(count) - static_cast<float>(below)) /
-                                     static_cast<float>(std::max(h[l], 1U))) *
-        kStep;
-    const float sigma = median / (0.6745f * 6.0f);
-    model.variance[static_cast<size_t>(b)] = std::max(sigma * sigma, kQuantisationVariance);
-    known[static_cast<size_t>(b)] = true;
-  }
-  // Bins without samples take the nearest known one's (the darker one first).
-  for (int b = 0; b < NoiseModel::kBins; ++b) {
-    if (known[static_cast<size_t>(b)]) continue;
-    float value = kQuantisationVariance;
-    for (int d = 1; d < NoiseModel::kBins; ++d) {
-      if (b - d >= 0 && known[static_cast<size_t>(b - d)]) {
-        value = model.variance[static_cast<size_t>(b - d)];
-        break;
-      }
-      if (b + d < NoiseModel::kBins && known[static_cast<size_t>(b + d)]) {
-        value = model.variance[static_cast<size_t>(b + d)];
-        break;
-      }
-    }
-    model.variance[static_cast<size_t>(b)] = value;
-  }
-  return model;
-}
-
 // Keeps the valid pixels of `keep` (a rectangle of the work area: only those are decided) whose
 // window matches at their disparity: ZNCC over the valid pixels of the refine window, from six
 // masked products summed over the window (by rows, then along the row); writes `keep`'s part to
@@ -1391,6 +1325,7 @@ void DisparityOptions::Check() const {
   Require(arm_relative_threshold > 0 && arm_min_threshold >= 0 && arm_max_length_px >= 1 &&
               arm_min_samples >= 3 && grow_iterations >= 0 && grow_iterations <= 255,
           "arm settings out of range");
+  Require(grow_noise_min_samples >= 3, "grow_noise_min_samples must be >= 3");
   Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
   Require(coarse_levels >= 0 && coarse_levels <= 3, "coarse_levels must be 0..3");
   Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0,
@@ -1610,6 +1545,10 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
 
   // Face pixels lost at depth edges: tried at their tile's plane nearest to their neighbours.
   start = SteadyClock::now();
+  // (The noise, for the growing step's faint crosses and the validation.)
+  const NoiseModel noise = o.noise_consistent_validation || o.grow_noise_consistent
+                               ? EstimateNoise(area.left)
+                               : NoiseModel();
   auto hypothesis = [&grid, &o](int x, int y, float neighbours) {
     if (grid.planes.empty()) return neighbours;
     float best = std::numeric_limits<float>::quiet_NaN();
@@ -1623,13 +1562,12 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     }
     return std::isfinite(best) ? best : neighbours;
   };
-  GrowValid(o, area, hypothesis, &disparity, &valid);
+  GrowValid(o, area, o.grow_noise_consistent ? &noise : nullptr, hypothesis, &disparity, &valid);
   map->timings.Add("grow", MsSince(start));
 
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
   start = SteadyClock::now();
   const cv::Rect roi_in_work = roi - work.tl();
-  const NoiseModel noise = o.noise_consistent_validation ? EstimateNoise(area.left) : NoiseModel();
   Validate(o, area, disparity, roi_in_work, noise, coarse, &valid, map);
   map->timings.Add("validate", MsSince(start));
   return true;

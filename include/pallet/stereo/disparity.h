@@ -75,6 +75,13 @@ struct DisparityOptions {
   int arm_max_length_px = 8;
   int arm_min_samples = 9;
   int grow_iterations = 5;
+  // The growing step also takes a cross of at least grow_noise_min_samples samples whose two
+  // sides agree within the image noise (as the validation below judges a window): a faint
+  // texture's ZNCC stays low although the match is right. The check near the borders keeps ZNCC
+  // alone: with the noise test there it kept pixels at the pockets' edges that raised the
+  // nominal disparity RMS above 0.1 px (docs/RESULTS.md).
+  bool grow_noise_consistent = true;
+  int grow_noise_min_samples = 25;
   // Coarse to fine: the whole stage is run on images of half the size (recursively,
   // coarse_levels times), where the noise is halved and a block covers four times the area; a
   // pixel the full-size matching left invalid (faint or low-contrast texture) takes twice the
