@@ -44,7 +44,7 @@ struct Occupancy {
 
 Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, const Camera& camera,
                         const OrganizedCloud& cloud, const Plane& plane, const PlaneFrame& frame,
-                        double half_width_m, double half_height_m) {
+                        double half_width_m, double half_height_m, const PhotoEvidence* photo) {
   Occupancy occ;
   occ.cell_m = o.cell_mm / 1000.0;
   const int nx = static_cast<int>(std::ceil(2 * half_width_m / occ.cell_m));
@@ -78,6 +78,10 @@ Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, cons
         } else if (h < void_m) {
           continue;  // just behind or in front of the plane: neither face nor void
         }
+      } else if (photo != nullptr && PhotoConsistency(*photo, roi.x + x, roi.y + y,
+                                                      camera.fb * along / plane.distance_m) > 0) {
+        // (The plane's disparity at the pixel: f b / depth, the depth distance / (n . ray).)
+        occ.on.at<float>(j, i) += 1.0f;
       }
       occ.total.at<float>(j, i) += 1.0f;  // on the plane, seen through it, or unknown
     }
@@ -219,10 +223,50 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
 
 }  // namespace
 
+int PhotoConsistency(const PhotoEvidence& photo, int u, int v, double d) {
+  const int r = photo.window_px / 2;
+  if (!(d >= 0.0 && d < photo.right.cols) || v - r < photo.rows.start || v + r >= photo.rows.end ||
+      u - r < 0 || u + r >= photo.left.cols) {
+    return 0;
+  }
+  const int shift = static_cast<int>(std::floor(d));
+  const float w = static_cast<float>(d - shift);
+  // R(u - d) = (1 - w) R(u - shift) + w R(u - shift - 1)
+  if (u - r - shift - 1 < 0 || u + r - shift >= photo.right.cols) return 0;
+  float sum_l = 0, sum_r = 0, sum_ll = 0, sum_rr = 0, sum_lr = 0;
+  for (int y = v - r; y <= v + r; ++y) {
+    const float* l = photo.left.ptr<float>(y);
+    const float* rr = photo.right.ptr<float>(y);
+    for (int x = u - r; x <= u + r; ++x) {
+      const float lv = l[x];
+      const float rv = (1.0f - w) * rr[x - shift] + w * rr[x - shift - 1];
+      sum_l += lv;
+      sum_r += rv;
+      sum_ll += lv * lv;
+      sum_rr += rv * rv;
+      sum_lr += lv * rv;
+    }
+  }
+  const float n = static_cast<float>((2 * r + 1) * (2 * r + 1));
+  const float scale2 = static_cast<float>(photo.scale * photo.scale);
+  const float mean_l = sum_l / n, mean_r = sum_r / n;
+  const float var_l = (sum_ll / n - mean_l * mean_l) * scale2;
+  const float var_r = (sum_rr / n - mean_r * mean_r) * scale2;
+  const float cov = (sum_lr / n - mean_l * mean_r) * scale2;
+  const float s2 = photo.noise.At(mean_l * static_cast<float>(photo.scale));
+  const float min_signal = static_cast<float>(photo.min_signal_ratio) * s2;
+  if (!(var_l >= min_signal)) return 0;  // flat (or NaN): nothing to judge by
+  if (!(var_r >= min_signal)) return -1;
+  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(photo.min_zncc)) return 1;
+  // The residual of a correct match holds both images' noise: twice the variance.
+  const float max_residual = static_cast<float>(2.0 * photo.max_residual_ratio) * s2;
+  return cov > 0.0f && var_l - cov * cov / var_r <= max_residual ? 1 : -1;
+}
+
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
-                            const Eigen::Vector3d& expected) {
+                            const Eigen::Vector3d& expected, const PhotoEvidence* photo) {
   FaceMatch match;
   const PlaneFrame frame = MakePlaneFrame(plane, expected);
   const double beyond = o.search_beyond_envelope_mm / 1000.0;
@@ -245,7 +289,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
     }
   }
   const Occupancy occ = CastOntoPlane(o, plane_o.on_plane_mm / 1000.0, camera, cloud, plane, frame,
-                                      half_width, half_height);
+                                      half_width, half_height, photo);
 
   // Occupancy in [-1, 1]: +1 all on the plane, -1 all seen through or unknown, 0 no pixel.
   cv::Mat signed_occ(occ.on.size(), CV_32F);

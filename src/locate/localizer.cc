@@ -152,6 +152,13 @@ void PocketDetectionOptions::Check() const {
           "pockets: probe_min_zncc must be in (0, 1]");
   Require(std::isfinite(probe_uniqueness) && probe_uniqueness >= 0 && probe_uniqueness < 2,
           "pockets: probe_uniqueness must be in [0, 2)");
+  Require(Share(photo_min_face_share), "pockets: photo_min_face_share must be in [0, 1]");
+  Require(photo_window_px >= 3 && photo_window_px <= 31 && photo_window_px % 2 == 1,
+          "pockets: photo_window_px must be odd, in [3, 31]");
+  Require(std::isfinite(photo_min_zncc) && photo_min_zncc > 0 && photo_min_zncc <= 1,
+          "pockets: photo_min_zncc must be in (0, 1]");
+  Require(Positive(photo_max_residual_ratio) && Positive(photo_min_signal_ratio),
+          "pockets: photo_max_residual_ratio and photo_min_signal_ratio must be positive");
 }
 
 void PoseRefinementOptions::Check() const {
@@ -381,6 +388,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     bool has_plane = detect(stereo.cloud, "plane", "pockets");
     // (The first search only: the wider ones look for a face that the depth stage measured, and
     // their windows are large.)
+    OrganizedCloud block_cloud;  // the depth stage's cloud with the block evidence, if any
     if (!is_face() && o.window_check.detection_uses_block_matches && check_window) {
       auto start = SteadyClock::now();
       DisparityMap filled = stereo.disparity;
@@ -391,7 +399,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       result.timings.Add("block_evidence", MsSince(start));
       if (rescued > 0) {
         filled.valid = filled.disparity_px == filled.disparity_px;  // not NaN
-        const OrganizedCloud block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
+        block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
         const locate::Plane dense_plane = plane;
         const locate::FaceMatch dense_match = match;
         const std::string dense_why = why;
@@ -404,6 +412,56 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
           why = dense_why;
           has_plane = dense_has_plane;
         }
+      }
+    }
+    // Still no face: the template once more, where the pixels without a point are judged by the
+    // photo-consistency of the images through the plane (the plane of the block evidence's
+    // cloud where it has one).
+    if (!is_face() && o.pockets.photo_consistency_retry && check_window) {
+      auto start = SteadyClock::now();
+      locate::PhotoEvidence photo;
+      photo.left = stereo.left_rectified;
+      photo.right = stereo.right_rectified;
+      photo.rows = stereo.rows_read;
+      photo.scale = 255.0 / exposure.full_scale;
+      const cv::Rect noise_roi =
+          stereo.window.roi_px &
+          cv::Rect(0, photo.rows.start, photo.left.cols, photo.rows.end - photo.rows.start);
+      cv::Mat noise_area;
+      photo.left(noise_roi).convertTo(noise_area, CV_32F, photo.scale);
+      photo.noise = EstimateNoise(noise_area);
+      photo.window_px = o.pockets.photo_window_px;
+      photo.min_zncc = o.pockets.photo_min_zncc;
+      photo.max_residual_ratio = o.pockets.photo_max_residual_ratio;
+      photo.min_signal_ratio = o.pockets.photo_min_signal_ratio;
+      result.timings.Add("photo_noise", MsSince(start));
+      const locate::Plane kept_plane = plane;
+      const locate::FaceMatch kept_match = match;
+      const std::string kept_why = why;
+      const bool kept_has_plane = has_plane;
+      const bool on_blocks = !block_cloud.points_m.empty();
+      // A plane from fewer points than the depth stage's own detection needs: the template's
+      // photo-consistency then decides whether it is a face.
+      FacePlaneOptions plane_options = o.plane;
+      plane_options.min_face_share =
+          std::min(o.plane.min_face_share, o.pockets.photo_min_face_share);
+      auto start_plane = SteadyClock::now();
+      has_plane = locate::FitFacePlane(plane_options, on_blocks ? block_cloud : stereo.cloud,
+                                       stereo.window, face_pixels, &plane, &why);
+      result.timings.Add("photo_plane", MsSince(start_plane));
+      match = locate::FaceMatch();
+      if (has_plane) {
+        start_plane = SteadyClock::now();
+        match = locate::MatchFaceTemplate(o.pockets, o.plane, window_options.envelope, face, camera,
+                                          on_blocks ? block_cloud : stereo.cloud, plane, expected,
+                                          &photo);
+        result.timings.Add("photo_pockets", MsSince(start_plane));
+      }
+      if (!is_face()) {
+        plane = kept_plane;
+        match = kept_match;
+        why = kept_why;
+        has_plane = kept_has_plane;
       }
     }
     info->has_plane = has_plane;

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "../stereo/image_noise.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/localizer.h"
@@ -75,13 +76,33 @@ struct FaceMatch {
   double second_score = 0.0;
 };
 
+// The images behind the template's photo-consistency test (PocketDetectionOptions): the
+// rectified images (CV_32F, only the rows `rows` filled), the factor that takes their grey levels
+// to the 8-bit scale, and the left image's noise on that scale.
+// The thresholds are PocketDetectionOptions' photo_* ones.
+struct PhotoEvidence {
+  cv::Mat left, right;
+  cv::Range rows;
+  double scale = 1.0;
+  NoiseModel noise;
+  int window_px = 9;
+  double min_zncc = 0.85, max_residual_ratio = 1.5, min_signal_ratio = 1.6;
+};
+
+// Whether the left image's window around (u, v) agrees with the right image at disparity d: +1 it
+// does, -1 a textured window that does not, 0 a flat window or one that reaches beyond the images.
+int PhotoConsistency(const PhotoEvidence& photo, int u, int v, double d);
+
 // Casts the window's pixels onto the plane and matches the face's template. The template's
 // centre is searched over the envelope plus options.search_beyond_envelope_mm around the
 // expected centre; a second face, anywhere else in the window that does not overlap the first.
+// With `photo`, the pixels the cloud has no point for are judged by the images through the plane
+// (PocketDetectionOptions::photo_*).
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
-                            const Eigen::Vector3d& expected_center_m);
+                            const Eigen::Vector3d& expected_center_m,
+                            const PhotoEvidence* photo = nullptr);
 
 // The share of the pocket's core (its rectangle on the face inset by options.pocket_inset_mm)
 // that shows a textured surface between void_depth_mm and blocked_depth_mm behind the face.

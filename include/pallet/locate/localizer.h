@@ -69,6 +69,25 @@ struct PocketDetectionOptions {
   // envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its
   // coarse pose, never fitted. Its template score and fills must pass the same limits.
   bool report_second_pallet = true;
+  // Where the depth stage's cloud (and the block evidence) shows no face, the template is matched
+  // once more with the photo-consistency of the two images through the face plane for the pixels
+  // the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the
+  // right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the
+  // noise: the residual variance at most photo_max_residual_ratio times the pair's noise
+  // variance, each window's variance at least photo_min_signal_ratio times its noise variance)
+  // counts as on the plane; one that disagrees as seen through it; a flat one as before (not on
+  // the plane). A faint texture that the depth stage could not match uniquely still says which
+  // pixels lie on the plane.
+  // The retry's face plane needs this share of the face's pixels (FacePlaneOptions'
+  // min_face_share for the depth stage's own detection). The refinement measures on the depth
+  // stage's pixels alone (edges whose solid side agreed through the plane only were tried: on
+  // faint grain along the board they locked onto the grain, up to 9 mm off in y).
+  bool photo_consistency_retry = true;
+  double photo_min_face_share = 0.08;
+  int photo_window_px = 9;
+  double photo_min_zncc = 0.85;
+  double photo_max_residual_ratio = 1.5;
+  double photo_min_signal_ratio = 1.6;
   void Check() const;
 };
 
