@@ -198,6 +198,16 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         s.yaw_errors_deg.push_back(eyaw);
       } else if (verbose) {
         std::printf("       %s: %s\n", status.c_str(), lr.message.c_str());
+        if (!lr.pallets.empty()) {
+          // A pose with another status: its error against the truth beside its 1-sigma.
+          const PalletEstimate& p = lr.pallets[0];
+          const Eigen::Vector3d pe =
+              (p.camera_from_pallet.translation() - frame.camera_from_pallet.translation()) * 1000;
+          const Eigen::Vector3d sigma = p.sigma_position_m * 1000;
+          std::printf("       pose error x/y/z %+.3f %+.3f %+.3f mm, 1-sigma %.3f %.3f %.3f mm%s\n",
+                      pe.x(), pe.y(), pe.z(), sigma.x(), sigma.y(), sigma.z(),
+                      p.coarse_only ? " (coarse only)" : "");
+        }
       }
       s.statuses.push_back(status);
     }

@@ -1,6 +1,7 @@
-// A window too bright or too dark to decide is bad_input with a camera hint (issue 15): the
-// exposure factor that takes the window to the target grey level, and the window as the
-// metering region; a well exposed frame has none.
+// A window too bright or too dark is bad_input with a camera hint (issue 15) where it cannot
+// decide, and carries the hint where it found the pallet: the exposure factor that takes the
+// window to the target grey level, and the window as the metering region; a well exposed frame
+// has none.
 #include <gtest/gtest.h>
 
 #include "pallet/locate/localizer.h"
@@ -13,9 +14,10 @@ namespace {
 
 const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
 
-LocalizeResult LocateShort(const std::string& overrides) {
+LocalizeResult LocateShort(const std::string& overrides, Pose* truth = nullptr) {
   const RenderedFrame frame = RenderStereoFrame(
       ParseScene("base: short_nominal.yaml\n" + overrides, "hint_test.yaml", kScenes), 5);
+  if (truth != nullptr) *truth = frame.camera_from_pallet;
   const Localizer localizer(frame.rig);
   return localizer.Localize(frame.left, frame.right, PalletSide::kShort,
                             DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
@@ -37,9 +39,19 @@ TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
 }
 
 TEST(CameraHint, DarkFrameAsksForTheFactorToTheTarget) {
-  const LocalizeResult r = LocateShort("name: dark\nsensor: {exposure_ms: 1.0}\n");
-  ASSERT_EQ(r.status, Status::kBadInput) << r.message;
-  EXPECT_NE(r.message.find("underexposed"), std::string::npos) << r.message;
+  Pose truth;
+  const LocalizeResult r = LocateShort("name: dark\nsensor: {exposure_ms: 1.0}\n", &truth);
+  // Found where the frame shows enough of the face (the detection's photo-consistency retry),
+  // within its limits; otherwise bad_input, never no_pallet. The hint goes with both.
+  if (r.status == Status::kFound) {
+    ASSERT_FALSE(r.pallets.empty());
+    const Eigen::Vector3d error =
+        r.pallets[0].camera_from_pallet.translation() - truth.translation();
+    EXPECT_LT(error.norm(), 0.003) << r.message;
+  } else {
+    ASSERT_EQ(r.status, Status::kBadInput) << r.message;
+    EXPECT_NE(r.message.find("underexposed"), std::string::npos) << r.message;
+  }
   ASSERT_TRUE(r.camera_hint.present);
   const LocalizerOptions o;
   EXPECT_LT(r.camera_hint.mean_grey, o.min_mean_grey);

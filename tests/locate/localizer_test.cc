@@ -311,6 +311,25 @@ TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
   }
 }
 
+// A dim frame (the nominal scene at an eighth of its exposure, a mean grey level near the
+// localizer's limit): the depth stage's growing step takes the face's faint crosses that agree
+// within the noise, and the pallet is found within the limits. Without that it cannot be decided
+// (never no_pallet).
+TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
+  const RenderedFrame f =
+      Render("base: short_nominal.yaml\nname: dim\nsensor: {exposure_ms: 1.0}\n", 5);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
+  ExpectAccurate(f, r);
+  LocalizerOptions off;
+  off.stereo.disparity.grow_noise_consistent = false;
+  off.pockets.photo_consistency_retry = false;
+  const LocalizeResult without =
+      Localizer(f.rig, off).Localize(f.left, f.right, PalletSide::kShort, expected);
+  EXPECT_NE(without.status, Status::kFound) << without.message;
+  EXPECT_NE(without.status, Status::kNoPallet) << without.message;
+}
+
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
   options.pockets.cell_mm = 0.0;
