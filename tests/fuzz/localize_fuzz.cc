@@ -12,6 +12,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -180,6 +182,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   const pallet::LocalizeResult result = localizer->Localize(left, right, side, expected);
   const std::string json = pallet::LocalizeJson(result);
+  // A replayed finding shows what the localizer made of it: PALLET_FUZZ_VERBOSE=1.
+  static const bool verbose = std::getenv("PALLET_FUZZ_VERBOSE") != nullptr;
+  if (verbose) std::fprintf(stderr, "%s\n", json.c_str());
   if (result.status != pallet::Status::kBadInput) {
     // The frame went through the depth stage, so the overlay can be drawn on it.
     const cv::Mat overlay = pallet::DrawOverlay(pallet::RectifiedLeftImage(rig, left), result,
