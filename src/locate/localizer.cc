@@ -598,6 +598,15 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       second_pallet = text.str();
     }
 
+    // A pose whose score is below min_found_score is not one to act on as measured (a faint face
+    // whose refinement may have taken grain lines for its edges: the appearance suite had one 8 mm
+    // off at a 0.3 mm 1-sigma): where it is reported all the same (outside the envelope, a blocked
+    // pocket), it carries the coarse pose's uncertainty too.
+    if (estimate.score < o.min_found_score && refined.ok) {
+      PalletEstimate& reported = result.pallets[0];
+      reported.covariance += CoarseCovariance(o, face);
+      DeriveFromPose(judged, &reported);
+    }
     const EnvelopeOptions& e = o.stereo.window.envelope;
     const Eigen::Vector3d off = estimate.offset_from_expected_m * 1000.0;
     const double tol = o.envelope_tolerance_mm;

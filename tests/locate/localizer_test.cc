@@ -330,6 +330,38 @@ TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   EXPECT_NE(without.status, Status::kNoPallet) << without.message;
 }
 
+// A frame of the appearance suite (scenes/suites/appearance.yaml, long_appearance #38: faint
+// grain, the face found by the photo-consistency retry) whose refinement took grain lines for the
+// deck's edges: 8 mm off in y, a score of 0.30. Such a pose is never found, and where it is
+// reported (here outside the envelope) its 1-sigma covers its error.
+TEST(LocalizerTest, LowScorePoseCarriesTheCoarseUncertainty) {
+  Scene scene = ParseScene("base: long_nominal.yaml\nname: long_appearance\nappearance: random\n",
+                           "localizer_test.yaml", kScenes);
+  scene.texture_seed = 1412408984u;
+  YawPitchRoll angles = YawPitchRollFromRotation(scene.pallet.camera_from_pallet.linear());
+  angles.yaw_deg += 1.124487749;
+  const Eigen::Vector3d offset_mm(-18.48370987, 15.271387, 17.45449273);
+  scene.pallet.camera_from_pallet = PoseFromMillimetresAndDegrees(
+      scene.pallet.camera_from_pallet.translation() * 1000.0 + offset_mm, angles);
+  scene.rack.camera_from_rack.translation().y() += offset_mm.y() / 1000.0;
+  scene.Check();
+  const RenderedFrame f = RenderStereoFrame(scene, 1788361647u);
+  const LocalizeResult r =
+      Localizer(f.rig).Localize(f.left, f.right, PalletSide::kLong,
+                                DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kLong));
+  EXPECT_NE(r.status, Status::kNoPallet) << r.message;
+  if (r.status == Status::kFound) {
+    ExpectAccurate(f, r);
+  } else if (!r.pallets.empty()) {
+    const PalletEstimate& p = r.pallets[0];
+    const Eigen::Vector3d error =
+        p.camera_from_pallet.translation() - f.camera_from_pallet.translation();
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(std::abs(error(i)), 3 * p.sigma_position_m(i)) << "axis " << i << ": " << r.message;
+    }
+  }
+}
+
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
   options.pockets.cell_mm = 0.0;
