@@ -251,9 +251,10 @@ void WriteBadInputReport(const ArgParser& parser, const std::string& message) {
 int CalibrateOrThrow(const ArgParser& parser);
 int CheckOrThrow(const ArgParser& parser);
 
-int Calibrate(const ArgParser& parser) {
+// Runs `run`; what it throws, other than a usage error, also goes to the report.
+int ReportingBadInput(const ArgParser& parser, int (*run)(const ArgParser&)) {
   try {
-    return CalibrateOrThrow(parser);
+    return run(parser);
   } catch (const UsageError&) {
     throw;
   } catch (const std::exception& e) {
@@ -262,16 +263,9 @@ int Calibrate(const ArgParser& parser) {
   }
 }
 
-int Check(const ArgParser& parser) {
-  try {
-    return CheckOrThrow(parser);
-  } catch (const UsageError&) {
-    throw;
-  } catch (const std::exception& e) {
-    WriteBadInputReport(parser, e.what());
-    throw;
-  }
-}
+int Calibrate(const ArgParser& parser) { return ReportingBadInput(parser, CalibrateOrThrow); }
+
+int Check(const ArgParser& parser) { return ReportingBadInput(parser, CheckOrThrow); }
 
 int CalibrateOrThrow(const ArgParser& parser) {
   StereoCalibrationOptions options;

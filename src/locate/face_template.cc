@@ -78,8 +78,8 @@ Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, cons
         } else if (h < void_m) {
           continue;  // just behind or in front of the plane: neither face nor void
         }
-      } else if (photo != nullptr && PhotoConsistency(*photo, roi.x + x, roi.y + y,
-                                                      camera.fb * along / plane.distance_m) > 0) {
+      } else if (photo != nullptr && PhotoConsistent(*photo, roi.x + x, roi.y + y,
+                                                     camera.fb * along / plane.distance_m)) {
         // (The plane's disparity at the pixel: f b / depth, the depth distance / (n . ray).)
         occ.on.at<float>(j, i) += 1.0f;
       }
@@ -223,16 +223,16 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
 
 }  // namespace
 
-int PhotoConsistency(const PhotoEvidence& photo, int u, int v, double d) {
+bool PhotoConsistent(const PhotoEvidence& photo, int u, int v, double d) {
   const int r = photo.window_px / 2;
   if (!(d >= 0.0 && d < photo.right.cols) || v - r < photo.rows.start || v + r >= photo.rows.end ||
       u - r < 0 || u + r >= photo.left.cols) {
-    return 0;
+    return false;
   }
   const int shift = static_cast<int>(std::floor(d));
   const float w = static_cast<float>(d - shift);
   // R(u - d) = (1 - w) R(u - shift) + w R(u - shift - 1)
-  if (u - r - shift - 1 < 0 || u + r - shift >= photo.right.cols) return 0;
+  if (u - r - shift - 1 < 0 || u + r - shift >= photo.right.cols) return false;
   float sum_l = 0, sum_r = 0, sum_ll = 0, sum_rr = 0, sum_lr = 0;
   for (int y = v - r; y <= v + r; ++y) {
     const float* l = photo.left.ptr<float>(y);
@@ -255,12 +255,12 @@ int PhotoConsistency(const PhotoEvidence& photo, int u, int v, double d) {
   const float cov = (sum_lr / n - mean_l * mean_r) * scale2;
   const float s2 = photo.noise.At(mean_l * static_cast<float>(photo.scale));
   const float min_signal = static_cast<float>(photo.min_signal_ratio) * s2;
-  if (!(var_l >= min_signal)) return 0;  // flat (or NaN): nothing to judge by
-  if (!(var_r >= min_signal)) return -1;
-  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(photo.min_zncc)) return 1;
+  // A flat window (or NaN) has nothing to judge by.
+  if (!(var_l >= min_signal) || !(var_r >= min_signal)) return false;
+  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(photo.min_zncc)) return true;
   // The residual of a correct match holds both images' noise: twice the variance.
   const float max_residual = static_cast<float>(2.0 * photo.max_residual_ratio) * s2;
-  return cov > 0.0f && var_l - cov * cov / var_r <= max_residual ? 1 : -1;
+  return cov > 0.0f && var_l - cov * cov / var_r <= max_residual;
 }
 
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,

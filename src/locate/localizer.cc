@@ -360,36 +360,42 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
 
     // Detection: the face plane and the template on the depth stage's cloud; where that finds no
     // face, again with the blocks the depth stage left invalid but that match confidently within
-    // the window's disparities (the refinement measures on the depth stage's own pixels).
-    locate::Plane plane;
-    std::string why;
-    locate::FaceMatch match;
-    auto detect = [&](const OrganizedCloud& cloud, const char* plane_stage,
-                      const char* pockets_stage) {
+    // the window's disparities, then with the photo-consistency of the images through the plane
+    // (the refinement measures on the depth stage's own pixels). A retry's verdict replaces the
+    // earlier one only where it finds a face.
+    struct Detection {
+      bool has_plane = false;
+      locate::Plane plane;
+      locate::FaceMatch match;
+      std::string why;  // when there is no plane
+    };
+    auto detect = [&](const OrganizedCloud& cloud, const FacePlaneOptions& plane_options,
+                      const char* plane_stage, const char* pockets_stage,
+                      const locate::PhotoEvidence* photo) {
+      Detection d;
       auto start = SteadyClock::now();
-      const bool has_plane =
-          locate::FitFacePlane(o.plane, cloud, stereo.window, face_pixels, &plane, &why);
+      d.has_plane =
+          locate::FitFacePlane(plane_options, cloud, stereo.window, face_pixels, &d.plane, &d.why);
       result.timings.Add(plane_stage, MsSince(start));
-      match = locate::FaceMatch();
-      if (!has_plane) return false;
+      if (!d.has_plane) return d;
       start = SteadyClock::now();
-      match = locate::MatchFaceTemplate(o.pockets, o.plane, window_options.envelope, face, camera,
-                                        cloud, plane, expected);
+      d.match = locate::MatchFaceTemplate(o.pockets, o.plane, window_options.envelope, face, camera,
+                                          cloud, d.plane, expected, photo);
       result.timings.Add(pockets_stage, MsSince(start));
-      return true;
+      return d;
     };
-    auto is_face = [&]() {
-      return match.matched && match.score >= o.pockets.min_match_score &&
-             !(match.pocket_fill[0] > o.pockets.max_pocket_fill &&
-               match.pocket_fill[1] > o.pockets.max_pocket_fill) &&
-             match.block_fill >= o.pockets.min_part_fill &&
-             match.solid_fill >= o.pockets.min_part_fill;
+    auto is_face = [&](const Detection& d) {
+      const locate::FaceMatch& m = d.match;
+      return m.matched && m.score >= o.pockets.min_match_score &&
+             !(m.pocket_fill[0] > o.pockets.max_pocket_fill &&
+               m.pocket_fill[1] > o.pockets.max_pocket_fill) &&
+             m.block_fill >= o.pockets.min_part_fill && m.solid_fill >= o.pockets.min_part_fill;
     };
-    bool has_plane = detect(stereo.cloud, "plane", "pockets");
-    // (The first search only: the wider ones look for a face that the depth stage measured, and
-    // their windows are large.)
+    Detection detection = detect(stereo.cloud, o.plane, "plane", "pockets", nullptr);
+    // (The retries run in the first search only: the wider ones look for a face that the depth
+    // stage measured, and their windows are large.)
     OrganizedCloud block_cloud;  // the depth stage's cloud with the block evidence, if any
-    if (!is_face() && o.window_check.detection_uses_block_matches && check_window) {
+    if (!is_face(detection) && o.window_check.detection_uses_block_matches && check_window) {
       auto start = SteadyClock::now();
       DisparityMap filled = stereo.disparity;
       int rescued = 0;
@@ -400,24 +406,11 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       if (rescued > 0) {
         filled.valid = filled.disparity_px == filled.disparity_px;  // not NaN
         block_cloud = MakeOrganizedCloud(filled, stereo_.rectification());
-        const locate::Plane dense_plane = plane;
-        const locate::FaceMatch dense_match = match;
-        const std::string dense_why = why;
-        const bool dense_has_plane = has_plane;
-        has_plane = detect(block_cloud, "block_plane", "block_pockets");
-        if (!is_face()) {
-          // No face either way: the depth stage's own verdict stands.
-          plane = dense_plane;
-          match = dense_match;
-          why = dense_why;
-          has_plane = dense_has_plane;
-        }
+        Detection on_blocks = detect(block_cloud, o.plane, "block_plane", "block_pockets", nullptr);
+        if (is_face(on_blocks)) detection = std::move(on_blocks);
       }
     }
-    // Still no face: the template once more, where the pixels without a point are judged by the
-    // photo-consistency of the images through the plane (the plane of the block evidence's
-    // cloud where it has one).
-    if (!is_face() && o.pockets.photo_consistency_retry && check_window) {
+    if (!is_face(detection) && o.pockets.photo_consistency_retry && check_window) {
       auto start = SteadyClock::now();
       locate::PhotoEvidence photo;
       photo.left = stereo.left_rectified;
@@ -435,35 +428,20 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       photo.max_residual_ratio = o.pockets.photo_max_residual_ratio;
       photo.min_signal_ratio = o.pockets.photo_min_signal_ratio;
       result.timings.Add("photo_noise", MsSince(start));
-      const locate::Plane kept_plane = plane;
-      const locate::FaceMatch kept_match = match;
-      const std::string kept_why = why;
-      const bool kept_has_plane = has_plane;
-      const bool on_blocks = !block_cloud.points_m.empty();
-      // A plane from fewer points than the depth stage's own detection needs: the template's
-      // photo-consistency then decides whether it is a face.
+      // A plane from fewer points than the depth stage's own detection needs (on the block
+      // evidence's cloud where there is one): the template's photo-consistency then decides
+      // whether it is a face.
       FacePlaneOptions plane_options = o.plane;
       plane_options.min_face_share =
           std::min(o.plane.min_face_share, o.pockets.photo_min_face_share);
-      auto start_plane = SteadyClock::now();
-      has_plane = locate::FitFacePlane(plane_options, on_blocks ? block_cloud : stereo.cloud,
-                                       stereo.window, face_pixels, &plane, &why);
-      result.timings.Add("photo_plane", MsSince(start_plane));
-      match = locate::FaceMatch();
-      if (has_plane) {
-        start_plane = SteadyClock::now();
-        match = locate::MatchFaceTemplate(o.pockets, o.plane, window_options.envelope, face, camera,
-                                          on_blocks ? block_cloud : stereo.cloud, plane, expected,
-                                          &photo);
-        result.timings.Add("photo_pockets", MsSince(start_plane));
-      }
-      if (!is_face()) {
-        plane = kept_plane;
-        match = kept_match;
-        why = kept_why;
-        has_plane = kept_has_plane;
-      }
+      Detection by_photo = detect(block_cloud.points_m.empty() ? stereo.cloud : block_cloud,
+                                  plane_options, "photo_plane", "photo_pockets", &photo);
+      if (is_face(by_photo)) detection = std::move(by_photo);
     }
+    const bool has_plane = detection.has_plane;
+    const locate::Plane& plane = detection.plane;
+    const locate::FaceMatch& match = detection.match;
+    const std::string& why = detection.why;
     info->has_plane = has_plane;
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
     info->matched = match.matched;

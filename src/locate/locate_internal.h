@@ -89,9 +89,9 @@ struct PhotoEvidence {
   double min_zncc = 0.85, max_residual_ratio = 1.5, min_signal_ratio = 1.6;
 };
 
-// Whether the left image's window around (u, v) agrees with the right image at disparity d: +1 it
-// does, -1 a textured window that does not, 0 a flat window or one that reaches beyond the images.
-int PhotoConsistency(const PhotoEvidence& photo, int u, int v, double d);
+// Whether the left image's window around (u, v), textured in both images, agrees with the right
+// image at disparity d; false also for a flat window or one that reaches beyond the images.
+bool PhotoConsistent(const PhotoEvidence& photo, int u, int v, double d);
 
 // Casts the window's pixels onto the plane and matches the face's template. The template's
 // centre is searched over the envelope plus options.search_beyond_envelope_mm around the

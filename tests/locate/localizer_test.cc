@@ -352,7 +352,9 @@ TEST(LocalizerTest, LowScorePoseCarriesTheCoarseUncertainty) {
   EXPECT_NE(r.status, Status::kNoPallet) << r.message;
   if (r.status == Status::kFound) {
     ExpectAccurate(f, r);
-  } else if (!r.pallets.empty()) {
+  } else {
+    // (This frame reports a pose; a change that drops it should look at this test again.)
+    ASSERT_FALSE(r.pallets.empty()) << r.message;
     const PalletEstimate& p = r.pallets[0];
     const Eigen::Vector3d error =
         p.camera_from_pallet.translation() - f.camera_from_pallet.translation();

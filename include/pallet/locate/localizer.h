@@ -75,10 +75,9 @@ struct PocketDetectionOptions {
   // right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the
   // noise: the residual variance at most photo_max_residual_ratio times the pair's noise
   // variance, each window's variance at least photo_min_signal_ratio times its noise variance)
-  // counts as on the plane; one that disagrees as seen through it; a flat one as before (not on
-  // the plane). A faint texture that the depth stage could not match uniquely still says which
-  // pixels lie on the plane.
-  // The retry's face plane needs this share of the face's pixels (FacePlaneOptions'
+  // counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A
+  // faint texture that the depth stage could not match uniquely still says which pixels lie on the
+  // plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions'
   // min_face_share for the depth stage's own detection). The refinement measures on the depth
   // stage's pixels alone (edges whose solid side agreed through the plane only were tried: on
   // faint grain along the board they locked onto the grain, up to 9 mm off in y).
