@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -172,9 +173,14 @@ void PoseRefinementOptions::Check() const {
           "refinement: edge_corner_px must not be negative");
   Require(std::isfinite(min_edge_step) && min_edge_step >= 0,
           "refinement: min_edge_step must not be negative");
+  Require(std::isfinite(min_edge_step_sigmas) && min_edge_step_sigmas >= 0,
+          "refinement: min_edge_step_sigmas must not be negative");
   Require(Positive(plane_loss_sigmas) && Positive(edge_loss_sigmas) && Positive(plane_sigma_px) &&
               Positive(edge_sigma_px),
           "refinement: losses and sigmas must be positive");
+  Require(min_plane_cells >= 0 && min_right_edge_points >= 0 && min_edge_points >= 1,
+          "refinement: min_plane_cells and min_right_edge_points must not be negative, "
+          "min_edge_points at least 1");
   Require(rounds >= 1 && rounds <= 10 && max_iterations >= 1,
           "refinement: rounds must be in [1, 10] and max_iterations at least 1");
   for (double floor : {sigma_floor_lateral_mm, sigma_floor_vertical_mm, sigma_floor_depth_mm,
@@ -199,6 +205,7 @@ void LocalizerOptions::Check() const {
   plane.Check();
   pockets.Check();
   refinement.Check();
+  alignment.Check();
   window_check.Check();
   wide_search.Check();
   Require(std::isfinite(envelope_tolerance_mm) && envelope_tolerance_mm >= 0 &&
@@ -410,24 +417,29 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         if (is_face(on_blocks)) detection = std::move(on_blocks);
       }
     }
-    if (!is_face(detection) && o.pockets.photo_consistency_retry && check_window) {
+    // The images through a plane (PocketDetectionOptions' photo_*), built when first needed.
+    std::optional<locate::PhotoEvidence> photo_evidence;
+    auto photo = [&]() -> const locate::PhotoEvidence& {
+      if (photo_evidence) return *photo_evidence;
       auto start = SteadyClock::now();
-      locate::PhotoEvidence photo;
-      photo.left = stereo.left_rectified;
-      photo.right = stereo.right_rectified;
-      photo.rows = stereo.rows_read;
-      photo.scale = 255.0 / exposure.full_scale;
+      locate::PhotoEvidence& p = photo_evidence.emplace();
+      p.left = stereo.left_rectified;
+      p.right = stereo.right_rectified;
+      p.rows = stereo.rows_read;
+      p.scale = 255.0 / exposure.full_scale;
       const cv::Rect noise_roi =
-          stereo.window.roi_px &
-          cv::Rect(0, photo.rows.start, photo.left.cols, photo.rows.end - photo.rows.start);
+          stereo.window.roi_px & cv::Rect(0, p.rows.start, p.left.cols, p.rows.end - p.rows.start);
       cv::Mat noise_area;
-      photo.left(noise_roi).convertTo(noise_area, CV_32F, photo.scale);
-      photo.noise = EstimateNoise(noise_area);
-      photo.window_px = o.pockets.photo_window_px;
-      photo.min_zncc = o.pockets.photo_min_zncc;
-      photo.max_residual_ratio = o.pockets.photo_max_residual_ratio;
-      photo.min_signal_ratio = o.pockets.photo_min_signal_ratio;
+      p.left(noise_roi).convertTo(noise_area, CV_32F, p.scale);
+      p.noise = EstimateNoise(noise_area);
+      p.window_px = o.pockets.photo_window_px;
+      p.min_zncc = o.pockets.photo_min_zncc;
+      p.max_residual_ratio = o.pockets.photo_max_residual_ratio;
+      p.min_signal_ratio = o.pockets.photo_min_signal_ratio;
       result.timings.Add("photo_noise", MsSince(start));
+      return p;
+    };
+    if (!is_face(detection) && o.pockets.photo_consistency_retry && check_window) {
       // A plane from fewer points than the depth stage's own detection needs (on the block
       // evidence's cloud where there is one): the template's photo-consistency then decides
       // whether it is a face.
@@ -435,7 +447,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       plane_options.min_face_share =
           std::min(o.plane.min_face_share, o.pockets.photo_min_face_share);
       Detection by_photo = detect(block_cloud.points_m.empty() ? stereo.cloud : block_cloud,
-                                  plane_options, "photo_plane", "photo_pockets", &photo);
+                                  plane_options, "photo_plane", "photo_pockets", &photo());
       if (is_face(by_photo)) detection = std::move(by_photo);
     }
     const bool has_plane = detection.has_plane;
@@ -474,12 +486,39 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     }
 
     auto start = SteadyClock::now();
-    const locate::Refinement refined =
+    locate::Refinement refined =
         o.refinement.enabled
             ? locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
                                  o.plane.on_plane_mm, match.camera_from_pallet)
             : locate::Refinement();
     result.timings.Add("pose_refine", MsSince(start));
+    // The score: how well the face matched the model, and how much of the edges was found.
+    auto score_of = [&match](const locate::Refinement& r) {
+      const double edge_share = r.edge_candidates > 0
+                                    ? static_cast<double>(r.edge_observations) / r.edge_candidates
+                                    : 0.0;
+      return std::clamp(std::sqrt(std::max(0.0, match.score) * std::min(1.0, 1.5 * edge_share)),
+                        0.0, 1.0);
+    };
+    if (o.refinement.enabled && o.alignment.enabled &&
+        (!refined.ok || score_of(refined) < o.min_found_score)) {
+      // The template's pose may be too coarse for the refinement's edge search.
+      start = SteadyClock::now();
+      const locate::EdgeAlignment aligned = locate::AlignFaceEdges(
+          o.alignment, face, camera, stereo.left_rectified, stereo.right_rectified,
+          stereo.rows_read, match.camera_from_pallet);
+      result.timings.Add("edge_alignment", MsSince(start));
+      if (aligned.ok) {
+        start = SteadyClock::now();
+        locate::Refinement again =
+            locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
+                               o.plane.on_plane_mm, aligned.camera_from_pallet, &photo());
+        result.timings.Add("aligned_refine", MsSince(start));
+        if (again.ok && (!refined.ok || score_of(again) > score_of(refined))) {
+          refined = std::move(again);
+        }
+      }
+    }
 
     PalletEstimate estimate;
     estimate.coarse_camera_from_pallet = match.camera_from_pallet;
@@ -541,13 +580,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     }
     result.timings.Add("pocket_probe", MsSince(start));
 
-    // The score: how well the face matched the model, and how much of the edges was found.
-    const double edge_share =
-        refined.edge_candidates > 0
-            ? static_cast<double>(refined.edge_observations) / refined.edge_candidates
-            : 0.0;
-    estimate.score = std::clamp(
-        std::sqrt(std::max(0.0, match.score) * std::min(1.0, 1.5 * edge_share)), 0.0, 1.0);
+    estimate.score = score_of(refined);
     result.pallets.push_back(estimate);
     if (match.second_found) {
       // Reported, not fitted: the template's pose with the coarse pose's uncertainty.

@@ -90,7 +90,10 @@ struct PhotoEvidence {
 };
 
 // Whether the left image's window around (u, v), textured in both images, agrees with the right
-// image at disparity d; false also for a flat window or one that reaches beyond the images.
+// image at disparity d; unknown for a flat window or one that reaches beyond the images.
+enum class PhotoVerdict { kUnknown, kAgrees, kDisagrees };
+PhotoVerdict JudgePhoto(const PhotoEvidence& photo, int u, int v, double d);
+// JudgePhoto(...) == kAgrees.
 bool PhotoConsistent(const PhotoEvidence& photo, int u, int v, double d);
 
 // Casts the window's pixels onto the plane and matches the face's template. The template's
@@ -110,6 +113,22 @@ double BlockedPocketShare(const PocketDetectionOptions& options, const Camera& c
                           const cv::Mat& left, const cv::Mat& right, cv::Range rows,
                           const Pose& camera_from_pallet, const FaceRect& pocket);
 
+// The edge alignment (EdgeAlignmentOptions): the coarse pose shifted by shift_m (camera frame)
+// to where the model's edges are strongest in both images; ok false when too few of the edges'
+// samples lie within the rows read. The scores are the summed edge steps before and after.
+struct EdgeAlignment {
+  bool ok = false;
+  Pose camera_from_pallet = Pose::Identity();
+  Eigen::Vector3d shift_m = Eigen::Vector3d::Zero();
+  bool at_search_edge = false;
+  int samples = 0;
+  double score_before = 0.0, score_after = 0.0;
+};
+
+EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& options, const PalletFace& face,
+                             const Camera& camera, const cv::Mat& left, const cv::Mat& right,
+                             cv::Range rows, const Pose& coarse);
+
 // The Ceres refinement and its covariance.
 struct Refinement {
   bool ok = false;
@@ -124,8 +143,10 @@ struct Refinement {
   std::vector<cv::Point2f> edge_points_px;
 };
 
+// With `photo`, an edge point where the depth stage has no disparity is judged by the images
+// through the plane: its solid side must agree with the plane, its void side must not.
 Refinement RefinePose(const PoseRefinementOptions& options, const PalletFace& face,
                       const Camera& camera, const cv::Mat& left, const OrganizedCloud& cloud,
-                      double on_plane_mm, const Pose& coarse);
+                      double on_plane_mm, const Pose& coarse, const PhotoEvidence* photo = nullptr);
 
 }  // namespace pallet::locate

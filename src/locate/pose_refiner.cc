@@ -56,20 +56,22 @@ struct PlaneCellCost {
 };
 
 // A point on a model edge (pallet frame) against the image edge found across it: the distance
-// along the image normal g between its projection and the edge point e.
+// along the image normal g between its projection and the edge point e. In the right image
+// (fb = f * baseline), the projection is shifted by the disparity f b / z.
 struct EdgeCost {
   Eigen::Matrix3d r0;
   double q[3];
   double e[2];
   double g[2];
   double f, fy, cx, cy;
+  double fb;
   double inv_sigma;
 
   template <typename T>
   bool operator()(const T* w, const T* t, T* residual) const {
     T p[3];
     PalletToCamera(r0, w, t, q, p);
-    const T u = T(cx) + T(f) * p[0] / p[2];
+    const T u = T(cx) + T(f) * p[0] / p[2] - T(fb) / p[2];
     const T v = T(cy) + T(fy) * p[1] / p[2];
     residual[0] = (T(g[0]) * (u - T(e[0])) + T(g[1]) * (v - T(e[1]))) * T(inv_sigma);
     return true;
@@ -83,6 +85,7 @@ struct PlaneCell {
 struct EdgePoint {
   Eigen::Vector3d q;
   Eigen::Vector2d e, g;
+  bool right = false;  // found in the right image
 };
 
 float Bilinear(const cv::Mat& image, double x, double y) {
@@ -110,13 +113,16 @@ struct PlaneDisparityModel {
 class Refiner {
  public:
   Refiner(const PoseRefinementOptions& o, const PalletFace& face, const Camera& camera,
-          const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm)
+          const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm,
+          const PhotoEvidence* photo)
       : o_(o),
         face_(face),
         camera_(camera),
         left_(left),
         cloud_(cloud),
-        on_plane_m_(on_plane_mm / 1000.0) {
+        on_plane_m_(on_plane_mm / 1000.0),
+        photo_(photo),
+        photo_offset_px_(photo != nullptr ? photo->window_px / 2 + 2.0 : 0.0) {
     double max_grey = 0.0;
     cv::minMaxLoc(left_(cloud_.roi_px), nullptr, &max_grey);
     scale_ = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
@@ -189,6 +195,41 @@ class Refiner {
     return cloud_.disparity_px.at<float>(y, x);
   }
 
+  // The strongest step of `image` across an edge at `u0` (normal g, searched n_steps of `step`
+  // pixels each way) on a profile averaged along it: its sub-pixel position and its signed
+  // strength (grey levels over one pixel, 8-bit scale). With `sign` (+1 or -1) only steps of
+  // that sign count. False when the strongest lies at the search's end or is below min_step.
+  bool FindStep(const cv::Mat& image, const Eigen::Vector2d& u0, const Eigen::Vector2d& g,
+                int n_steps, double step, int sign, double min_step, Eigen::Vector2d* e,
+                double* strength) const {
+    const Eigen::Vector2d tangent(-g.y(), g.x());
+    const int half = std::max(1, static_cast<int>(std::lround(0.5 / step)));
+    const int m = n_steps;
+    std::vector<double> profile(2 * m + 1, 0.0);
+    for (int i = -m; i <= m; ++i) {
+      double sum = 0.0;
+      for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
+        const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
+        sum += Bilinear(image, at.x(), at.y());
+      }
+      profile[i + m] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
+    }
+    // Its derivative over one pixel, within the search range.
+    std::vector<double> derivative(profile.size(), 0.0);
+    int best = -1;
+    auto value = [&](int i) { return sign == 0 ? std::abs(derivative[i]) : sign * derivative[i]; };
+    for (int i = half; i <= 2 * m - half; ++i) {
+      derivative[i] = profile[i + half] - profile[i - half];
+      if (best < 0 || value(i) > value(best)) best = i;
+    }
+    if (best <= half || best >= 2 * m - half) return false;
+    if (value(best) < min_step) return false;
+    const double offset = ParabolaPeakOffset(value(best - 1), value(best), value(best + 1));
+    *e = u0 + ((best - m + offset) * step) * g;
+    *strength = derivative[best];
+    return true;
+  }
+
   // Sub-pixel edge points along every model edge, searched across the projection of `pose`.
   std::vector<EdgePoint> EdgePoints(const Pose& pose, double search_px, int* candidates) const {
     std::vector<EdgePoint> points;
@@ -202,6 +243,15 @@ class Refiner {
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
     const PlaneDisparityModel plane(camera_, pose);
     const double reach = search_px + o_.edge_half_length_px + 3.0;
+    // The step an edge needs; with the images' noise (photo_), down to min_edge_step_sigmas of
+    // the profile derivative's noise (the difference of two averages along the edge).
+    double min_step = 0.5 * o_.min_edge_step;
+    if (photo_ != nullptr) {
+      const float mean_grey = static_cast<float>(cv::mean(left_(cloud_.roi_px))[0] * scale_);
+      const double profile_sigma =
+          std::sqrt(2.0 * photo_->noise.At(mean_grey) / (2 * o_.edge_half_length_px + 1));
+      min_step = std::min(min_step, o_.min_edge_step_sigmas * profile_sigma);
+    }
     // The edges side by side; their points are joined in the edges' order.
     const int n_edges = static_cast<int>(face_.edges.size());
     std::vector<std::vector<EdgePoint>> per_edge(n_edges);
@@ -234,48 +284,58 @@ class Refiner {
             continue;
           }
           ++per_edge_candidates[edge_index];
-          // The profile across the edge, averaged along it.
-          std::vector<double> profile(2 * n_steps + 1, 0.0);
-          for (int i = -n_steps; i <= n_steps; ++i) {
-            double sum = 0.0;
-            for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
-              const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
-              sum += Bilinear(left_, at.x(), at.y());
-            }
-            profile[i + n_steps] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
-          }
-          // Its derivative over one pixel, within the search range.
-          const int half = static_cast<int>(std::lround(0.5 / step));
-          const int lo = half, hi = 2 * n_steps - half;
-          std::vector<double> derivative(profile.size(), 0.0);
-          int best = -1;
-          for (int i = lo; i <= hi; ++i) {
-            derivative[i] = profile[i + half] - profile[i - half];
-            if (best < 0 || std::abs(derivative[i]) > std::abs(derivative[best])) best = i;
-          }
-          if (best <= lo || best >= hi) continue;  // the strongest step is at the search's end
-          if (std::abs(derivative[best]) < 0.5 * o_.min_edge_step) continue;
-          const double offset =
-              ParabolaPeakOffset(std::abs(derivative[best - 1]), std::abs(derivative[best]),
-                                 std::abs(derivative[best + 1]));
-          const double s_edge = (best - n_steps + offset) * step;
-          const Eigen::Vector2d e = u0 + s_edge * g;
+          double strength = 0.0;
+          Eigen::Vector2d e;
+          if (!FindStep(left_, u0, g, n_steps, step, 0, min_step, &e, &strength)) continue;
           // The disparity agrees: the face plane on the solid side, not on the other.
           const Eigen::Vector2d solid_px = e + 3.0 * g, void_px = e - 3.0 * g;
           const float d_solid = DisparityAt(solid_px), d_void = DisparityAt(void_px);
-          if (!std::isfinite(d_solid) ||
-              std::abs(d_solid - plane(solid_px.x(), solid_px.y())) > tol_px) {
+          // Where the depth stage has no disparity, the images through the plane (photo_): the
+          // solid side must not disagree with the plane, the void side must not agree (a grain
+          // line inside a board has the board on both sides). Their windows keep clear of the
+          // edge.
+          auto judge = [&](const Eigen::Vector2d& at) {
+            return JudgePhoto(*photo_, static_cast<int>(std::lround(at.x())),
+                              static_cast<int>(std::lround(at.y())), plane(at.x(), at.y()));
+          };
+          if (!std::isfinite(d_solid)) {
+            if (photo_ == nullptr || judge(e + photo_offset_px_ * g) == PhotoVerdict::kDisagrees) {
+              continue;
+            }
+          } else if (std::abs(d_solid - plane(solid_px.x(), solid_px.y())) > tol_px) {
             continue;
           }
-          if (std::isfinite(d_void) &&
-              std::abs(d_void - plane(void_px.x(), void_px.y())) <= tol_px) {
+          if (std::isfinite(d_void)) {
+            if (std::abs(d_void - plane(void_px.x(), void_px.y())) <= tol_px) continue;
+          } else if (photo_ != nullptr &&
+                     judge(e - photo_offset_px_ * g) == PhotoVerdict::kAgrees) {
             continue;
           }
+          const int sign = strength > 0 ? 1 : -1;
           found.push_back({q, e, g});
-          signs.push_back(derivative[best] > 0 ? 1 : -1);
+          signs.push_back(sign);
+          // A vertical edge, with the images through the plane: the same step in the right image
+          // at the plane's disparity (within the disparity's tolerance), for the depth.
+          if (photo_ != nullptr && std::abs(g.x()) > std::abs(g.y())) {
+            const Eigen::Vector2d at_right(e.x() - plane(e.x(), e.y()), e.y());
+            const int right_steps = static_cast<int>(std::ceil((tol_px + 1.0) / step));
+            const double right_reach = right_steps * step + o_.edge_half_length_px + 3.0;
+            if (at_right.x() - right_reach < 0 ||
+                at_right.x() + right_reach >= photo_->right.cols - 1) {
+              continue;
+            }
+            Eigen::Vector2d e_right;
+            double right_strength = 0.0;
+            if (FindStep(photo_->right, at_right, g, right_steps, step, sign, min_step, &e_right,
+                         &right_strength)) {
+              found.push_back({q, e_right, g, true});
+              signs.push_back(sign);
+            }
+          }
         }
         // Along one edge the step has one sign (the wood brighter or darker than the void).
-        const int sum = std::accumulate(signs.begin(), signs.end(), 0);
+        int sum = 0;
+        for (size_t i = 0; i < found.size(); ++i) sum += found[i].right ? 0 : signs[i];
         const int majority = sum >= 0 ? 1 : -1;
         for (size_t i = 0; i < found.size(); ++i) {
           if (signs[i] == majority) per_edge[edge_index].push_back(found[i]);
@@ -295,6 +355,8 @@ class Refiner {
   const cv::Mat& left_;
   const OrganizedCloud& cloud_;
   double on_plane_m_;
+  const PhotoEvidence* photo_;
+  double photo_offset_px_;
   double scale_ = 1.0;
 };
 
@@ -309,10 +371,10 @@ double RobustSigma(std::vector<double> values) {
 
 Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, const Camera& camera,
                       const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm,
-                      const Pose& coarse) {
+                      const Pose& coarse, const PhotoEvidence* photo) {
   Refinement out;
   out.camera_from_pallet = coarse;
-  const Refiner refiner(o, face, camera, left, cloud, on_plane_mm);
+  const Refiner refiner(o, face, camera, left, cloud, on_plane_mm, photo);
   double plane_sigma = o.plane_sigma_px, edge_sigma = o.edge_sigma_px;
   Pose pose = coarse;
   for (int round = 0; round < std::max(1, o.rounds); ++round) {
@@ -321,13 +383,24 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     // The first round searches from the coarse pose, the later ones near the refined edges.
     const double search_px = round == 0 ? o.edge_search_px : std::min(o.edge_search_px, 2.0);
     const std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
-    int across_x = 0, across_y = 0;  // edge points that fix x (vertical edges) and y
-    for (const EdgePoint& e : edges)
-      (std::abs(e.g.x()) > std::abs(e.g.y()) ? across_x : across_y)++;
-    if (cells.size() < 10 || across_x < 4 || across_y < 4) {
+    // Edge points of the left image that fix x (vertical edges) and y; the right image's fix the
+    // depth as the face cells do.
+    int across_x = 0, across_y = 0, right = 0;
+    for (const EdgePoint& e : edges) {
+      if (e.right) {
+        ++right;
+      } else {
+        (std::abs(e.g.x()) > std::abs(e.g.y()) ? across_x : across_y)++;
+      }
+    }
+    const bool depth_fixed = static_cast<int>(cells.size()) >= o.min_plane_cells ||
+                             (photo != nullptr && right >= o.min_right_edge_points);
+    if (!depth_fixed || across_x < o.min_edge_points || across_y < o.min_edge_points) {
       out.why = "too little evidence for the refinement (" + std::to_string(cells.size()) +
                 " face cells, " + std::to_string(across_x) + " points on vertical edges, " +
-                std::to_string(across_y) + " on horizontal ones)";
+                std::to_string(across_y) + " on horizontal ones" +
+                (photo != nullptr ? ", " + std::to_string(right) + " in the right image" : "") +
+                ")";
       return out;
     }
 
@@ -358,6 +431,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
                        camera.fy,
                        camera.cx,
                        camera.cy,
+                       e.right ? camera.fb : 0.0,
                        1.0 / edge_sigma});
       edge_ids.push_back(problem.AddResidualBlock(cost, &edge_loss, w, t));
     }
@@ -393,10 +467,13 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     out.plane_rms_px = spread(plane_ids, plane_sigma);
     out.edge_rms_px = spread(edge_ids, edge_sigma);
     out.plane_observations = static_cast<int>(cells.size());
-    out.edge_observations = static_cast<int>(edges.size());
+    out.edge_observations = 0;  // in the left image (the candidates')
+    for (const EdgePoint& e : edges) out.edge_observations += e.right ? 0 : 1;
     out.edge_candidates = candidates;
     out.edge_points_px.clear();
-    for (const EdgePoint& e : edges) out.edge_points_px.emplace_back(e.e.x(), e.e.y());
+    for (const EdgePoint& e : edges) {
+      if (!e.right) out.edge_points_px.emplace_back(e.e.x(), e.e.y());
+    }
 
     const bool last = round + 1 >= std::max(1, o.rounds);
     if (!last) {

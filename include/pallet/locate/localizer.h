@@ -108,6 +108,9 @@ struct PoseRefinementOptions {
   double edge_corner_px = 4.0;
   // The edge's step (grey levels, 8-bit scale) must be at least this.
   double min_edge_step = 6.0;
+  // From the edge-aligned pose (EdgeAlignmentOptions), where the images' noise is known: a step
+  // of this many sigmas of the profile's noise is enough (a dim frame's edges).
+  double min_edge_step_sigmas = 4.0;
   // Robust losses (Huber) in units of the residual's sigma.
   double plane_loss_sigmas = 3.0;
   double edge_loss_sigmas = 3.0;
@@ -115,6 +118,12 @@ struct PoseRefinementOptions {
   // point's position.
   double plane_sigma_px = 0.05;
   double edge_sigma_px = 0.2;
+  // Fewer face cells than min_plane_cells (or, from the edge-aligned pose, fewer right-image
+  // edge points than min_right_edge_points) leave the depth unmeasured, and fewer than
+  // min_edge_points on the vertical or on the horizontal edges x or y: the pose stays coarse.
+  int min_plane_cells = 10;
+  int min_right_edge_points = 8;
+  int min_edge_points = 4;
   int rounds = 2;  // edge search and solve, repeated from the refined pose
   int max_iterations = 15;
   // Errors that do not average out over the observations (the disparity's residual bias, the
@@ -129,6 +138,24 @@ struct PoseRefinementOptions {
   // correlated: the covariance is multiplied by this (about the observations per tile).
   double correlation_inflation = 4.0;
   void Check() const;
+};
+
+// The edge alignment, between the template and the refinement when the refinement from the
+// template's pose fails or scores below LocalizerOptions::min_found_score: the template's pose
+// (5 mm cells, on a face the depth stage measured only in part) can be off by more than the
+// refinement's edge search. The pose is shifted by up to +-search_mm along each camera axis to
+// where the model's solid/void boundaries, sampled every spacing_mm, add up to the strongest
+// steps in the left and right images together (profiles across each edge in step_px steps,
+// averaged over 2 * half_length_px + 1 pixels along it; depth in depth_step_mm steps), and the
+// refinement runs again from there. Its result is kept when it scores better.
+struct EdgeAlignmentOptions {
+  bool enabled = true;
+  double search_mm = 20.0;
+  double spacing_mm = 5.0;
+  double step_px = 0.5;
+  int half_length_px = 3;
+  double depth_step_mm = 1.0;
+  void Check() const;  // throws std::invalid_argument
 };
 
 // A second search over a wider envelope, when the first finds no pallet face (or cannot tell) or
@@ -155,6 +182,7 @@ struct LocalizerOptions {
   FacePlaneOptions plane;
   PocketDetectionOptions pockets;
   PoseRefinementOptions refinement;
+  EdgeAlignmentOptions alignment;
   // What a frame without a pallet face must show before it is no_pallet.
   WindowCheckOptions window_check;
   WideSearchOptions wide_search;
