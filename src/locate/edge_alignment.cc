@@ -1,11 +1,15 @@
-// The edge alignment: the coarse pose shifted (x, y, z in the camera frame) to where the model's
-// solid/void boundaries are strongest in both rectified images at once. Each edge point's
-// profile across the edge is read once in each image; a shift moves every point along its
-// profile, linearly in the shift, so the search over shifts only reads the profiles. The edges'
-// steps add up over the whole face: a grain line along a board, or one knot, is short beside the
-// face's outline and its pockets.
+// The edge alignment: a pose shifted (x, y, z in the camera frame, and turned about the pallet's
+// vertical axis) to where the model's solid/void boundaries are strongest in both rectified
+// images at once. Each edge sample's profile across the edge is read once in each image; a
+// shift moves every sample along its profile, linearly in the shift, so the search over shifts
+// only reads the profiles. The edges' steps add up over the whole face: a grain line along a
+// board, or one knot, is short beside the face's outline and its pockets.
+//
+// The same search over the whole envelope is the detection of last resort (MatchFaceEdges): a
+// face the depth stage could not measure (painted, faint, dim) still shows its pockets' outlines.
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -17,6 +21,7 @@ namespace pallet {
 
 void EdgeAlignmentOptions::Check() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  auto share = [](double v) { return std::isfinite(v) && v >= 0 && v <= 1; };
   if (!positive(search_mm) || search_mm > 100) {
     throw std::invalid_argument("edge alignment: search_mm must be in (0, 100]");
   }
@@ -27,8 +32,20 @@ void EdgeAlignmentOptions::Check() const {
   if (half_length_px < 0 || half_length_px > 20) {
     throw std::invalid_argument("edge alignment: half_length_px must be in [0, 20]");
   }
-  if (!positive(depth_step_mm)) {
-    throw std::invalid_argument("edge alignment: depth_step_mm must be positive");
+  if (!positive(depth_step_mm) || !positive(yaw_step_deg) || !positive(coarse_factor) ||
+      coarse_factor > 16) {
+    throw std::invalid_argument(
+        "edge alignment: depth_step_mm and yaw_step_deg must be positive, coarse_factor in "
+        "(0, 16]");
+  }
+  if (!std::isfinite(min_edge_sigmas) || min_edge_sigmas < 0 || !share(min_edge_share) ||
+      !share(max_solid_disagree_share)) {
+    throw std::invalid_argument(
+        "edge alignment: min_edge_sigmas must not be negative and the shares must be in [0, 1]");
+  }
+  if (photo_sample_px < 1 || !positive(photo_min_signal_ratio)) {
+    throw std::invalid_argument(
+        "edge alignment: photo_sample_px must be at least 1, photo_min_signal_ratio positive");
   }
 }
 
@@ -36,14 +53,17 @@ namespace locate {
 namespace {
 
 // A sample of a model edge: its profile across the edge (the derivative of the grey level
-// towards the solid side, at offsets k * step from the coarse projection) in each image, and how
-// an (x, y, z) shift in the camera frame moves it along the profile (pixels per metre).
+// towards the solid side, at offsets k * step from the starting projection) in each image, and
+// how a shift (x, y, z in the camera frame, metres) and a yaw (radians) move it along the
+// profile (pixels per unit).
 struct EdgeSample {
+  int edge = 0;
   int group = 0;
   bool across_y = false;  // a horizontal edge: fixes y
   std::vector<float> left, right;
   Eigen::Vector3d left_per_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d right_per_m = Eigen::Vector3d::Zero();
+  double left_per_rad = 0.0, right_per_rad = 0.0;
 };
 
 float Bilinear(const cv::Mat& image, double x, double y) {
@@ -56,32 +76,59 @@ float Bilinear(const cv::Mat& image, double x, double y) {
 }
 
 // The derivative profile of `image` across the edge at `at` (normal g towards the solid side),
-// averaged along it; empty when the profile leaves the rows read.
-std::vector<float> Profile(const cv::Mat& image, cv::Range rows, const Eigen::Vector2d& at,
-                           const Eigen::Vector2d& g, int half_length, double step, int n) {
+// averaged along it, on the 8-bit scale; 0 where it leaves the rows read or the image, empty
+// when its own neighbourhood does.
+std::vector<float> Profile(const cv::Mat& image, cv::Range rows, double scale,
+                           const Eigen::Vector2d& at, const Eigen::Vector2d& g, int half_length,
+                           double step, int n) {
   const Eigen::Vector2d tangent(-g.y(), g.x());
-  const double reach = (n + 1) * step + half_length + 2;
-  if (at.x() - reach < 0 || at.x() + reach >= image.cols - 1 || at.y() - reach < rows.start ||
-      at.y() + reach >= rows.end - 1) {
-    return {};
-  }
-  // Grey levels at offsets (k - 0.5) * step ... so that the derivative sits on k * step: a
-  // difference over one pixel (half a pixel each way).
+  const double near = half_length + 4.0;
+  auto inside = [&](const Eigen::Vector2d& p, double margin) {
+    return p.x() - margin >= 0 && p.x() + margin < image.cols - 1 && p.y() - margin >= rows.start &&
+           p.y() + margin < rows.end - 1;
+  };
+  if (!inside(at, near)) return {};
+  // Grey levels at offsets k * step, so that a difference over one pixel (half a pixel each way)
+  // sits on k * step.
   const int half = std::max(1, static_cast<int>(std::lround(0.5 / step)));
   std::vector<float> grey(2 * (n + half) + 1);
+  std::vector<char> known(grey.size(), 0);
   for (int k = -(n + half); k <= n + half; ++k) {
+    const Eigen::Vector2d centre = at + (k * step) * g;
+    if (!inside(centre, half_length + 1.0)) continue;
     float sum = 0.0f;
     for (int t = -half_length; t <= half_length; ++t) {
-      const Eigen::Vector2d p = at + (k * step) * g + t * tangent;
+      const Eigen::Vector2d p = centre + t * tangent;
       sum += Bilinear(image, p.x(), p.y());
     }
-    grey[k + n + half] = sum / (2 * half_length + 1);
+    grey[k + n + half] = static_cast<float>(sum * scale / (2 * half_length + 1));
+    known[k + n + half] = 1;
   }
-  std::vector<float> derivative(2 * n + 1);
+  std::vector<float> derivative(2 * n + 1, 0.0f);
   for (int k = -n; k <= n; ++k) {
-    derivative[k + n] = grey[k + n + 2 * half] - grey[k + n];
+    if (known[k + n + 2 * half] && known[k + n]) {
+      derivative[k + n] = grey[k + n + 2 * half] - grey[k + n];
+    }
   }
   return derivative;
+}
+
+// The profile averaged over `width` samples (a box), for the coarse search's larger steps.
+std::vector<float> Smoothed(const std::vector<float>& profile, int width) {
+  if (width <= 1) return profile;
+  std::vector<float> out(profile.size(), 0.0f);
+  const int r = width / 2;
+  for (int k = 0; k < static_cast<int>(profile.size()); ++k) {
+    float sum = 0.0f;
+    int count = 0;
+    for (int j = std::max(0, k - r); j <= std::min(static_cast<int>(profile.size()) - 1, k + r);
+         ++j) {
+      sum += profile[j];
+      ++count;
+    }
+    out[k] = sum / count;
+  }
+  return out;
 }
 
 // Linear interpolation of a profile at offset s (pixels); 0 beyond it.
@@ -93,167 +140,404 @@ float At(const std::vector<float>& profile, double s, double step, int n) {
   return (1 - w) * profile[k0] + w * profile[k0 + 1];
 }
 
+// A hypothesis: shift (camera frame, metres) and yaw (radians) from the starting pose.
+struct Hypothesis {
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  double yaw = 0.0;
+};
+
+class Aligner {
+ public:
+  Aligner(const EdgeAlignmentOptions& o, const PalletFace& face, const Camera& camera,
+          const PhotoEvidence& images, const Pose& start, const AlignmentRange& range)
+      : o_(o), face_(face) {
+    const double z = start.translation().z();
+    px_per_m_ = camera.f / z;
+    // Profiles long enough for the largest move of any sample (a depth shift or a yaw moves the
+    // outer edges too).
+    const double half_width = face.width_m / 2;
+    const double reach_px =
+        px_per_m_ * (std::max(range.lateral_m, range.vertical_m) + half_width / z * range.depth_m +
+                     half_width * range.yaw_rad * 1.2) +
+        2.0 * o.coarse_factor + 2.0;
+    n_ = static_cast<int>(std::ceil(reach_px / o.step_px));
+    edges_ = static_cast<int>(face.edges.size());
+    edge_group_.assign(edges_, 0);
+    // The samples: every spacing_mm along each edge. The edges of the voids inside the outline
+    // share one group; each outer edge is its own.
+    struct Seed {
+      int edge;
+      Eigen::Vector3d q;
+      Eigen::Vector2d solid;
+    };
+    std::vector<Seed> seeds;
+    groups_ = 1;
+    pocket_edge_.assign(edges_, false);
+    for (int k = 0; k < edges_; ++k) {
+      const FaceEdge& edge = face.edges[k];
+      const Eigen::Vector2d mid = 0.5 * (edge.a + edge.b);
+      const Eigen::Vector2d void_side = mid - 0.002 * edge.solid_side;
+      for (const FaceRect& p : face.pockets) {
+        pocket_edge_[k] = pocket_edge_[k] || p.Contains(void_side.x(), void_side.y());
+      }
+      // The voids inside the face's outline (the pockets, the gaps between boards) show the
+      // pallet's inside: one polarity for all their edges.
+      edge_group_[k] = face.bounds.Contains(void_side.x(), void_side.y()) ? 0 : groups_++;
+      const double length = (edge.b - edge.a).norm();
+      const int count = static_cast<int>(std::floor(length / (o.spacing_mm / 1000.0)));
+      for (int s = 0; s < count; ++s) {
+        const Eigen::Vector2d q2 = edge.a + ((s + 0.5) / count) * (edge.b - edge.a);
+        seeds.push_back({k, Eigen::Vector3d(q2.x(), q2.y(), 0.0), edge.solid_side});
+      }
+    }
+    // The yaw's axis: the pallet's y (its vertical) in the camera frame, through its origin.
+    const Eigen::Vector3d axis = start.linear().col(1);
+    std::vector<EdgeSample> samples(seeds.size());
+    std::vector<char> usable(seeds.size(), 0);
+    cv::parallel_for_(cv::Range(0, static_cast<int>(seeds.size())), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) {
+        const Seed& seed = seeds[i];
+        const Eigen::Vector3d p = start * seed.q;
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d uv = camera.Project(p);
+        const Eigen::Vector3d solid_q =
+            seed.q + 0.001 * Eigen::Vector3d(seed.solid.x(), seed.solid.y(), 0.0);
+        const Eigen::Vector2d g = (camera.Project(start * solid_q) - uv).normalized();
+        const Eigen::Vector2d uv_right(uv.x() - camera.fb / p.z(), uv.y());
+        EdgeSample& sample = samples[i];
+        sample.edge = seed.edge;
+        sample.group = edge_group_[seed.edge];
+        sample.across_y = std::abs(g.y()) > std::abs(g.x());
+        sample.left =
+            Profile(images.left, images.rows, images.scale, uv, g, o.half_length_px, o.step_px, n_);
+        sample.right = Profile(images.right, images.rows, images.scale, uv_right, g,
+                               o.half_length_px, o.step_px, n_);
+        if (sample.left.empty() || sample.right.empty()) continue;
+        // d(u, v)/d(x, y, z) of the left projection, and of the right one (u - f b / z).
+        const double iz = 1.0 / p.z();
+        const Eigen::Vector3d du(camera.f * iz, 0.0, -camera.f * p.x() * iz * iz);
+        const Eigen::Vector3d dv(0.0, camera.fy * iz, -camera.fy * p.y() * iz * iz);
+        const Eigen::Vector3d du_right = du + Eigen::Vector3d(0.0, 0.0, camera.fb * iz * iz);
+        sample.left_per_m = g.x() * du + g.y() * dv;
+        sample.right_per_m = g.x() * du_right + g.y() * dv;
+        const Eigen::Vector3d moved = axis.cross(p - start.translation());  // per radian
+        sample.left_per_rad = sample.left_per_m.dot(moved);
+        sample.right_per_rad = sample.right_per_m.dot(moved);
+        usable[i] = 1;
+      }
+    });
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (usable[i]) samples_.push_back(std::move(samples[i]));
+    }
+    sums_.assign(groups_, 0.0);
+  }
+
+  int samples() const { return static_cast<int>(samples_.size()); }
+  int Across(bool across_y) const {
+    int count = 0;
+    for (const EdgeSample& s : samples_) count += s.across_y == across_y ? 1 : 0;
+    return count;
+  }
+  double px_per_m() const { return px_per_m_; }
+
+  // The profiles averaged over `width` samples (or the plain ones for width 1).
+  void Smooth(int width) {
+    smoothed_.clear();
+    if (width <= 1) return;
+    for (const EdgeSample& s : samples_) {
+      smoothed_.push_back({Smoothed(s.left, width), Smoothed(s.right, width)});
+    }
+  }
+
+  // The score of a hypothesis over the samples of one direction: per group, the sum of both
+  // images' steps (one polarity per group), its magnitude added up.
+  double Score(const Hypothesis& h, bool across_y) {
+    std::fill(sums_.begin(), sums_.end(), 0.0);
+    for (size_t i = 0; i < samples_.size(); ++i) {
+      const EdgeSample& s = samples_[i];
+      if (s.across_y != across_y) continue;
+      const std::vector<float>& left = smoothed_.empty() ? s.left : smoothed_[i].first;
+      const std::vector<float>& right = smoothed_.empty() ? s.right : smoothed_[i].second;
+      sums_[s.group] +=
+          At(left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_) +
+          At(right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
+    }
+    double total = 0.0;
+    for (double v : sums_) total += std::abs(v);
+    return total;
+  }
+  double Score(const Hypothesis& h) { return Score(h, true) + Score(h, false); }
+
+  // Per model edge at `h`: the mean step in each image (signed towards the solid side) and the
+  // number of samples behind it.
+  void EdgeSteps(const Hypothesis& h, std::vector<double>* left, std::vector<double>* right,
+                 std::vector<int>* count) const {
+    left->assign(edges_, 0.0);
+    right->assign(edges_, 0.0);
+    count->assign(edges_, 0);
+    for (const EdgeSample& s : samples_) {
+      (*left)[s.edge] +=
+          At(s.left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_);
+      (*right)[s.edge] +=
+          At(s.right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
+      ++(*count)[s.edge];
+    }
+    for (int k = 0; k < edges_; ++k) {
+      if ((*count)[k] == 0) continue;
+      (*left)[k] /= (*count)[k];
+      (*right)[k] /= (*count)[k];
+    }
+  }
+  bool PocketEdge(int k) const { return pocket_edge_[k]; }
+  bool InsideEdge(int k) const { return edge_group_[k] == 0; }
+  int edges() const { return edges_; }
+
+ private:
+  const EdgeAlignmentOptions& o_;
+  const PalletFace& face_;
+  double px_per_m_ = 1.0;
+  int n_ = 0;
+  int edges_ = 0, groups_ = 1;
+  std::vector<int> edge_group_;
+  std::vector<bool> pocket_edge_;
+  std::vector<EdgeSample> samples_;
+  std::vector<std::pair<std::vector<float>, std::vector<float>>> smoothed_;
+  std::vector<double> sums_;
+};
+
+// The best value of `score` over k in [-steps, steps] (k * unit), refined by the parabola through
+// its neighbours; returns the offset in units.
+template <typename Score>
+double Search1D(int steps, double unit, Score score, double* best_value) {
+  std::vector<double> values(2 * steps + 1);
+  int best = 0;
+  for (int k = -steps; k <= steps; ++k) {
+    values[k + steps] = score(k * unit);
+    if (values[k + steps] > values[best]) best = k + steps;
+  }
+  double offset = 0.0;
+  if (best > 0 && best + 1 < static_cast<int>(values.size())) {
+    offset = ParabolaPeakOffset(values[best - 1], values[best], values[best + 1]);
+  }
+  *best_value = values[best];
+  return (best - steps + offset) * unit;
+}
+
 }  // namespace
 
 EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& face,
-                             const Camera& camera, const cv::Mat& left, const cv::Mat& right,
-                             cv::Range rows, const Pose& coarse) {
+                             const Camera& camera, const PhotoEvidence& images, const Pose& start,
+                             const AlignmentRange& range) {
   EdgeAlignment out;
-  out.camera_from_pallet = coarse;
-  const double z = coarse.translation().z();
-  if (!(z > 0)) return out;
-  const double px_per_m = camera.f / z;
-  const double search_px = o.search_mm / 1000.0 * px_per_m;
-  // Profiles long enough for the largest shift of any point (a depth shift moves the outer
-  // edges too: by x / z of it).
-  const double reach_px = search_px * 1.6 + 2.0;
-  const int n = static_cast<int>(std::ceil(reach_px / o.step_px));
+  out.camera_from_pallet = start;
+  if (!(start.translation().z() > 0)) return out;
+  Aligner aligner(o, face, camera, images, start, range);
+  out.samples = aligner.samples();
+  if (aligner.Across(false) < 4 || aligner.Across(true) < 4) return out;
 
-  // The samples: every spacing_mm along each edge. The pockets' edges share one group (their
-  // void is the pockets' inside, the same on all of them); each outer edge is its own.
-  struct Seed {
-    int group;
-    Eigen::Vector3d q;
-    Eigen::Vector2d solid;
+  const double lateral_unit = o.step_px / aligner.px_per_m();
+  const double depth_unit = o.depth_step_mm / 1000.0;
+  const double yaw_unit = o.yaw_step_deg * M_PI / 180.0;
+  auto steps = [](double range, double unit) {
+    return range > 0 ? static_cast<int>(std::ceil(range / unit)) : 0;
   };
-  std::vector<Seed> seeds;
-  int next_group = 1;
-  for (const FaceEdge& edge : face.edges) {
-    const Eigen::Vector2d mid = 0.5 * (edge.a + edge.b);
-    const Eigen::Vector2d void_side = mid - 0.002 * edge.solid_side;
-    bool pocket = false;
-    for (const FaceRect& p : face.pockets)
-      pocket = pocket || p.Contains(void_side.x(), void_side.y());
-    const int group = pocket ? 0 : next_group++;
-    const double length = (edge.b - edge.a).norm();
-    const int count = static_cast<int>(std::floor(length / (o.spacing_mm / 1000.0)));
-    for (int s = 0; s < count; ++s) {
-      const Eigen::Vector2d q2 = edge.a + ((s + 0.5) / count) * (edge.b - edge.a);
-      seeds.push_back({group, Eigen::Vector3d(q2.x(), q2.y(), 0.0), edge.solid_side});
-    }
-  }
-  std::vector<EdgeSample> samples(seeds.size());
-  std::vector<char> usable(seeds.size(), 0);
-  cv::parallel_for_(cv::Range(0, static_cast<int>(seeds.size())), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) {
-      const Seed& seed = seeds[i];
-      const Eigen::Vector3d p = coarse * seed.q;
-      if (p.z() <= 0) continue;
-      const Eigen::Vector2d uv = camera.Project(p);
-      const Eigen::Vector3d solid_q =
-          seed.q + 0.001 * Eigen::Vector3d(seed.solid.x(), seed.solid.y(), 0);
-      const Eigen::Vector2d g = (camera.Project(coarse * solid_q) - uv).normalized();
-      const double d = camera.fb / p.z();
-      const Eigen::Vector2d uv_right(uv.x() - d, uv.y());
-      EdgeSample& sample = samples[i];
-      sample.group = seed.group;
-      sample.across_y = std::abs(g.y()) > std::abs(g.x());
-      sample.left = Profile(left, rows, uv, g, o.half_length_px, o.step_px, n);
-      sample.right = Profile(right, rows, uv_right, g, o.half_length_px, o.step_px, n);
-      if (sample.left.empty() || sample.right.empty()) continue;
-      // d(u, v)/d(x, y, z) of the left projection, and of the right one (u - f b / z).
-      const double iz = 1.0 / p.z();
-      const Eigen::Vector3d du(camera.f * iz, 0.0, -camera.f * p.x() * iz * iz);
-      const Eigen::Vector3d dv(0.0, camera.fy * iz, -camera.fy * p.y() * iz * iz);
-      const Eigen::Vector3d du_right = du + Eigen::Vector3d(0.0, 0.0, camera.fb * iz * iz);
-      sample.left_per_m = g.x() * du + g.y() * dv;
-      sample.right_per_m = g.x() * du_right + g.y() * dv;
-      usable[i] = 1;
-    }
-  });
-  std::vector<EdgeSample> kept;
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (usable[i]) kept.push_back(std::move(samples[i]));
-  }
-  int groups = next_group;
-  // The score of a shift over the samples of one direction: per group, the sum of both images'
-  // steps (one polarity per group), its magnitude added up.
-  std::vector<double> sums(groups);
-  auto score = [&](const Eigen::Vector3d& shift, bool across_y) {
-    std::fill(sums.begin(), sums.end(), 0.0);
-    for (const EdgeSample& s : kept) {
-      if (s.across_y != across_y) continue;
-      sums[s.group] += At(s.left, s.left_per_m.dot(shift), o.step_px, n) +
-                       At(s.right, s.right_per_m.dot(shift), o.step_px, n);
-    }
-    double total = 0.0;
-    for (double v : sums) total += std::abs(v);
-    return total;
+  Hypothesis h;
+  double value = 0.0;
+  out.score_before = aligner.Score(h);
+  // y from the horizontal edges alone (they barely move with x, z or the yaw).
+  // (Around the current y: the searches after the first refine it.)
+  auto search_y = [&](double range_m) {
+    const double y0 = h.shift.y();
+    h.shift.y() = y0 + Search1D(
+                           steps(range_m, lateral_unit), lateral_unit,
+                           [&](double dy) {
+                             Hypothesis t = h;
+                             t.shift.y() = y0 + dy;
+                             return aligner.Score(t, true);
+                           },
+                           &value);
   };
-  int across[2] = {0, 0};
-  for (const EdgeSample& s : kept) ++across[s.across_y ? 1 : 0];
-  out.samples = static_cast<int>(kept.size());
-  if (across[0] < 4 || across[1] < 4) return out;
-
-  // A 1D search along one axis (metres per step, steps each way), then the parabola's vertex.
-  const double lateral_step_m = o.step_px / px_per_m;
-  const int lateral_steps = static_cast<int>(std::ceil(o.search_mm / 1000.0 / lateral_step_m));
-  const double depth_step_m = o.depth_step_mm / 1000.0;
-  const int depth_steps = static_cast<int>(std::ceil(o.search_mm / o.depth_step_mm));
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
-  auto search_y = [&]() {
-    double best = -1.0, at_best = 0.0;
-    std::vector<double> values(2 * lateral_steps + 1);
-    for (int k = -lateral_steps; k <= lateral_steps; ++k) {
-      values[k + lateral_steps] =
-          score(Eigen::Vector3d(shift.x(), k * lateral_step_m, shift.z()), true);
-      if (values[k + lateral_steps] > best) {
-        best = values[k + lateral_steps];
-        at_best = k;
-      }
-    }
-    const int i = static_cast<int>(at_best) + lateral_steps;
-    double offset = 0.0;
-    if (i > 0 && i + 1 < static_cast<int>(values.size())) {
-      offset = ParabolaPeakOffset(values[i - 1], values[i], values[i + 1]);
-    }
-    shift.y() = (at_best + offset) * lateral_step_m;
-    return best;
-  };
-  // x and z together: the vertical edges' left positions fix x, their disparity z.
-  auto search_xz = [&]() {
+  // x, z and the yaw from the vertical edges: their left positions fix x, their disparity z.
+  auto search_xz_yaw = [&](double lateral_m, double depth_m, double yaw_rad, int factor) {
+    const Hypothesis centre = h;
+    const double lu = lateral_unit * factor, du = depth_unit * factor, yu = yaw_unit * factor;
+    const int nx = steps(lateral_m, lu), nz = steps(depth_m, du), ny = steps(yaw_rad, yu);
     double best = -1.0;
-    int best_i = 0, best_k = 0;
-    const int nx = 2 * lateral_steps + 1, nz = 2 * depth_steps + 1;
-    cv::Mat values(nz, nx, CV_64F);
-    for (int k = -depth_steps; k <= depth_steps; ++k) {
-      for (int i = -lateral_steps; i <= lateral_steps; ++i) {
-        const double v =
-            score(Eigen::Vector3d(i * lateral_step_m, shift.y(), k * depth_step_m), false);
-        values.at<double>(k + depth_steps, i + lateral_steps) = v;
-        if (v > best) {
-          best = v;
-          best_i = i;
-          best_k = k;
+    Hypothesis best_h = centre;
+    for (int a = -ny; a <= ny; ++a) {
+      for (int k = -nz; k <= nz; ++k) {
+        for (int i = -nx; i <= nx; ++i) {
+          Hypothesis t = centre;
+          t.shift.x() += i * lu;
+          t.shift.z() += k * du;
+          t.yaw += a * yu;
+          const double v = aligner.Score(t, false);
+          if (v > best) {
+            best = v;
+            best_h = t;
+          }
         }
       }
     }
-    auto value = [&](int k, int i) {
-      k = std::clamp(k + depth_steps, 0, nz - 1);
-      i = std::clamp(i + lateral_steps, 0, nx - 1);
-      return values.at<double>(k, i);
-    };
-    const double di =
-        ParabolaPeakOffset(value(best_k, best_i - 1), best, value(best_k, best_i + 1));
-    const double dk =
-        ParabolaPeakOffset(value(best_k - 1, best_i), best, value(best_k + 1, best_i));
-    shift.x() = (best_i + di) * lateral_step_m;
-    shift.z() = (best_k + dk) * depth_step_m;
-    return best;
+    h = best_h;
   };
-  out.score_before = score(shift, true) + score(shift, false);
-  search_y();
-  search_xz();
-  search_y();
-  out.score_after = score(shift, true) + score(shift, false);
-  out.shift_m = shift;
-  out.at_search_edge = std::abs(shift.x()) > 0.95 * o.search_mm / 1000.0 ||
-                       std::abs(shift.y()) > 0.95 * o.search_mm / 1000.0 ||
-                       std::abs(shift.z()) > 0.95 * o.search_mm / 1000.0;
-  out.camera_from_pallet = coarse;
-  out.camera_from_pallet.translation() += shift;
+  const bool wide = range.yaw_rad > 0;
+  if (wide) {
+    // Coarse steps on smoothed profiles over the whole range, then the fine steps near the best.
+    const int factor = std::max(1, static_cast<int>(std::lround(o.coarse_factor)));
+    aligner.Smooth(factor * 2 + 1);
+    search_y(range.vertical_m);
+    search_xz_yaw(range.lateral_m, range.depth_m, range.yaw_rad, factor);
+    aligner.Smooth(1);
+    search_y(factor * lateral_unit * 2);
+    search_xz_yaw(factor * lateral_unit, factor * depth_unit,
+                  range.yaw_rad > 0 ? factor * yaw_unit : 0, 1);
+  } else {
+    search_y(range.vertical_m);
+    search_xz_yaw(range.lateral_m, range.depth_m, 0.0, 1);
+  }
+  search_y(2 * lateral_unit * 4);
+  // Sub-step x and z: the parabolas through the neighbours.
+  {
+    const Hypothesis centre = h;
+    auto along = [&](int axis, double unit) {
+      auto at = [&](double d) {
+        Hypothesis t = centre;
+        t.shift[axis] += d;
+        return aligner.Score(t, false);
+      };
+      return ParabolaPeakOffset(at(-unit), at(0.0), at(unit)) * unit;
+    };
+    h.shift.x() += along(0, lateral_unit);
+    h.shift.z() += along(2, depth_unit);
+  }
+  out.score_after = aligner.Score(h);
+  out.shift_m = h.shift;
+  out.yaw_rad = h.yaw;
+  const double margin = 0.95;
+  out.at_search_edge = std::abs(h.shift.x()) > margin * range.lateral_m ||
+                       std::abs(h.shift.y()) > margin * range.vertical_m ||
+                       std::abs(h.shift.z()) > margin * range.depth_m ||
+                       (range.yaw_rad > 0 && std::abs(h.yaw) > margin * range.yaw_rad);
+  // The pose: turned about the pallet's vertical through its origin, then shifted.
+  Pose pose = start;
+  pose.linear() =
+      Eigen::AngleAxisd(h.yaw, start.linear().col(1)).toRotationMatrix() * start.linear();
+  pose.translation() = start.translation() + h.shift;
+  out.camera_from_pallet = pose;
+
+  // Each edge's evidence: its mean step against the noise of a mean over its samples.
+  std::vector<double> left_mean, right_mean;
+  std::vector<int> count;
+  aligner.EdgeSteps(h, &left_mean, &right_mean, &count);
+  const float grey =
+      static_cast<float>(cv::mean(images.left(cv::Rect(0, images.rows.start, images.left.cols,
+                                                       images.rows.end - images.rows.start)))[0] *
+                         images.scale);
+  // One sample's step: the difference of two averages over 2 h + 1 pixels.
+  const double sample_sigma = std::sqrt(2.0 * images.noise.At(grey) / (2 * o.half_length_px + 1));
+  double inside_sum = 0.0;
+  for (int k = 0; k < aligner.edges(); ++k) {
+    if (aligner.InsideEdge(k)) inside_sum += (left_mean[k] + right_mean[k]) * count[k];
+  }
+  const int polarity = inside_sum >= 0 ? 1 : -1;
+  out.pocket_polarity = polarity;
+  for (int k = 0; k < aligner.edges(); ++k) {
+    if (count[k] == 0) continue;
+    // Present in both images, with one sign: the edge lies at the face's depth.
+    const double sigma = sample_sigma / std::sqrt(static_cast<double>(count[k]));
+    const int sign = aligner.InsideEdge(k) ? polarity : (left_mean[k] >= 0 ? 1 : -1);
+    const double step = std::min(sign * left_mean[k], sign * right_mean[k]);
+    const bool present = step >= o.min_edge_sigmas * sigma;
+    ++out.edges_seen;
+    out.edges_present += present ? 1 : 0;
+    if (aligner.PocketEdge(k)) {
+      ++out.pocket_edges_seen;
+      out.pocket_edges_present += present ? 1 : 0;
+    }
+  }
   out.ok = true;
   return out;
+}
+
+FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOptions& pockets,
+                         const EnvelopeOptions& envelope, const PalletFace& face,
+                         const Camera& camera, const PhotoEvidence& images,
+                         const Eigen::Vector3d& expected_center_m, EdgeAlignment* alignment) {
+  FaceMatch match;
+  const double beyond = pockets.search_beyond_envelope_mm / 1000.0;
+  AlignmentRange range;
+  range.lateral_m = envelope.MaxLateralMm() / 1000.0 + beyond;
+  range.vertical_m = envelope.MaxVerticalMm() / 1000.0 + beyond;
+  range.depth_m = envelope.MaxDepthMm() / 1000.0 + beyond;
+  range.yaw_rad = (envelope.pallet_yaw_deg + o.yaw_step_deg) * M_PI / 180.0;
+  Pose start = Pose::Identity();
+  start.translation() = expected_center_m;
+  *alignment = AlignFaceEdges(o, face, camera, images, start, range);
+  const EdgeAlignment& a = *alignment;
+  std::ostringstream why;
+  why.precision(0);
+  why.setf(std::ios::fixed);
+  if (!a.ok) {
+    match.why = "the face's edges leave the rows the depth stage read";
+    return match;
+  }
+  const Pose& pose = a.camera_from_pallet;
+  match.camera_from_pallet = pose;
+  match.at_search_edge = a.at_search_edge;
+  // Every pocket edge, and most of the face's edges, show a step of one polarity.
+  const double edge_share =
+      a.edges_seen > 0 ? static_cast<double>(a.edges_present) / a.edges_seen : 0.0;
+  match.score = edge_share;
+  if (a.pocket_edges_present < a.pocket_edges_seen || edge_share < o.min_edge_share) {
+    why << "the face's outline is not in the images (" << a.edges_present << " of " << a.edges_seen
+        << " edges, " << a.pocket_edges_present << " of " << a.pocket_edges_seen
+        << " pocket edges)";
+    match.why = why.str();
+    return match;
+  }
+  // The images through the face plane: the solid parts must not lie off it.
+  const Eigen::Vector3d n = pose.linear().col(2);
+  const double distance = n.dot(pose.translation());
+  auto judge_rect = [&](const FaceRect& rect, int* agree, int* disagree, int* judged) {
+    *agree = *disagree = *judged = 0;
+    const Eigen::Vector2d c0 = camera.Project(pose * Eigen::Vector3d(rect.x_min, rect.y_min, 0));
+    const Eigen::Vector2d c1 = camera.Project(pose * Eigen::Vector3d(rect.x_max, rect.y_max, 0));
+    const int step = o.photo_sample_px;
+    for (int v = static_cast<int>(std::ceil(std::min(c0.y(), c1.y())));
+         v <= static_cast<int>(std::max(c0.y(), c1.y())); v += step) {
+      for (int u = static_cast<int>(std::ceil(std::min(c0.x(), c1.x())));
+           u <= static_cast<int>(std::max(c0.x(), c1.x())); u += step) {
+        const double along = n.dot(camera.Ray(u, v));
+        if (along <= 1e-6) continue;
+        const PhotoVerdict verdict =
+            JudgePhoto(images, u, v, camera.fb * along / distance, o.photo_min_signal_ratio);
+        if (verdict == PhotoVerdict::kUnknown) continue;
+        ++*judged;
+        (verdict == PhotoVerdict::kAgrees ? *agree : *disagree)++;
+      }
+    }
+  };
+  // (The pockets' voids are examined for every detection, in the localizer.)
+  const double inset = pockets.pocket_inset_mm / 1000.0;
+  int agree = 0, disagree = 0, judged = 0;
+  for (const FaceRect& rect : face.solid_rects) {
+    int a_r = 0, d_r = 0, j_r = 0;
+    judge_rect(rect.Inset(inset), &a_r, &d_r, &j_r);
+    agree += a_r;
+    disagree += d_r;
+    judged += j_r;
+  }
+  if (judged > 0 && static_cast<double>(disagree) / judged > o.max_solid_disagree_share) {
+    why << "the face's boards and blocks do not lie on one plane (" << 100.0 * disagree / judged
+        << "% of their textured windows off it)";
+    match.why = why.str();
+    return match;
+  }
+  match.solid_fill = judged > 0 ? 1.0 - static_cast<double>(disagree) / judged : 1.0;
+  match.block_fill = match.solid_fill;
+  match.matched = true;
+  return match;
 }
 
 }  // namespace locate

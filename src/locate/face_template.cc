@@ -223,53 +223,6 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
 
 }  // namespace
 
-PhotoVerdict JudgePhoto(const PhotoEvidence& photo, int u, int v, double d) {
-  const int r = photo.window_px / 2;
-  if (!(d >= 0.0 && d < photo.right.cols) || v - r < photo.rows.start || v + r >= photo.rows.end ||
-      u - r < 0 || u + r >= photo.left.cols) {
-    return PhotoVerdict::kUnknown;
-  }
-  const int shift = static_cast<int>(std::floor(d));
-  const float w = static_cast<float>(d - shift);
-  // R(u - d) = (1 - w) R(u - shift) + w R(u - shift - 1)
-  if (u - r - shift - 1 < 0 || u + r - shift >= photo.right.cols) return PhotoVerdict::kUnknown;
-  float sum_l = 0, sum_r = 0, sum_ll = 0, sum_rr = 0, sum_lr = 0;
-  for (int y = v - r; y <= v + r; ++y) {
-    const float* l = photo.left.ptr<float>(y);
-    const float* rr = photo.right.ptr<float>(y);
-    for (int x = u - r; x <= u + r; ++x) {
-      const float lv = l[x];
-      const float rv = (1.0f - w) * rr[x - shift] + w * rr[x - shift - 1];
-      sum_l += lv;
-      sum_r += rv;
-      sum_ll += lv * lv;
-      sum_rr += rv * rv;
-      sum_lr += lv * rv;
-    }
-  }
-  const float n = static_cast<float>((2 * r + 1) * (2 * r + 1));
-  const float scale2 = static_cast<float>(photo.scale * photo.scale);
-  const float mean_l = sum_l / n, mean_r = sum_r / n;
-  const float var_l = (sum_ll / n - mean_l * mean_l) * scale2;
-  const float var_r = (sum_rr / n - mean_r * mean_r) * scale2;
-  const float cov = (sum_lr / n - mean_l * mean_r) * scale2;
-  const float s2 = photo.noise.At(mean_l * static_cast<float>(photo.scale));
-  const float min_signal = static_cast<float>(photo.min_signal_ratio) * s2;
-  // A flat window (or NaN) has nothing to judge by.
-  if (!(var_l >= min_signal) || !(var_r >= min_signal)) return PhotoVerdict::kUnknown;
-  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(photo.min_zncc)) {
-    return PhotoVerdict::kAgrees;
-  }
-  // The residual of a correct match holds both images' noise: twice the variance.
-  const float max_residual = static_cast<float>(2.0 * photo.max_residual_ratio) * s2;
-  return cov > 0.0f && var_l - cov * cov / var_r <= max_residual ? PhotoVerdict::kAgrees
-                                                                 : PhotoVerdict::kDisagrees;
-}
-
-bool PhotoConsistent(const PhotoEvidence& photo, int u, int v, double d) {
-  return JudgePhoto(photo, u, v, d) == PhotoVerdict::kAgrees;
-}
-
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,

@@ -154,6 +154,13 @@ void PocketDetectionOptions::Check() const {
   Require(std::isfinite(probe_uniqueness) && probe_uniqueness >= 0 && probe_uniqueness < 2,
           "pockets: probe_uniqueness must be in [0, 2)");
   Require(Share(photo_min_face_share), "pockets: photo_min_face_share must be in [0, 1]");
+  Require(void_sample_px >= 1 && Share(min_void_evidence_share) && Share(min_void_share) &&
+              Positive(void_min_signal_ratio) && std::isfinite(void_max_zncc) &&
+              void_max_zncc <= 1 && Positive(void_uniqueness_px) &&
+              std::isfinite(void_uniqueness) && void_uniqueness >= 0,
+          "pockets: void_sample_px must be at least 1, the void shares in [0, 1], "
+          "void_min_signal_ratio and void_uniqueness_px positive, void_max_zncc at most 1");
+  Require(Share(max_void_brightness), "pockets: max_void_brightness must be in [0, 1]");
   Require(photo_window_px >= 3 && photo_window_px <= 31 && photo_window_px % 2 == 1,
           "pockets: photo_window_px must be odd, in [3, 31]");
   Require(std::isfinite(photo_min_zncc) && photo_min_zncc > 0 && photo_min_zncc <= 1,
@@ -450,6 +457,24 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
                                   plane_options, "photo_plane", "photo_pockets", &photo());
       if (is_face(by_photo)) detection = std::move(by_photo);
     }
+    if (!is_face(detection) && o.alignment.enabled && o.alignment.detect_from_edges &&
+        check_window) {
+      // The face's outline and its pockets' voids in the images, whatever the depth stage
+      // measured.
+      auto start = SteadyClock::now();
+      Detection by_edges;
+      locate::EdgeAlignment alignment;
+      by_edges.match = locate::MatchFaceEdges(o.alignment, o.pockets, window_options.envelope, face,
+                                              camera, photo(), expected, &alignment);
+      result.timings.Add("edge_detection", MsSince(start));
+      if (by_edges.match.matched) {
+        const Pose& pose = by_edges.match.camera_from_pallet;
+        by_edges.has_plane = true;
+        by_edges.plane.normal = pose.linear().col(2);
+        by_edges.plane.distance_m = by_edges.plane.normal.dot(pose.translation());
+        if (is_face(by_edges)) detection = std::move(by_edges);
+      }
+    }
     const bool has_plane = detection.has_plane;
     const locate::Plane& plane = detection.plane;
     const locate::FaceMatch& match = detection.match;
@@ -504,11 +529,17 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         (!refined.ok || score_of(refined) < o.min_found_score)) {
       // The template's pose may be too coarse for the refinement's edge search.
       start = SteadyClock::now();
+      locate::AlignmentRange range;
+      range.lateral_m = range.vertical_m = range.depth_m = o.alignment.search_mm / 1000.0;
       const locate::EdgeAlignment aligned = locate::AlignFaceEdges(
-          o.alignment, face, camera, stereo.left_rectified, stereo.right_rectified,
-          stereo.rows_read, match.camera_from_pallet);
+          o.alignment, face, camera, photo(), match.camera_from_pallet, range);
       result.timings.Add("edge_alignment", MsSince(start));
-      if (aligned.ok) {
+      // The images through the plane judge the edges only where the aligned pose has all the
+      // pockets' edges and most of the face's (not one shifted by a board's height).
+      const bool trusted = aligned.ok &&
+                           aligned.pocket_edges_present == aligned.pocket_edges_seen &&
+                           aligned.edges_present >= o.alignment.min_edge_share * aligned.edges_seen;
+      if (trusted) {
         start = SteadyClock::now();
         locate::Refinement again =
             locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
@@ -517,6 +548,56 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         if (again.ok && (!refined.ok || score_of(again) > score_of(refined))) {
           refined = std::move(again);
         }
+      }
+    }
+
+    // Each pocket must show its void: seen through by the depth stage, or through the images.
+    std::array<locate::PocketVoid, 2> voids;
+    {
+      start = SteadyClock::now();
+      locate::VoidTest test;
+      test.min_signal_ratio = o.pockets.void_min_signal_ratio;
+      test.max_void_zncc = o.pockets.void_max_zncc;
+      test.uniqueness_px = o.pockets.void_uniqueness_px;
+      test.uniqueness = o.pockets.void_uniqueness;
+      const Pose& pose = refined.ok ? refined.camera_from_pallet : match.camera_from_pallet;
+      for (int p = 0; p < 2; ++p) {
+        voids[p] = locate::ExaminePocket(o.pockets, o.plane.on_plane_mm, camera, stereo.cloud,
+                                         photo(), test, pose, face.pockets[p]);
+      }
+      result.timings.Add("pocket_voids", MsSince(start));
+      const double solid_grey =
+          locate::MeanGrey(camera, photo(), pose, face.solid_rects,
+                           o.pockets.pocket_inset_mm / 1000.0 / 2, o.pockets.void_sample_px);
+      auto closed = [&](const locate::PocketVoid& v) {
+        return v.EvidenceShare() >= o.pockets.min_void_evidence_share &&
+               v.VoidShare() < o.pockets.min_void_share;
+      };
+      // A pocket without enough depth or photo evidence is open all the same when its inside is
+      // dark beside the face (in the shadow of the pallet).
+      auto unknown = [&](const locate::PocketVoid& v) {
+        return v.EvidenceShare() < o.pockets.min_void_evidence_share &&
+               !(v.mean_grey <= o.pockets.max_void_brightness * solid_grey);
+      };
+      std::ostringstream text;
+      text.precision(0);
+      text.setf(std::ios::fixed);
+      if (closed(voids[0]) && closed(voids[1])) {
+        text << "no pallet: a face without pockets (of what was measured inside them, "
+             << voids[0].VoidShare() * 100 << "% and " << voids[1].VoidShare() * 100
+             << "% lies behind the face, at least " << o.pockets.min_void_share * 100
+             << "% needed)";
+        return finish(Status::kNoPallet, text.str());
+      }
+      for (int p = 0; p < 2; ++p) {
+        if (!unknown(voids[p])) continue;
+        text << "cannot tell whether a pallet is there: the inside of the " << PocketName(p)
+             << " pocket could not be measured (evidence for " << voids[p].EvidenceShare() * 100
+             << "% of it, at least " << o.pockets.min_void_evidence_share * 100
+             << "% needed; its inside at " << voids[p].mean_grey / std::max(1e-9, solid_grey) * 100
+             << "% of the face's brightness, at most " << o.pockets.max_void_brightness * 100
+             << "% for a shadowed void), so a face with closed pockets would look the same";
+        return finish(Status::kLowConfidence, text.str());
       }
     }
 
@@ -561,7 +642,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       pocket.height_m = rect.Height();
       pocket.face_fill = match.pocket_fill[p];
       pocket.blocked_share = blocked_shares[p];
-      pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill ||
+      const bool closed_at_face = voids[p].EvidenceShare() >= o.pockets.min_void_evidence_share &&
+                                  voids[p].VoidShare() < o.pockets.min_void_share;
+      pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill || closed_at_face ||
                        pocket.blocked_share >= o.pockets.min_blocked_share;
       if (pocket.blocked) {
         std::ostringstream text;
@@ -570,6 +653,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         text << "the " << PocketName(p) << " pocket is blocked (";
         if (pocket.face_fill > o.pockets.max_pocket_fill) {
           text << pocket.face_fill * 100 << "% of it closed at the face";
+        } else if (closed_at_face) {
+          text << "of what was measured inside it, only " << voids[p].VoidShare() * 100
+               << "% lies behind the face";
         } else {
           text << pocket.blocked_share * 100 << "% of it shows a surface within "
                << o.pockets.blocked_depth_mm << " mm behind the face";

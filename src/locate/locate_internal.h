@@ -90,9 +90,22 @@ struct PhotoEvidence {
 };
 
 // Whether the left image's window around (u, v), textured in both images, agrees with the right
-// image at disparity d; unknown for a flat window or one that reaches beyond the images.
+// image at disparity d; unknown for a flat window (variance below min_signal_ratio times the
+// noise's, PhotoEvidence's own for 0) or one that reaches beyond the images.
 enum class PhotoVerdict { kUnknown, kAgrees, kDisagrees };
-PhotoVerdict JudgePhoto(const PhotoEvidence& photo, int u, int v, double d);
+PhotoVerdict JudgePhoto(const PhotoEvidence& photo, int u, int v, double d,
+                        double min_signal_ratio = 0.0);
+// The stricter test of a pocket's void: a window textured at min_signal_ratio times the noise
+// disagrees when its ZNCC at d is below max_void_zncc, and agrees only when its ZNCC there is at
+// least PhotoEvidence::min_zncc and better by `uniqueness` than at d +- uniqueness_px (a texture
+// that matches all along the row, such as grain along a board, says nothing).
+struct VoidTest {
+  double min_signal_ratio = 4.0;
+  double max_void_zncc = 0.5;
+  double uniqueness_px = 3.0;
+  double uniqueness = 0.1;
+};
+PhotoVerdict JudgeVoid(const PhotoEvidence& photo, int u, int v, double d, const VoidTest& test);
 // JudgePhoto(...) == kAgrees.
 bool PhotoConsistent(const PhotoEvidence& photo, int u, int v, double d);
 
@@ -107,27 +120,75 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePla
                             const Eigen::Vector3d& expected_center_m,
                             const PhotoEvidence* photo = nullptr);
 
+// What a pocket's core (inset by pocket_inset_mm) shows, sampled every void_sample_px pixels:
+// depth-stage points seen through the face (at least void_depth_mm behind it) or on it (within
+// on_plane_mm), and for the pixels without one the images' verdict through the face plane
+// (JudgeVoid).
+struct PocketVoid {
+  int samples = 0, through = 0, on_plane = 0, photo_off = 0, photo_on = 0;
+  double mean_grey = 0.0;  // of the core in the left image, on the 8-bit scale
+  int Evidence() const { return through + on_plane + photo_off + photo_on; }
+  double VoidShare() const {
+    return Evidence() > 0 ? static_cast<double>(through + photo_off) / Evidence() : 0.0;
+  }
+  double EvidenceShare() const {
+    return samples > 0 ? static_cast<double>(Evidence()) / samples : 0.0;
+  }
+};
+PocketVoid ExaminePocket(const PocketDetectionOptions& options, double on_plane_mm,
+                         const Camera& camera, const OrganizedCloud& cloud,
+                         const PhotoEvidence& photo, const VoidTest& test, const Pose& pose,
+                         const FaceRect& pocket);
+
+// The mean grey level (8-bit scale) of the left image over the rectangles (inset by inset_m)
+// of the face of `pose`, sampled every `step` pixels.
+double MeanGrey(const Camera& camera, const PhotoEvidence& photo, const Pose& pose,
+                const std::vector<FaceRect>& rects, double inset_m, int step);
+
 // The share of the pocket's core (its rectangle on the face inset by options.pocket_inset_mm)
 // that shows a textured surface between void_depth_mm and blocked_depth_mm behind the face.
 double BlockedPocketShare(const PocketDetectionOptions& options, const Camera& camera,
                           const cv::Mat& left, const cv::Mat& right, cv::Range rows,
                           const Pose& camera_from_pallet, const FaceRect& pocket);
 
-// The edge alignment (EdgeAlignmentOptions): the coarse pose shifted by shift_m (camera frame)
-// to where the model's edges are strongest in both images; ok false when too few of the edges'
-// samples lie within the rows read. The scores are the summed edge steps before and after.
+// The edge alignment (EdgeAlignmentOptions): the pose `start` shifted by shift_m (camera frame)
+// and turned by yaw_rad about the pallet's vertical to where the model's edges are strongest in
+// both images, searched over `range` (+-, from `start`; a yaw range of 0 keeps the yaw and
+// searches in the fine steps alone). ok is false when too few of the edges' samples lie within
+// the rows read. The scores are the summed edge steps before and after; an edge is present when
+// its mean step (towards the solid side; on the pockets' edges of the pockets' polarity) is at
+// least min_edge_sigmas of the noise of that mean.
+struct AlignmentRange {
+  double lateral_m = 0.0, vertical_m = 0.0, depth_m = 0.0, yaw_rad = 0.0;
+};
 struct EdgeAlignment {
   bool ok = false;
   Pose camera_from_pallet = Pose::Identity();
   Eigen::Vector3d shift_m = Eigen::Vector3d::Zero();
+  double yaw_rad = 0.0;
   bool at_search_edge = false;
   int samples = 0;
   double score_before = 0.0, score_after = 0.0;
+  int edges_seen = 0, edges_present = 0;
+  int pocket_edges_seen = 0, pocket_edges_present = 0;
+  int pocket_polarity = 1;  // +1: the pockets are darker than the solid parts
 };
 
 EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& options, const PalletFace& face,
-                             const Camera& camera, const cv::Mat& left, const cv::Mat& right,
-                             cv::Range rows, const Pose& coarse);
+                             const Camera& camera, const PhotoEvidence& images, const Pose& start,
+                             const AlignmentRange& range);
+
+// The detection from the face's edges, for a face the depth stage did not measure: the alignment
+// over the whole search range of the template (the envelope plus search_beyond_envelope_mm, the
+// pallet's yaw) from the expected face centre, facing the camera; a face when every pocket edge
+// and min_edge_share of all edges are present, each pocket shows a void through the images
+// (min_void_share of its textured windows off the face plane, at most max_pocket_agree_share on
+// it), and the solid parts do not lie off it (at most max_solid_disagree_share). The FaceMatch's
+// score is the share of edges present, its fills the images' agreement with the plane.
+FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& options, const PocketDetectionOptions& pockets,
+                         const EnvelopeOptions& envelope, const PalletFace& face,
+                         const Camera& camera, const PhotoEvidence& images,
+                         const Eigen::Vector3d& expected_center_m, EdgeAlignment* alignment);
 
 // The Ceres refinement and its covariance.
 struct Refinement {

@@ -24,9 +24,19 @@ LocalizeResult LocateShort(const std::string& overrides, Pose* truth = nullptr) 
 }
 
 TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
-  const LocalizeResult r = LocateShort("name: bright\nsensor: {exposure_ms: 24}\n");
-  ASSERT_EQ(r.status, Status::kBadInput) << r.message;
-  EXPECT_NE(r.message.find("overexposed"), std::string::npos) << r.message;
+  Pose truth;
+  const LocalizeResult r = LocateShort("name: bright\nsensor: {exposure_ms: 24}\n", &truth);
+  // Found where the face's edges still show (the detection from edges), within its limits;
+  // otherwise bad_input, never no_pallet. The hint goes with both.
+  if (r.status == Status::kFound) {
+    ASSERT_FALSE(r.pallets.empty());
+    const Eigen::Vector3d error =
+        r.pallets[0].camera_from_pallet.translation() - truth.translation();
+    EXPECT_LT(error.norm(), 0.003) << r.message;
+  } else {
+    ASSERT_EQ(r.status, Status::kBadInput) << r.message;
+    EXPECT_NE(r.message.find("overexposed"), std::string::npos) << r.message;
+  }
   ASSERT_TRUE(r.camera_hint.present);
   EXPECT_LE(r.camera_hint.exposure_factor, 0.5);
   EXPECT_GT(r.camera_hint.exposure_factor, 0.05);

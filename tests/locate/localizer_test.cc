@@ -23,6 +23,23 @@ RenderedFrame Render(const std::string& yaml, uint64_t seed = 3) {
 
 double YawDeg(const Pose& pose) { return YawPitchRollFromRotation(pose.linear()).yaw_deg; }
 
+// A frame of the appearance suite (scenes/suites/appearance.yaml): the base scene with a random
+// appearance of `texture_seed`, the pallet moved by `offset_mm` and turned by `yaw_deg` as the
+// evaluation does (the rack follows it up and down), rendered with `noise_seed`.
+RenderedFrame AppearanceFrame(const std::string& base, uint64_t texture_seed, uint64_t noise_seed,
+                              const Eigen::Vector3d& offset_mm, double yaw_deg) {
+  Scene scene = ParseScene("base: " + base + "\nname: appearance\nappearance: random\n",
+                           "localizer_test.yaml", kScenes);
+  scene.texture_seed = texture_seed;
+  YawPitchRoll angles = YawPitchRollFromRotation(scene.pallet.camera_from_pallet.linear());
+  angles.yaw_deg += yaw_deg;
+  scene.pallet.camera_from_pallet = PoseFromMillimetresAndDegrees(
+      scene.pallet.camera_from_pallet.translation() * 1000.0 + offset_mm, angles);
+  scene.rack.camera_from_rack.translation().y() += offset_mm.y() / 1000.0;
+  scene.Check();
+  return RenderStereoFrame(scene, noise_seed);
+}
+
 // Checks the estimate of a found pallet against the truth: the per-frame worst case
 // (3 mm, 0.3 deg) as the hard limit, and the error within 4 sigma on each axis.
 void ExpectAccurate(const RenderedFrame& frame, const LocalizeResult& r) {
@@ -313,8 +330,8 @@ TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
 
 // A dim frame (the nominal scene at an eighth of its exposure, a mean grey level near the
 // localizer's limit): the depth stage's growing step takes the face's faint crosses that agree
-// within the noise, and the pallet is found within the limits. Without that it cannot be decided
-// (never no_pallet).
+// within the noise, and the pallet is found within the limits. Without that (and without the
+// later detections that do not need the depth stage) it cannot be decided (never no_pallet).
 TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   const RenderedFrame f =
       Render("base: short_nominal.yaml\nname: dim\nsensor: {exposure_ms: 1.0}\n", 5);
@@ -324,6 +341,7 @@ TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   LocalizerOptions off;
   off.stereo.disparity.grow_noise_consistent = false;
   off.pockets.photo_consistency_retry = false;
+  off.alignment.detect_from_edges = false;
   const LocalizeResult without =
       Localizer(f.rig, off).Localize(f.left, f.right, PalletSide::kShort, expected);
   EXPECT_NE(without.status, Status::kFound) << without.message;
@@ -335,17 +353,8 @@ TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
 // deck's edges: 8 mm off in y, a score of 0.30. Such a pose is never found, and where it is
 // reported (here outside the envelope) its 1-sigma covers its error.
 TEST(LocalizerTest, LowScorePoseCarriesTheCoarseUncertainty) {
-  Scene scene = ParseScene("base: long_nominal.yaml\nname: long_appearance\nappearance: random\n",
-                           "localizer_test.yaml", kScenes);
-  scene.texture_seed = 1412408984u;
-  YawPitchRoll angles = YawPitchRollFromRotation(scene.pallet.camera_from_pallet.linear());
-  angles.yaw_deg += 1.124487749;
-  const Eigen::Vector3d offset_mm(-18.48370987, 15.271387, 17.45449273);
-  scene.pallet.camera_from_pallet = PoseFromMillimetresAndDegrees(
-      scene.pallet.camera_from_pallet.translation() * 1000.0 + offset_mm, angles);
-  scene.rack.camera_from_rack.translation().y() += offset_mm.y() / 1000.0;
-  scene.Check();
-  const RenderedFrame f = RenderStereoFrame(scene, 1788361647u);
+  const RenderedFrame f = AppearanceFrame("long_nominal.yaml", 1412408984u, 1788361647u,
+                                          {-18.48370987, 15.271387, 17.45449273}, 1.124487749);
   const LocalizeResult r =
       Localizer(f.rig).Localize(f.left, f.right, PalletSide::kLong,
                                 DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kLong));
@@ -362,6 +371,64 @@ TEST(LocalizerTest, LowScorePoseCarriesTheCoarseUncertainty) {
       EXPECT_LT(std::abs(error(i)), 3 * p.sigma_position_m(i)) << "axis " << i << ": " << r.message;
     }
   }
+}
+
+// A painted face (one colour, a faint texture the depth stage measures on a few percent of the
+// face): found from its outline and its pockets' edges in both images, within the limits. Without
+// the detection from edges it cannot be decided (never no_pallet).
+TEST(LocalizerTest, PaintedFaceIsFoundFromItsEdges) {
+  const RenderedFrame f = Render("base: short_painted.yaml\n", 3);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
+  ExpectAccurate(f, r);
+  LocalizerOptions off;
+  off.alignment.detect_from_edges = false;
+  const LocalizeResult without =
+      Localizer(f.rig, off).Localize(f.left, f.right, PalletSide::kShort, expected);
+  EXPECT_NE(without.status, Status::kFound) << without.message;
+  EXPECT_NE(without.status, Status::kNoPallet) << without.message;
+}
+
+// A very dim frame (mean grey level near 8 in the window, below the exposure limit of a frame
+// without a face): the face is found from its edges all the same, within the limits, and the
+// camera is still told to open up.
+TEST(LocalizerTest, VeryDimFrameIsFoundFromItsEdges) {
+  const RenderedFrame f =
+      Render("base: short_nominal.yaml\nname: very_dim\nsensor: {exposure_ms: 0.6}\n", 5);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
+  ExpectAccurate(f, r);
+  EXPECT_TRUE(r.camera_hint.present);
+  EXPECT_GT(r.camera_hint.exposure_factor, 1.0);
+}
+
+// The template's pose off by a board's height (the appearance suite, short_appearance #3 of the
+// first full run: faint grain along the boards, no disparity on them): the edge alignment puts
+// the pose back where the model's edges are, and the refinement from there is within the limits.
+TEST(LocalizerTest, CoarsePoseOffInHeightIsAlignedOnTheEdges) {
+  const RenderedFrame f = AppearanceFrame("short_nominal.yaml", 759632715u, 20286509u,
+                                          {24.9487, -15.1007, -10.5941}, 0.66989);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
+  ExpectAccurate(f, r);
+  LocalizerOptions off;
+  off.alignment.enabled = false;
+  const LocalizeResult without =
+      Localizer(f.rig, off).Localize(f.left, f.right, PalletSide::kShort, expected);
+  EXPECT_NE(without.status, Status::kFound) << without.message;
+}
+
+// A face whose pockets are closed by flush boards, on a random appearance whose boards the depth
+// stage did not measure (the appearance suite's negatives, short_fake_appearance #20 of a run that
+// found it): without evidence of a void in the pockets it is never found.
+TEST(LocalizerTest, FakeFaceWithUnmeasuredPocketsIsNotFound) {
+  const RenderedFrame f = AppearanceFrame("short_fake_face.yaml", 584972275u, 725748199u,
+                                          {-11.663, -18.876, -16.651}, -1.3924);
+  const LocalizeResult r =
+      Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort,
+                                DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
+  EXPECT_NE(r.status, Status::kFound) << r.message;
+  EXPECT_NE(r.status, Status::kOutsideEnvelope) << r.message;
 }
 
 TEST(LocalizerTest, OptionsAreChecked) {

@@ -81,6 +81,25 @@ struct PocketDetectionOptions {
   // min_face_share for the depth stage's own detection). The refinement measures on the depth
   // stage's pixels alone (edges whose solid side agreed through the plane only were tried: on
   // faint grain along the board they locked onto the grain, up to 9 mm off in y).
+  // Every detection, before it is a face: each pocket must show its void. Of its core's samples
+  // (every void_sample_px pixels), those with evidence: a depth-stage point seen through the face
+  // or on it, or for the others a window whose ZNCC through the face plane is below
+  // void_max_zncc (off the plane) or at least photo_min_zncc and better by void_uniqueness than
+  // void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's
+  // variance. At least min_void_share of the evidence must lie off the plane; a pocket with
+  // evidence for less than min_void_evidence_share of its samples cannot tell whether it is
+  // open (a closed, flush face whose boards the depth stage did not measure looks the same),
+  // unless its core's mean grey level is at most max_void_brightness of the solid parts' (the
+  // pocket's inside in the pallet's shadow; on the appearance bench real pockets showed 10-35%,
+  // faces with flush closed pockets 70-120%).
+  int void_sample_px = 4;
+  double min_void_evidence_share = 0.05;
+  double min_void_share = 0.3;
+  double void_min_signal_ratio = 4.0;
+  double void_max_zncc = 0.5;
+  double void_uniqueness_px = 3.0;
+  double void_uniqueness = 0.1;
+  double max_void_brightness = 0.5;
   bool photo_consistency_retry = true;
   double photo_min_face_share = 0.08;
   int photo_window_px = 9;
@@ -148,6 +167,17 @@ struct PoseRefinementOptions {
 // steps in the left and right images together (profiles across each edge in step_px steps,
 // averaged over 2 * half_length_px + 1 pixels along it; depth in depth_step_mm steps), and the
 // refinement runs again from there. Its result is kept when it scores better.
+//
+// The same search is the last detection attempt (detect_from_edges) where the depth stage's
+// cloud, the block evidence and the photo-consistency retry found no face: over the template's
+// whole search range and the envelope's yaw (in yaw_step_deg steps; first in steps coarse_factor
+// times larger on smoothed profiles). A face needs every pocket edge and min_edge_share of all
+// the face's edges present (a mean step of at least min_edge_sigmas of its noise), and its solid
+// parts on the plane: at most max_solid_disagree_share of their textured windows (every
+// photo_sample_px pixels; textured at photo_min_signal_ratio times the noise's variance, more
+// than the template's photo test needs: a faint window agrees within the noise with any plane)
+// off it. Its pockets' voids are then examined as for every detection
+// (PocketDetectionOptions::min_void_share).
 struct EdgeAlignmentOptions {
   bool enabled = true;
   double search_mm = 20.0;
@@ -155,6 +185,14 @@ struct EdgeAlignmentOptions {
   double step_px = 0.5;
   int half_length_px = 3;
   double depth_step_mm = 1.0;
+  bool detect_from_edges = true;
+  double yaw_step_deg = 0.5;
+  double coarse_factor = 4.0;
+  double min_edge_sigmas = 4.0;
+  double min_edge_share = 0.6;
+  double max_solid_disagree_share = 0.5;
+  int photo_sample_px = 4;
+  double photo_min_signal_ratio = 4.0;
   void Check() const;  // throws std::invalid_argument
 };
 
