@@ -561,14 +561,26 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       test.uniqueness_px = o.pockets.void_uniqueness_px;
       test.uniqueness = o.pockets.void_uniqueness;
       const Pose& pose = refined.ok ? refined.camera_from_pallet : match.camera_from_pallet;
-      for (int p = 0; p < 2; ++p) {
-        voids[p] = locate::ExaminePocket(o.pockets, o.plane.on_plane_mm, camera, stereo.cloud,
-                                         photo(), test, pose, face.pockets[p]);
+      auto examine = [&](const locate::PhotoEvidence* images) {
+        for (int p = 0; p < 2; ++p) {
+          voids[p] = locate::ExaminePocket(o.pockets, o.plane.on_plane_mm, camera, stereo.cloud,
+                                           images, test, pose, face.pockets[p]);
+        }
+      };
+      auto open = [&](const locate::PocketVoid& v) {
+        return v.EvidenceShare() >= o.pockets.min_void_evidence_share &&
+               v.VoidShare() >= o.pockets.min_void_share;
+      };
+      // The depth stage's points first; the images only where they do not show both voids.
+      examine(nullptr);
+      double solid_grey = 0.0;
+      if (!open(voids[0]) || !open(voids[1])) {
+        examine(&photo());
+        solid_grey =
+            locate::MeanGrey(camera, photo(), pose, face.solid_rects,
+                             o.pockets.pocket_inset_mm / 1000.0 / 2, o.pockets.void_sample_px);
       }
       result.timings.Add("pocket_voids", MsSince(start));
-      const double solid_grey =
-          locate::MeanGrey(camera, photo(), pose, face.solid_rects,
-                           o.pockets.pocket_inset_mm / 1000.0 / 2, o.pockets.void_sample_px);
       auto closed = [&](const locate::PocketVoid& v) {
         return v.EvidenceShare() >= o.pockets.min_void_evidence_share &&
                v.VoidShare() < o.pockets.min_void_share;
@@ -577,7 +589,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       // dark beside the face (in the shadow of the pallet).
       auto unknown = [&](const locate::PocketVoid& v) {
         return v.EvidenceShare() < o.pockets.min_void_evidence_share &&
-               !(v.mean_grey <= o.pockets.max_void_brightness * solid_grey);
+               !(solid_grey > 0 && v.mean_grey <= o.pockets.max_void_brightness * solid_grey);
       };
       std::ostringstream text;
       text.precision(0);

@@ -122,8 +122,8 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePla
 
 // What a pocket's core (inset by pocket_inset_mm) shows, sampled every void_sample_px pixels:
 // depth-stage points seen through the face (at least void_depth_mm behind it) or on it (within
-// on_plane_mm), and for the pixels without one the images' verdict through the face plane
-// (JudgeVoid).
+// on_plane_mm), and with `photo`, for the pixels without one, the images' verdict through the
+// face plane (JudgeVoid) and the core's brightness.
 struct PocketVoid {
   int samples = 0, through = 0, on_plane = 0, photo_off = 0, photo_on = 0;
   double mean_grey = 0.0;  // of the core in the left image, on the 8-bit scale
@@ -137,7 +137,7 @@ struct PocketVoid {
 };
 PocketVoid ExaminePocket(const PocketDetectionOptions& options, double on_plane_mm,
                          const Camera& camera, const OrganizedCloud& cloud,
-                         const PhotoEvidence& photo, const VoidTest& test, const Pose& pose,
+                         const PhotoEvidence* photo, const VoidTest& test, const Pose& pose,
                          const FaceRect& pocket);
 
 // The mean grey level (8-bit scale) of the left image over the rectangles (inset by inset_m)

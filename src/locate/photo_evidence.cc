@@ -138,7 +138,7 @@ double MeanGrey(const Camera& camera, const PhotoEvidence& photo, const Pose& po
 }
 
 PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, const Camera& camera,
-                         const OrganizedCloud& cloud, const PhotoEvidence& photo,
+                         const OrganizedCloud& cloud, const PhotoEvidence* photo,
                          const VoidTest& test, const Pose& pose, const FaceRect& pocket) {
   PocketVoid out;
   const Eigen::Vector3d n = pose.linear().col(2);
@@ -151,8 +151,9 @@ PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, co
       camera, pose, pocket.Inset(o.pocket_inset_mm / 1000.0), o.void_sample_px,
       [&](int u, int v, double along) {
         ++out.samples;
-        if (u >= 0 && u < photo.left.cols && v >= photo.rows.start && v < photo.rows.end) {
-          grey += photo.left.at<float>(v, u) * photo.scale;
+        if (photo != nullptr && u >= 0 && u < photo->left.cols && v >= photo->rows.start &&
+            v < photo->rows.end) {
+          grey += photo->left.at<float>(v, u) * photo->scale;
           ++grey_count;
         }
         const int x = u - roi.x, y = v - roi.y;
@@ -166,7 +167,8 @@ PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, co
           }
           return;
         }
-        switch (JudgeVoid(photo, u, v, camera.fb * along / distance, test)) {
+        if (photo == nullptr) return;
+        switch (JudgeVoid(*photo, u, v, camera.fb * along / distance, test)) {
           case PhotoVerdict::kDisagrees:
             ++out.photo_off;
             break;
