@@ -66,15 +66,6 @@ struct EdgeSample {
   double left_per_rad = 0.0, right_per_rad = 0.0;
 };
 
-float Bilinear(const cv::Mat& image, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  const float ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
-  const float* r0 = image.ptr<float>(y0);
-  const float* r1 = image.ptr<float>(y0 + 1);
-  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
-         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
-}
-
 // The derivative profile of `image` across the edge at `at` (normal g towards the solid side),
 // averaged along it, on the 8-bit scale; 0 where it leaves the rows read or the image, empty
 // when its own neighbourhood does.
@@ -99,7 +90,7 @@ std::vector<float> Profile(const cv::Mat& image, cv::Range rows, double scale,
     float sum = 0.0f;
     for (int t = -half_length; t <= half_length; ++t) {
       const Eigen::Vector2d p = centre + t * tangent;
-      sum += Bilinear(image, p.x(), p.y());
+      sum += BilinearAt(image, p.x(), p.y());
     }
     grey[k + n + half] = static_cast<float>(sum * scale / (2 * half_length + 1));
     known[k + n + half] = 1;

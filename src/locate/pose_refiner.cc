@@ -88,15 +88,6 @@ struct EdgePoint {
   bool right = false;  // found in the right image
 };
 
-float Bilinear(const cv::Mat& image, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  const float ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
-  const float* r0 = image.ptr<float>(y0);
-  const float* r1 = image.ptr<float>(y0 + 1);
-  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
-         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
-}
-
 // The disparity the face plane of `pose` predicts, affine in the pixel: a u + b v + c.
 struct PlaneDisparityModel {
   double a = 0, b = 0, c = 0;
@@ -210,7 +201,7 @@ class Refiner {
       double sum = 0.0;
       for (int t = -o_.edge_half_length_px; t <= o_.edge_half_length_px; ++t) {
         const Eigen::Vector2d at = u0 + (i * step) * g + t * tangent;
-        sum += Bilinear(image, at.x(), at.y());
+        sum += BilinearAt(image, at.x(), at.y());
       }
       profile[i + m] = sum * scale_ / (2 * o_.edge_half_length_px + 1);
     }

@@ -23,11 +23,9 @@ LocalizeResult LocateShort(const std::string& overrides, Pose* truth = nullptr) 
                             DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
 }
 
-TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
-  Pose truth;
-  const LocalizeResult r = LocateShort("name: bright\nsensor: {exposure_ms: 24}\n", &truth);
-  // Found where the face's edges still show (the detection from edges), within its limits;
-  // otherwise bad_input, never no_pallet. The hint goes with both.
+// A frame out of the exposure range is found within 3 mm where the localizer can tell, else
+// bad_input for `reason`, never no_pallet.
+void ExpectFoundOrBadInput(const LocalizeResult& r, const Pose& truth, const char* reason) {
   if (r.status == Status::kFound) {
     ASSERT_FALSE(r.pallets.empty());
     const Eigen::Vector3d error =
@@ -35,8 +33,15 @@ TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
     EXPECT_LT(error.norm(), 0.003) << r.message;
   } else {
     ASSERT_EQ(r.status, Status::kBadInput) << r.message;
-    EXPECT_NE(r.message.find("overexposed"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find(reason), std::string::npos) << r.message;
   }
+}
+
+TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
+  Pose truth;
+  const LocalizeResult r = LocateShort("name: bright\nsensor: {exposure_ms: 24}\n", &truth);
+  // Found where the face's edges still show (the detection from edges); the hint goes with it.
+  ExpectFoundOrBadInput(r, truth, "overexposed");
   ASSERT_TRUE(r.camera_hint.present);
   EXPECT_LE(r.camera_hint.exposure_factor, 0.5);
   EXPECT_GT(r.camera_hint.exposure_factor, 0.05);
@@ -51,17 +56,8 @@ TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
 TEST(CameraHint, DarkFrameAsksForTheFactorToTheTarget) {
   Pose truth;
   const LocalizeResult r = LocateShort("name: dark\nsensor: {exposure_ms: 1.0}\n", &truth);
-  // Found where the frame shows enough of the face (the detection's photo-consistency retry),
-  // within its limits; otherwise bad_input, never no_pallet. The hint goes with both.
-  if (r.status == Status::kFound) {
-    ASSERT_FALSE(r.pallets.empty());
-    const Eigen::Vector3d error =
-        r.pallets[0].camera_from_pallet.translation() - truth.translation();
-    EXPECT_LT(error.norm(), 0.003) << r.message;
-  } else {
-    ASSERT_EQ(r.status, Status::kBadInput) << r.message;
-    EXPECT_NE(r.message.find("underexposed"), std::string::npos) << r.message;
-  }
+  // Found where the frame shows enough of the face; the hint goes with it.
+  ExpectFoundOrBadInput(r, truth, "underexposed");
   ASSERT_TRUE(r.camera_hint.present);
   const LocalizerOptions o;
   EXPECT_LT(r.camera_hint.mean_grey, o.min_mean_grey);
