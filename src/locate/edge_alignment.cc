@@ -141,7 +141,7 @@ class Aligner {
  public:
   Aligner(const EdgeAlignmentOptions& o, const PalletFace& face, const Camera& camera,
           const PhotoEvidence& images, const Pose& start, const AlignmentRange& range)
-      : o_(o), face_(face) {
+      : o_(o) {
     const double z = start.translation().z();
     px_per_m_ = camera.f / z;
     // Profiles long enough for the largest move of any sample (a depth shift or a yaw moves the
@@ -285,7 +285,6 @@ class Aligner {
 
  private:
   const EdgeAlignmentOptions& o_;
-  const PalletFace& face_;
   double px_per_m_ = 1.0;
   int n_ = 0;
   int edges_ = 0, groups_ = 1;
@@ -334,7 +333,6 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
   };
   Hypothesis h;
   double value = 0.0;
-  out.score_before = aligner.Score(h);
   // y from the horizontal edges alone (they barely move with x, z or the yaw).
   // (Around the current y: the searches after the first refine it.)
   auto search_y = [&](double range_m) {
@@ -402,7 +400,6 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
     h.shift.x() += along(0, lateral_unit);
     h.shift.z() += along(2, depth_unit);
   }
-  out.score_after = aligner.Score(h);
   out.shift_m = h.shift;
   out.yaw_rad = h.yaw;
   const double margin = 0.95;

@@ -553,6 +553,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
 
     // Each pocket must show its void: seen through by the depth stage, or through the images.
     std::array<locate::PocketVoid, 2> voids;
+    std::array<bool, 2> closed_at_face{false, false};
     {
       start = SteadyClock::now();
       locate::VoidTest test;
@@ -581,14 +582,15 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
                              o.pockets.pocket_inset_mm / 1000.0 / 2, o.pockets.void_sample_px);
       }
       result.timings.Add("pocket_voids", MsSince(start));
+      // A pocket is closed at the face only on the template's own terms (more than
+      // max_pocket_fill of its core on the face plane); one neither shown open nor closed is
+      // open all the same when its inside is dark beside the face (in the pallet's shadow), and
+      // otherwise cannot tell.
       auto closed = [&](const locate::PocketVoid& v) {
-        return v.EvidenceShare() >= o.pockets.min_void_evidence_share &&
-               v.VoidShare() < o.pockets.min_void_share;
+        return !open(v) && v.OnPlaneShare() > o.pockets.max_pocket_fill;
       };
-      // A pocket without enough depth or photo evidence is open all the same when its inside is
-      // dark beside the face (in the shadow of the pallet).
       auto unknown = [&](const locate::PocketVoid& v) {
-        return v.EvidenceShare() < o.pockets.min_void_evidence_share &&
+        return !open(v) && !closed(v) &&
                !(solid_grey > 0 && v.mean_grey <= o.pockets.max_void_brightness * solid_grey);
       };
       std::ostringstream text;
@@ -597,16 +599,19 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       if (closed(voids[0]) && closed(voids[1])) {
         text << "no pallet: a face without pockets (of what was measured inside them, "
              << voids[0].VoidShare() * 100 << "% and " << voids[1].VoidShare() * 100
-             << "% lies behind the face, at least " << o.pockets.min_void_share * 100
-             << "% needed)";
+             << "% lies behind the face; " << voids[0].OnPlaneShare() * 100 << "% and "
+             << voids[1].OnPlaneShare() * 100 << "% of them on it)";
         return finish(Status::kNoPallet, text.str());
       }
+      for (int p = 0; p < 2; ++p) closed_at_face[p] = closed(voids[p]);
       for (int p = 0; p < 2; ++p) {
         if (!unknown(voids[p])) continue;
-        text << "cannot tell whether a pallet is there: the inside of the " << PocketName(p)
-             << " pocket could not be measured (evidence for " << voids[p].EvidenceShare() * 100
-             << "% of it, at least " << o.pockets.min_void_evidence_share * 100
-             << "% needed; its inside at " << voids[p].mean_grey / std::max(1e-9, solid_grey) * 100
+        text << "cannot tell whether a pallet is there: the " << PocketName(p)
+             << " pocket shows no void (evidence for " << voids[p].EvidenceShare() * 100
+             << "% of it, at least " << o.pockets.min_void_evidence_share * 100 << "% needed, "
+             << voids[p].VoidShare() * 100 << "% of that behind the face, at least "
+             << o.pockets.min_void_share * 100 << "% needed; its inside at "
+             << voids[p].mean_grey / std::max(1e-9, solid_grey) * 100
              << "% of the face's brightness, at most " << o.pockets.max_void_brightness * 100
              << "% for a shadowed void), so a face with closed pockets would look the same";
         return finish(Status::kLowConfidence, text.str());
@@ -654,9 +659,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       pocket.height_m = rect.Height();
       pocket.face_fill = match.pocket_fill[p];
       pocket.blocked_share = blocked_shares[p];
-      const bool closed_at_face = voids[p].EvidenceShare() >= o.pockets.min_void_evidence_share &&
-                                  voids[p].VoidShare() < o.pockets.min_void_share;
-      pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill || closed_at_face ||
+      pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill || closed_at_face[p] ||
                        pocket.blocked_share >= o.pockets.min_blocked_share;
       if (pocket.blocked) {
         std::ostringstream text;
@@ -665,9 +668,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         text << "the " << PocketName(p) << " pocket is blocked (";
         if (pocket.face_fill > o.pockets.max_pocket_fill) {
           text << pocket.face_fill * 100 << "% of it closed at the face";
-        } else if (closed_at_face) {
-          text << "of what was measured inside it, only " << voids[p].VoidShare() * 100
-               << "% lies behind the face";
+        } else if (closed_at_face[p]) {
+          text << voids[p].OnPlaneShare() * 100 << "% of its inside measured on the face plane";
         } else {
           text << pocket.blocked_share * 100 << "% of it shows a surface within "
                << o.pockets.blocked_depth_mm << " mm behind the face";

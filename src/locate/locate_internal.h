@@ -145,6 +145,10 @@ struct PocketVoid {
   double EvidenceShare() const {
     return samples > 0 ? static_cast<double>(Evidence()) / samples : 0.0;
   }
+  // Of all samples, those shown on the face plane.
+  double OnPlaneShare() const {
+    return samples > 0 ? static_cast<double>(on_plane + photo_on) / samples : 0.0;
+  }
 };
 PocketVoid ExaminePocket(const PocketDetectionOptions& options, double on_plane_mm,
                          const Camera& camera, const OrganizedCloud& cloud,
@@ -166,9 +170,9 @@ double BlockedPocketShare(const PocketDetectionOptions& options, const Camera& c
 // and turned by yaw_rad about the pallet's vertical to where the model's edges are strongest in
 // both images, searched over `range` (+-, from `start`; a yaw range of 0 keeps the yaw and
 // searches in the fine steps alone). ok is false when too few of the edges' samples lie within
-// the rows read. The scores are the summed edge steps before and after; an edge is present when
-// its mean step (towards the solid side; on the pockets' edges of the pockets' polarity) is at
-// least min_edge_sigmas of the noise of that mean.
+// the rows read. An edge is present when its mean step in each image (towards the solid side;
+// on the edges of the voids inside the outline, of their common polarity) is at least
+// min_edge_sigmas of the noise of that mean.
 struct AlignmentRange {
   double lateral_m = 0.0, vertical_m = 0.0, depth_m = 0.0, yaw_rad = 0.0;
 };
@@ -179,7 +183,6 @@ struct EdgeAlignment {
   double yaw_rad = 0.0;
   bool at_search_edge = false;
   int samples = 0;
-  double score_before = 0.0, score_after = 0.0;
   int edges_seen = 0, edges_present = 0;
   int pocket_edges_seen = 0, pocket_edges_present = 0;
   int pocket_polarity = 1;  // +1: the pockets are darker than the solid parts

@@ -86,12 +86,13 @@ struct PocketDetectionOptions {
   // or on it, or for the others a window whose ZNCC through the face plane is below
   // void_max_zncc (off the plane) or at least photo_min_zncc and better by void_uniqueness than
   // void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's
-  // variance. At least min_void_share of the evidence must lie off the plane; a pocket with
-  // evidence for less than min_void_evidence_share of its samples cannot tell whether it is
-  // open (a closed, flush face whose boards the depth stage did not measure looks the same),
-  // unless its core's mean grey level is at most max_void_brightness of the solid parts' (the
-  // pocket's inside in the pallet's shadow; on the appearance bench real pockets showed 10-35%,
-  // faces with flush closed pockets 70-120%).
+  // variance. A pocket is open with evidence for at least min_void_evidence_share of its samples
+  // of which at least min_void_share lies off the plane, closed with more than max_pocket_fill of
+  // its samples on the plane (blocked; both closed: no pallet); otherwise the frame cannot tell
+  // whether it is open (a closed, flush face whose boards the depth stage did not measure looks
+  // the same), unless its core's mean grey level is at most max_void_brightness of the solid parts'
+  // (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed
+  // 10-35%, faces with flush closed pockets 70-120%).
   int void_sample_px = 4;
   double min_void_evidence_share = 0.05;
   double min_void_share = 0.3;
