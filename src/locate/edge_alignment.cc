@@ -33,10 +33,14 @@ void EdgeAlignmentOptions::Check() const {
     throw std::invalid_argument("edge alignment: half_length_px must be in [0, 20]");
   }
   if (!positive(depth_step_mm) || !positive(yaw_step_deg) || !positive(coarse_factor) ||
-      coarse_factor > 16) {
+      coarse_factor > 16 || !(coarse_yaw_step_deg >= yaw_step_deg) ||
+      !std::isfinite(coarse_yaw_step_deg)) {
     throw std::invalid_argument(
         "edge alignment: depth_step_mm and yaw_step_deg must be positive, coarse_factor in "
-        "(0, 16]");
+        "(0, 16], coarse_yaw_step_deg at least yaw_step_deg");
+  }
+  if (!positive(polarity_segment_mm)) {
+    throw std::invalid_argument("edge alignment: polarity_segment_mm must be positive");
   }
   if (!std::isfinite(min_edge_sigmas) || min_edge_sigmas < 0 || !share(min_edge_share) ||
       !share(max_solid_disagree_share)) {
@@ -52,13 +56,17 @@ void EdgeAlignmentOptions::Check() const {
 namespace locate {
 namespace {
 
+// A part's residual through the plane counts with at least this many samples (fewer are the
+// corners of a part cut by the rows read).
+constexpr int kMinPartSamples = 20;
+
 // A sample of a model edge: its profile across the edge (the derivative of the grey level
 // towards the solid side, at offsets k * step from the starting projection) in each image, and
 // how a shift (x, y, z in the camera frame, metres) and a yaw (radians) move it along the
 // profile (pixels per unit).
 struct EdgeSample {
   int edge = 0;
-  int group = 0;
+  int segment = 0;        // the stretch of the edge with one polarity
   bool across_y = false;  // a horizontal edge: fixes y
   std::vector<float> left, right;
   Eigen::Vector3d left_per_m = Eigen::Vector3d::Zero();
@@ -153,17 +161,16 @@ class Aligner {
         2.0 * o.coarse_factor + 2.0;
     n_ = static_cast<int>(std::ceil(reach_px / o.step_px));
     edges_ = static_cast<int>(face.edges.size());
-    edge_group_.assign(edges_, 0);
-    // The samples: every spacing_mm along each edge. The edges of the voids inside the outline
-    // share one group; each outer edge is its own.
+    // The samples: every spacing_mm along each edge, in stretches of polarity_segment_mm.
     struct Seed {
-      int edge;
+      int edge, segment;
       Eigen::Vector3d q;
       Eigen::Vector2d solid;
     };
     std::vector<Seed> seeds;
-    groups_ = 1;
     pocket_edge_.assign(edges_, false);
+    const int per_segment =
+        std::max(1, static_cast<int>(std::lround(o.polarity_segment_mm / o.spacing_mm)));
     for (int k = 0; k < edges_; ++k) {
       const FaceEdge& edge = face.edges[k];
       const Eigen::Vector2d mid = 0.5 * (edge.a + edge.b);
@@ -171,15 +178,16 @@ class Aligner {
       for (const FaceRect& p : face.pockets) {
         pocket_edge_[k] = pocket_edge_[k] || p.Contains(void_side.x(), void_side.y());
       }
-      // The voids inside the face's outline (the pockets, the gaps between boards) show the
-      // pallet's inside: one polarity for all their edges.
-      edge_group_[k] = face.bounds.Contains(void_side.x(), void_side.y()) ? 0 : groups_++;
       const double length = (edge.b - edge.a).norm();
       const int count = static_cast<int>(std::floor(length / (o.spacing_mm / 1000.0)));
+      // Stretches of about per_segment samples each.
+      const int stretches = std::max(1, (count + per_segment / 2) / per_segment);
       for (int s = 0; s < count; ++s) {
         const Eigen::Vector2d q2 = edge.a + ((s + 0.5) / count) * (edge.b - edge.a);
-        seeds.push_back({k, Eigen::Vector3d(q2.x(), q2.y(), 0.0), edge.solid_side});
+        seeds.push_back({k, segments_ + s * stretches / std::max(1, count),
+                         Eigen::Vector3d(q2.x(), q2.y(), 0.0), edge.solid_side});
       }
+      segments_ += stretches;
     }
     // The yaw's axis: the pallet's y (its vertical) in the camera frame, through its origin.
     const Eigen::Vector3d axis = start.linear().col(1);
@@ -197,7 +205,7 @@ class Aligner {
         const Eigen::Vector2d uv_right(uv.x() - camera.fb / p.z(), uv.y());
         EdgeSample& sample = samples[i];
         sample.edge = seed.edge;
-        sample.group = edge_group_[seed.edge];
+        sample.segment = seed.segment;
         sample.across_y = std::abs(g.y()) > std::abs(g.x());
         sample.left =
             Profile(images.left, images.rows, images.scale, uv, g, o.half_length_px, o.step_px, n_);
@@ -220,7 +228,7 @@ class Aligner {
     for (size_t i = 0; i < samples.size(); ++i) {
       if (usable[i]) samples_.push_back(std::move(samples[i]));
     }
-    sums_.assign(groups_, 0.0);
+    sums_.assign(2 * segments_, 0.0);
   }
 
   int samples() const { return static_cast<int>(samples_.size()); }
@@ -240,8 +248,9 @@ class Aligner {
     }
   }
 
-  // The score of a hypothesis over the samples of one direction: per group, the sum of both
-  // images' steps (one polarity per group), its magnitude added up.
+  // The score of a hypothesis over the samples of one direction: per stretch and image, the sum
+  // of the steps (one polarity each), its magnitude added up. (The two images see the void side
+  // of an edge from two places: what lies behind a pocket's end differs between them.)
   double Score(const Hypothesis& h, bool across_y) {
     std::fill(sums_.begin(), sums_.end(), 0.0);
     for (size_t i = 0; i < samples_.size(); ++i) {
@@ -249,8 +258,9 @@ class Aligner {
       if (s.across_y != across_y) continue;
       const std::vector<float>& left = smoothed_.empty() ? s.left : smoothed_[i].first;
       const std::vector<float>& right = smoothed_.empty() ? s.right : smoothed_[i].second;
-      sums_[s.group] +=
-          At(left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_) +
+      sums_[2 * s.segment] +=
+          At(left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_);
+      sums_[2 * s.segment + 1] +=
           At(right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
     }
     double total = 0.0;
@@ -259,36 +269,49 @@ class Aligner {
   }
   double Score(const Hypothesis& h) { return Score(h, true) + Score(h, false); }
 
-  // Per model edge at `h`: the mean step in each image (signed towards the solid side) and the
-  // number of samples behind it.
+  // Per model edge at `h`: the mean step in each image (each stretch with its own polarity
+  // there), the number of samples behind it, and the share of the noise of one
+  // sample's step that the choice of signs adds to that mean where there is no edge.
   void EdgeSteps(const Hypothesis& h, std::vector<double>* left, std::vector<double>* right,
-                 std::vector<int>* count) const {
+                 std::vector<int>* count, std::vector<double>* noise_bias) const {
+    std::vector<double> seg_left(segments_, 0.0), seg_right(segments_, 0.0);
+    std::vector<int> seg_count(segments_, 0), seg_edge(segments_, 0);
+    for (const EdgeSample& s : samples_) {
+      seg_left[s.segment] +=
+          At(s.left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_);
+      seg_right[s.segment] +=
+          At(s.right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
+      ++seg_count[s.segment];
+      seg_edge[s.segment] = s.edge;
+    }
     left->assign(edges_, 0.0);
     right->assign(edges_, 0.0);
     count->assign(edges_, 0);
-    for (const EdgeSample& s : samples_) {
-      (*left)[s.edge] +=
-          At(s.left, s.left_per_m.dot(h.shift) + s.left_per_rad * h.yaw, o_.step_px, n_);
-      (*right)[s.edge] +=
-          At(s.right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
-      ++(*count)[s.edge];
+    noise_bias->assign(edges_, 0.0);
+    for (int j = 0; j < segments_; ++j) {
+      if (seg_count[j] == 0) continue;
+      const int k = seg_edge[j];
+      (*left)[k] += std::abs(seg_left[j]);
+      (*right)[k] += std::abs(seg_right[j]);
+      (*count)[k] += seg_count[j];
+      // Without an edge, E|L| = sqrt(2 n / pi) for the sum of n samples of unit noise each.
+      (*noise_bias)[k] += std::sqrt(2.0 * seg_count[j] / M_PI);
     }
     for (int k = 0; k < edges_; ++k) {
       if ((*count)[k] == 0) continue;
       (*left)[k] /= (*count)[k];
       (*right)[k] /= (*count)[k];
+      (*noise_bias)[k] /= (*count)[k];
     }
   }
   bool PocketEdge(int k) const { return pocket_edge_[k]; }
-  bool InsideEdge(int k) const { return edge_group_[k] == 0; }
   int edges() const { return edges_; }
 
  private:
   const EdgeAlignmentOptions& o_;
   double px_per_m_ = 1.0;
   int n_ = 0;
-  int edges_ = 0, groups_ = 1;
-  std::vector<int> edge_group_;
+  int edges_ = 0, segments_ = 0;
   std::vector<bool> pocket_edge_;
   std::vector<EdgeSample> samples_;
   std::vector<std::pair<std::vector<float>, std::vector<float>>> smoothed_;
@@ -347,9 +370,10 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
                            &value);
   };
   // x, z and the yaw from the vertical edges: their left positions fix x, their disparity z.
-  auto search_xz_yaw = [&](double lateral_m, double depth_m, double yaw_rad, int factor) {
+  auto search_xz_yaw = [&](double lateral_m, double depth_m, double yaw_rad, int factor,
+                           double yu) {
     const Hypothesis centre = h;
-    const double lu = lateral_unit * factor, du = depth_unit * factor, yu = yaw_unit * factor;
+    const double lu = lateral_unit * factor, du = depth_unit * factor;
     const int nx = steps(lateral_m, lu), nz = steps(depth_m, du), ny = steps(yaw_rad, yu);
     double best = -1.0;
     Hypothesis best_h = centre;
@@ -375,15 +399,15 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
     // Coarse steps on smoothed profiles over the whole range, then the fine steps near the best.
     const int factor = std::max(1, static_cast<int>(std::lround(o.coarse_factor)));
     aligner.Smooth(factor * 2 + 1);
+    const double coarse_yaw_unit = o.coarse_yaw_step_deg * M_PI / 180.0;
     search_y(range.vertical_m);
-    search_xz_yaw(range.lateral_m, range.depth_m, range.yaw_rad, factor);
+    search_xz_yaw(range.lateral_m, range.depth_m, range.yaw_rad, factor, coarse_yaw_unit);
     aligner.Smooth(1);
     search_y(factor * lateral_unit * 2);
-    search_xz_yaw(factor * lateral_unit, factor * depth_unit,
-                  range.yaw_rad > 0 ? factor * yaw_unit : 0, 1);
+    search_xz_yaw(factor * lateral_unit, factor * depth_unit, coarse_yaw_unit, 1, yaw_unit);
   } else {
     search_y(range.vertical_m);
-    search_xz_yaw(range.lateral_m, range.depth_m, 0.0, 1);
+    search_xz_yaw(range.lateral_m, range.depth_m, 0.0, 1, yaw_unit);
   }
   search_y(2 * lateral_unit * 4);
   // Sub-step x and z: the parabolas through the neighbours.
@@ -399,6 +423,12 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
     };
     h.shift.x() += along(0, lateral_unit);
     h.shift.z() += along(2, depth_unit);
+    if (wide) {
+      h.yaw += ParabolaPeakOffset(aligner.Score({centre.shift, centre.yaw - yaw_unit}, false),
+                                  aligner.Score(centre, false),
+                                  aligner.Score({centre.shift, centre.yaw + yaw_unit}, false)) *
+               yaw_unit;
+    }
   }
   out.shift_m = h.shift;
   out.yaw_rad = h.yaw;
@@ -415,28 +445,23 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
   out.camera_from_pallet = pose;
 
   // Each edge's evidence: its mean step against the noise of a mean over its samples.
-  std::vector<double> left_mean, right_mean;
+  std::vector<double> left_mean, right_mean, noise_bias;
   std::vector<int> count;
-  aligner.EdgeSteps(h, &left_mean, &right_mean, &count);
+  aligner.EdgeSteps(h, &left_mean, &right_mean, &count, &noise_bias);
   const float grey =
       static_cast<float>(cv::mean(images.left(cv::Rect(0, images.rows.start, images.left.cols,
                                                        images.rows.end - images.rows.start)))[0] *
                          images.scale);
   // One sample's step: the difference of two averages over 2 h + 1 pixels.
   const double sample_sigma = std::sqrt(2.0 * images.noise.At(grey) / (2 * o.half_length_px + 1));
-  double inside_sum = 0.0;
-  for (int k = 0; k < aligner.edges(); ++k) {
-    if (aligner.InsideEdge(k)) inside_sum += (left_mean[k] + right_mean[k]) * count[k];
-  }
-  const int polarity = inside_sum >= 0 ? 1 : -1;
-  out.pocket_polarity = polarity;
+  // The spread of |L| about its mean, for unit noise: sqrt(1 - 2 / pi).
+  const double spread = std::sqrt(1.0 - 2.0 / M_PI);
   for (int k = 0; k < aligner.edges(); ++k) {
     if (count[k] == 0) continue;
-    // Present in both images, with one sign: the edge lies at the face's depth.
-    const double sigma = sample_sigma / std::sqrt(static_cast<double>(count[k]));
-    const int sign = aligner.InsideEdge(k) ? polarity : (left_mean[k] >= 0 ? 1 : -1);
-    const double step = std::min(sign * left_mean[k], sign * right_mean[k]);
-    const bool present = step >= o.min_edge_sigmas * sigma;
+    // Present in both images: the edge lies at the face's depth.
+    const double sigma = spread * sample_sigma / std::sqrt(static_cast<double>(count[k]));
+    const double step = std::min(left_mean[k], right_mean[k]);
+    const bool present = step >= noise_bias[k] * sample_sigma + o.min_edge_sigmas * sigma;
     ++out.edges_seen;
     out.edges_present += present ? 1 : 0;
     if (aligner.PocketEdge(k)) {
@@ -458,7 +483,7 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
   range.lateral_m = envelope.MaxLateralMm() / 1000.0 + beyond;
   range.vertical_m = envelope.MaxVerticalMm() / 1000.0 + beyond;
   range.depth_m = envelope.MaxDepthMm() / 1000.0 + beyond;
-  range.yaw_rad = (envelope.pallet_yaw_deg + o.yaw_step_deg) * M_PI / 180.0;
+  range.yaw_rad = (envelope.pallet_yaw_deg + o.coarse_yaw_step_deg) * M_PI / 180.0;
   Pose start = Pose::Identity();
   start.translation() = expected_center_m;
   *alignment = AlignFaceEdges(o, face, camera, images, start, range);
@@ -473,7 +498,7 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
   const Pose& pose = a.camera_from_pallet;
   match.camera_from_pallet = pose;
   match.at_search_edge = a.at_search_edge;
-  // Every pocket edge, and most of the face's edges, show a step of one polarity.
+  // Every pocket edge, and most of the face's edges, show a step in both images.
   const double edge_share =
       a.edges_seen > 0 ? static_cast<double>(a.edges_present) / a.edges_seen : 0.0;
   match.score = edge_share;
@@ -521,6 +546,33 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
         << "% of their textured windows off it)";
     match.why = why.str();
     return match;
+  }
+  // Each part on the plane: the images through it differ by less than void_min_residual_ratio
+  // times as much as through the face's parts do (their median), or by much less than unrelated
+  // pixels do (a textured part a little off in depth).
+  std::vector<PlaneResidual> parts;
+  std::vector<double> ratios;
+  for (const FaceRect& rect : face.solid_rects) {
+    const PlaneResidual r =
+        ResidualThroughPlane(camera, images, pose, rect, inset / 2, pockets.void_sample_px,
+                             pockets.residual_tolerance_px);
+    if (r.samples < kMinPartSamples) continue;
+    parts.push_back(r);
+    ratios.push_back(r.Ratio());
+  }
+  if (!ratios.empty()) {
+    std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+    const double reference = std::max(1.0, ratios[ratios.size() / 2]);
+    for (const PlaneResidual& part : parts) {
+      if (part.Ratio() >= pockets.void_min_residual_ratio * reference &&
+          part.ShareOfUnrelated() >= pockets.min_unrelated_share) {
+        why << "a part of the face lies off its plane (the images through it differ "
+            << part.Ratio() / reference << " times as much as through the face's parts, "
+            << 100 * part.ShareOfUnrelated() << "% of what unrelated pixels do)";
+        match.why = why.str();
+        return match;
+      }
+    }
   }
   match.solid_fill = judged > 0 ? 1.0 - static_cast<double>(disagree) / judged : 1.0;
   match.block_fill = match.solid_fill;

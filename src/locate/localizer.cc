@@ -161,6 +161,12 @@ void PocketDetectionOptions::Check() const {
           "pockets: void_sample_px must be at least 1, the void shares in [0, 1], "
           "void_min_signal_ratio and void_uniqueness_px positive, void_max_zncc at most 1");
   Require(Share(max_void_brightness), "pockets: max_void_brightness must be in [0, 1]");
+  Require(std::isfinite(void_min_residual_ratio) && void_min_residual_ratio >= 1 &&
+              std::isfinite(residual_tolerance_px) && residual_tolerance_px >= 0 &&
+              residual_tolerance_px <= 5,
+          "pockets: void_min_residual_ratio must be at least 1, residual_tolerance_px in [0, 5]");
+  Require(std::isfinite(min_unrelated_share) && min_unrelated_share >= 0,
+          "pockets: min_unrelated_share must not be negative");
   Require(photo_window_px >= 3 && photo_window_px <= 31 && photo_window_px % 2 == 1,
           "pockets: photo_window_px must be odd, in [3, 31]");
   Require(std::isfinite(photo_min_zncc) && photo_min_zncc > 0 && photo_min_zncc <= 1,
@@ -382,6 +388,10 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       locate::Plane plane;
       locate::FaceMatch match;
       std::string why;  // when there is no plane
+      // The template's occupancy counted windows that agree through the plane: on a texture
+      // along the rows (grain, a board's edge seen inside a pocket) they agree at any disparity,
+      // so its pockets' fills are no measure of what closes them.
+      bool photo_occupancy = false;
     };
     auto detect = [&](const OrganizedCloud& cloud, const FacePlaneOptions& plane_options,
                       const char* plane_stage, const char* pockets_stage,
@@ -455,6 +465,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
           std::min(o.plane.min_face_share, o.pockets.photo_min_face_share);
       Detection by_photo = detect(block_cloud.points_m.empty() ? stereo.cloud : block_cloud,
                                   plane_options, "photo_plane", "photo_pockets", &photo());
+      by_photo.photo_occupancy = true;
       if (is_face(by_photo)) detection = std::move(by_photo);
     }
     if (!is_face(detection) && o.alignment.enabled && o.alignment.detect_from_edges &&
@@ -518,12 +529,15 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
             : locate::Refinement();
     result.timings.Add("pose_refine", MsSince(start));
     // The score: how well the face matched the model, and how much of the edges was found.
-    auto score_of = [&match](const locate::Refinement& r) {
+    // (face_score: the template's, or where it is higher the share of the face's edges present
+    // in both images at the refined pose.)
+    auto score_of = [&match](const locate::Refinement& r, double face_score = -1.0) {
       const double edge_share = r.edge_candidates > 0
                                     ? static_cast<double>(r.edge_observations) / r.edge_candidates
                                     : 0.0;
-      return std::clamp(std::sqrt(std::max(0.0, match.score) * std::min(1.0, 1.5 * edge_share)),
-                        0.0, 1.0);
+      const double face_term = std::max(match.score, face_score);
+      return std::clamp(std::sqrt(std::max(0.0, face_term) * std::min(1.0, 1.5 * edge_share)), 0.0,
+                        1.0);
     };
     if (o.refinement.enabled && o.alignment.enabled &&
         (!refined.ok || score_of(refined) < o.min_found_score)) {
@@ -531,15 +545,23 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       start = SteadyClock::now();
       locate::AlignmentRange range;
       range.lateral_m = range.vertical_m = range.depth_m = o.alignment.search_mm / 1000.0;
-      const locate::EdgeAlignment aligned = locate::AlignFaceEdges(
-          o.alignment, face, camera, photo(), match.camera_from_pallet, range);
-      result.timings.Add("edge_alignment", MsSince(start));
+      locate::EdgeAlignment aligned = locate::AlignFaceEdges(o.alignment, face, camera, photo(),
+                                                             match.camera_from_pallet, range);
       // The images through the plane judge the edges only where the aligned pose has all the
       // pockets' edges and most of the face's (not one shifted by a board's height).
-      const bool trusted = aligned.ok &&
-                           aligned.pocket_edges_present == aligned.pocket_edges_seen &&
-                           aligned.edges_present >= o.alignment.min_edge_share * aligned.edges_seen;
-      if (trusted) {
+      auto trusted = [&](const locate::EdgeAlignment& a) {
+        return a.ok && a.pocket_edges_present == a.pocket_edges_seen &&
+               a.edges_present >= o.alignment.min_edge_share * a.edges_seen;
+      };
+      if (!trusted(aligned)) {
+        // A strong line beside one long edge (a shadow under the face) can outweigh the
+        // others: the template's pose itself, where its edges are all there.
+        locate::EdgeAlignment at_start = locate::AlignFaceEdges(
+            o.alignment, face, camera, photo(), match.camera_from_pallet, locate::AlignmentRange());
+        if (trusted(at_start)) aligned = at_start;
+      }
+      result.timings.Add("edge_alignment", MsSince(start));
+      if (trusted(aligned)) {
         start = SteadyClock::now();
         locate::Refinement again =
             locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
@@ -568,27 +590,40 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
                                            images, test, pose, face.pockets[p]);
         }
       };
-      auto open = [&](const locate::PocketVoid& v) {
+      // The solid parts' disagreement through the plane: the reference for the pockets'.
+      locate::PlaneResidual solid_residual;
+      auto open_by_windows = [&](const locate::PocketVoid& v) {
         return v.EvidenceShare() >= o.pockets.min_void_evidence_share &&
                v.VoidShare() >= o.pockets.min_void_share;
+      };
+      // A pocket is closed at the face only on the template's own terms (more than
+      // max_pocket_fill of its core on the face plane).
+      auto closed = [&](const locate::PocketVoid& v) {
+        return !open_by_windows(v) && v.OnPlaneShare() > o.pockets.max_pocket_fill;
+      };
+      auto open = [&](const locate::PocketVoid& v) {
+        return open_by_windows(v) ||
+               (!closed(v) && v.residual.samples > 0 && solid_residual.samples > 0 &&
+                v.residual.Ratio() >=
+                    o.pockets.void_min_residual_ratio * std::max(1.0, solid_residual.Ratio()));
       };
       // The depth stage's points first; the images only where they do not show both voids.
       examine(nullptr);
       double solid_grey = 0.0;
       if (!open(voids[0]) || !open(voids[1])) {
+        for (const FaceRect& rect : face.solid_rects) {
+          solid_residual.Add(locate::ResidualThroughPlane(
+              camera, photo(), pose, rect, o.pockets.pocket_inset_mm / 1000.0 / 2,
+              o.pockets.void_sample_px, o.pockets.residual_tolerance_px));
+        }
         examine(&photo());
         solid_grey =
             locate::MeanGrey(camera, photo(), pose, face.solid_rects,
                              o.pockets.pocket_inset_mm / 1000.0 / 2, o.pockets.void_sample_px);
       }
       result.timings.Add("pocket_voids", MsSince(start));
-      // A pocket is closed at the face only on the template's own terms (more than
-      // max_pocket_fill of its core on the face plane); one neither shown open nor closed is
-      // open all the same when its inside is dark beside the face (in the pallet's shadow), and
-      // otherwise cannot tell.
-      auto closed = [&](const locate::PocketVoid& v) {
-        return !open(v) && v.OnPlaneShare() > o.pockets.max_pocket_fill;
-      };
+      // One neither shown open nor closed is open all the same when its inside is dark beside
+      // the face (in the pallet's shadow), and otherwise cannot tell.
       auto unknown = [&](const locate::PocketVoid& v) {
         return !open(v) && !closed(v) &&
                !(solid_grey > 0 && v.mean_grey <= o.pockets.max_void_brightness * solid_grey);
@@ -613,7 +648,10 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
              << o.pockets.min_void_share * 100 << "% needed; its inside at "
              << voids[p].mean_grey / std::max(1e-9, solid_grey) * 100
              << "% of the face's brightness, at most " << o.pockets.max_void_brightness * 100
-             << "% for a shadowed void), so a face with closed pockets would look the same";
+             << "% for a shadowed void; the images through the face plane differ there "
+             << voids[p].residual.Ratio() / std::max(1.0, solid_residual.Ratio())
+             << " times as much as on the face, at least " << o.pockets.void_min_residual_ratio
+             << " needed), so a face with closed pockets would look the same";
         return finish(Status::kLowConfidence, text.str());
       }
     }
@@ -657,7 +695,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
           estimate.camera_from_pallet * Eigen::Vector3d(rect.Center().x(), rect.Center().y(), 0.0);
       pocket.width_m = rect.Width();
       pocket.height_m = rect.Height();
-      pocket.face_fill = match.pocket_fill[p];
+      // (Where the template's occupancy came from the images, what the pocket's core showed of
+      // its void: the depth stage's points, and windows that agree uniquely along the row.)
+      pocket.face_fill = detection.photo_occupancy ? voids[p].OnPlaneShare() : match.pocket_fill[p];
       pocket.blocked_share = blocked_shares[p];
       pocket.blocked = pocket.face_fill > o.pockets.max_pocket_fill || closed_at_face[p] ||
                        pocket.blocked_share >= o.pockets.min_blocked_share;
@@ -681,6 +721,20 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     result.timings.Add("pocket_probe", MsSince(start));
 
     estimate.score = score_of(refined);
+    if (estimate.score < o.min_found_score && refined.ok && o.alignment.enabled) {
+      // The template's score counts what the depth stage measured of the face; on a faint face
+      // the images' own edges at the refined pose stand for it (every pocket edge present in
+      // both images, and the share of all the face's edges present).
+      start = SteadyClock::now();
+      const locate::EdgeAlignment at_pose = locate::AlignFaceEdges(
+          o.alignment, face, camera, photo(), refined.camera_from_pallet, locate::AlignmentRange());
+      result.timings.Add("edge_evidence", MsSince(start));
+      if (at_pose.ok && at_pose.edges_seen > 0 &&
+          at_pose.pocket_edges_present == at_pose.pocket_edges_seen) {
+        const double edges = static_cast<double>(at_pose.edges_present) / at_pose.edges_seen;
+        estimate.score = std::max(estimate.score, score_of(refined, edges));
+      }
+    }
     result.pallets.push_back(estimate);
     if (match.second_found) {
       // Reported, not fitted: the template's pose with the coarse pose's uncertainty.

@@ -131,13 +131,47 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePla
                             const Eigen::Vector3d& expected_center_m,
                             const PhotoEvidence* photo = nullptr);
 
+// The images' disagreement through the face plane of `pose` over a rectangle (inset by
+// inset_m), sampled every `step` pixels: the squared difference of the left image and the right
+// one at the plane's disparity (or within tolerance_px of it in 0.5 px steps, where that is
+// smallest: a pose a little off in depth), added up, and what the images' noise alone would give
+// (both on the 8-bit scale). Their ratio is about 1 where the rectangle lies on the plane or is
+// flat, and above it where a textured surface or an occluding edge lies off it.
+// The same against unrelated pixels of the right image (12 px along the row either way): what
+// the texture gives where the images do not correspond. A part lies off the plane when its
+// ratio is high and its excess over the noise is a good share of the unrelated one's (a
+// textured part a fraction of a pixel off in disparity differs too, but much less than that).
+struct PlaneResidual {
+  double squared = 0.0, expected = 0.0;
+  double unrelated_squared = 0.0, unrelated_expected = 0.0;
+  int samples = 0;
+  double Ratio() const { return expected > 0 ? squared / expected : 0.0; }
+  // (squared - expected) over (unrelated_squared - unrelated_expected), per sample.
+  double ShareOfUnrelated() const {
+    const double unrelated = (unrelated_squared - unrelated_expected) / 2;
+    return unrelated > 0 ? (squared - expected) / unrelated : 1.0;
+  }
+  void Add(const PlaneResidual& o) {
+    squared += o.squared;
+    expected += o.expected;
+    unrelated_squared += o.unrelated_squared;
+    unrelated_expected += o.unrelated_expected;
+    samples += o.samples;
+  }
+};
+PlaneResidual ResidualThroughPlane(const Camera& camera, const PhotoEvidence& photo,
+                                   const Pose& pose, const FaceRect& rect, double inset_m, int step,
+                                   double tolerance_px);
+
 // What a pocket's core (inset by pocket_inset_mm) shows, sampled every void_sample_px pixels:
 // depth-stage points seen through the face (at least void_depth_mm behind it) or on it (within
 // on_plane_mm), and with `photo`, for the pixels without one, the images' verdict through the
-// face plane (JudgeVoid) and the core's brightness.
+// face plane (JudgeVoid), the core's brightness and the images' disagreement through the
+// plane over it.
 struct PocketVoid {
   int samples = 0, through = 0, on_plane = 0, photo_off = 0, photo_on = 0;
   double mean_grey = 0.0;  // of the core in the left image, on the 8-bit scale
+  PlaneResidual residual;
   int Evidence() const { return through + on_plane + photo_off + photo_on; }
   double VoidShare() const {
     return Evidence() > 0 ? static_cast<double>(through + photo_off) / Evidence() : 0.0;
@@ -170,9 +204,9 @@ double BlockedPocketShare(const PocketDetectionOptions& options, const Camera& c
 // and turned by yaw_rad about the pallet's vertical to where the model's edges are strongest in
 // both images, searched over `range` (+-, from `start`; a yaw range of 0 keeps the yaw and
 // searches in the fine steps alone). ok is false when too few of the edges' samples lie within
-// the rows read. An edge is present when its mean step in each image (towards the solid side;
-// on the edges of the voids inside the outline, of their common polarity) is at least
-// min_edge_sigmas of the noise of that mean.
+// the rows read. An edge is present when its mean step in each image (each stretch of
+// polarity_segment_mm with its own polarity in each image) is at least min_edge_sigmas of the
+// noise of that mean above what the noise alone gives.
 struct AlignmentRange {
   double lateral_m = 0.0, vertical_m = 0.0, depth_m = 0.0, yaw_rad = 0.0;
 };
@@ -185,7 +219,6 @@ struct EdgeAlignment {
   int samples = 0;
   int edges_seen = 0, edges_present = 0;
   int pocket_edges_seen = 0, pocket_edges_present = 0;
-  int pocket_polarity = 1;  // +1: the pockets are darker than the solid parts
 };
 
 EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& options, const PalletFace& face,

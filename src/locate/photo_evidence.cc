@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <vector>
 
 #include "locate_internal.h"
 
@@ -52,6 +53,10 @@ bool CompareWindows(const PhotoEvidence& photo, int u, int v, double d, WindowPa
   out->mean_l = mean_l * static_cast<float>(photo.scale);
   return true;
 }
+
+// Far enough along the row from the plane's disparity that the right image shows other texture
+// (wood grain along the row stays alike over a few pixels).
+constexpr double kUnrelatedOffsetPx = 12.0;
 
 }  // namespace
 
@@ -137,6 +142,57 @@ double MeanGrey(const Camera& camera, const PhotoEvidence& photo, const Pose& po
   return count > 0 ? sum / count : 0.0;
 }
 
+PlaneResidual ResidualThroughPlane(const Camera& camera, const PhotoEvidence& photo,
+                                   const Pose& pose, const FaceRect& rect, double inset_m, int step,
+                                   double tolerance_px) {
+  const double distance = pose.linear().col(2).dot(pose.translation());
+  if (!(distance > 0)) return {};
+  // The samples and the plane's disparity at each, then the residual at each offset.
+  struct Sample {
+    int u, v;
+    double d;
+  };
+  std::vector<Sample> samples;
+  ForEachFacePixel(camera, pose, rect.Inset(inset_m), step, [&](int u, int v, double along) {
+    if (v < photo.rows.start || v >= photo.rows.end || u < 0 || u >= photo.left.cols) return;
+    samples.push_back({u, v, camera.fb * along / distance});
+  });
+  const float scale = static_cast<float>(photo.scale);
+  auto at_offset = [&](double offset) {
+    PlaneResidual out;
+    for (const Sample& s : samples) {
+      const double x = s.u - (s.d + offset);
+      if (!(x >= 0 && x < photo.right.cols - 1)) continue;
+      const int x0 = static_cast<int>(std::floor(x));
+      const float w = static_cast<float>(x - x0);
+      const float* r = photo.right.ptr<float>(s.v);
+      const float left = photo.left.at<float>(s.v, s.u) * scale;
+      const float right = ((1 - w) * r[x0] + w * r[x0 + 1]) * scale;
+      const float diff = left - right;
+      out.squared += diff * diff;
+      // The interpolated right value carries (1 - w)^2 + w^2 of one pixel's noise.
+      out.expected += photo.noise.At(left) + ((1 - w) * (1 - w) + w * w) * photo.noise.At(right);
+      ++out.samples;
+    }
+    return out;
+  };
+  PlaneResidual best = at_offset(0.0);
+  const int offsets = static_cast<int>(std::floor(std::max(0.0, tolerance_px) / 0.5));
+  for (int k = 1; k <= offsets; ++k) {
+    for (const double offset : {-0.5 * k, 0.5 * k}) {
+      const PlaneResidual r = at_offset(offset);
+      if (r.samples > 0 && r.Ratio() < best.Ratio()) best = r;
+    }
+  }
+  // The same pixels against unrelated ones of the right image: the texture's own difference.
+  for (const double offset : {-kUnrelatedOffsetPx, kUnrelatedOffsetPx}) {
+    const PlaneResidual r = at_offset(offset);
+    best.unrelated_squared += r.squared;
+    best.unrelated_expected += r.expected;
+  }
+  return best;
+}
+
 PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, const Camera& camera,
                          const OrganizedCloud& cloud, const PhotoEvidence* photo,
                          const VoidTest& test, const Pose& pose, const FaceRect& pocket) {
@@ -180,6 +236,10 @@ PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, co
         }
       });
   out.mean_grey = grey_count > 0 ? grey / grey_count : 0.0;
+  if (photo != nullptr) {
+    out.residual = ResidualThroughPlane(camera, *photo, pose, pocket, o.pocket_inset_mm / 1000.0,
+                                        o.void_sample_px, o.residual_tolerance_px);
+  }
   return out;
 }
 

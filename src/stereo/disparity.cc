@@ -1327,6 +1327,8 @@ void DisparityOptions::Check() const {
           "arm settings out of range");
   Require(grow_noise_min_samples >= 3, "grow_noise_min_samples must be >= 3");
   Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
+  Require(std::isfinite(min_search_window_stddev_grey) && min_search_window_stddev_grey >= 0,
+          "min_search_window_stddev_grey must be >= 0");
   Require(coarse_levels >= 0 && coarse_levels <= 3, "coarse_levels must be 0..3");
   Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0,
           "coarse_agreement_px and coarse_smoothness_px must be > 0");
@@ -1379,7 +1381,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     *error = message.str();
     return false;
   }
-  if (stddev * scale < o.min_window_stddev * 2) {
+  if (stddev * scale < o.min_search_window_stddev_grey) {
     message << "the search window is textureless (grey-level spread " << stddev * scale << ")";
     *error = message.str();
     return false;

@@ -431,6 +431,62 @@ TEST(LocalizerTest, FakeFaceWithUnmeasuredPocketsIsNotFound) {
   EXPECT_NE(r.status, Status::kOutsideEnvelope) << r.message;
 }
 
+// Frames of the appearance suite's long side (scenes/suites/appearance.yaml, seed 15) that the
+// last run of the suite did not find, each for its own reason.
+RenderedFrame LongAppearanceFrame(uint64_t texture_seed, uint64_t noise_seed,
+                                  const Eigen::Vector3d& offset_mm, double yaw_deg) {
+  return AppearanceFrame("long_nominal.yaml", texture_seed, noise_seed, offset_mm, yaw_deg);
+}
+LocalizeResult LocalizeLong(const RenderedFrame& f, const LocalizerOptions& options = {}) {
+  return Localizer(f.rig, options)
+      .Localize(f.left, f.right, PalletSide::kLong,
+                DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kLong));
+}
+
+// A dark plastic face at a mean grey level of 10 (long_appearance #62) whose pockets show the
+// wall far behind, lit: the depth stage measured nothing. Found from its edges (each stretch of
+// an edge with its own polarity in each image: what the pockets show changes along their edges),
+// the pockets' voids shown by the images' disagreement through the face plane; without that
+// test the frame cannot tell.
+TEST(LocalizerTest, PocketsShowingALitWallBehindAreFound) {
+  const RenderedFrame f =
+      LongAppearanceFrame(1462656994u, 2066464246u, {-8.597, -3.560, -14.755}, 0.3041);
+  ExpectAccurate(f, LocalizeLong(f));
+  LocalizerOptions no_residual;
+  no_residual.pockets.void_min_residual_ratio = 1e9;
+  const LocalizeResult without = LocalizeLong(f, no_residual);
+  EXPECT_EQ(without.status, Status::kLowConfidence) << without.message;
+  EXPECT_NE(without.message.find("shows no void"), std::string::npos) << without.message;
+}
+
+// A faint face turned by 2.85 deg (long_appearance #185): the detection from edges finds its yaw
+// in fine steps (a yaw 0.5 deg off moves the long side's ends by about 2.4 px; with 2 deg coarse
+// steps and no finer than 0.5 deg it was not found).
+TEST(LocalizerTest, TurnedFaintFaceIsFoundAtItsYaw) {
+  const RenderedFrame f =
+      LongAppearanceFrame(382743909u, 1580381857u, {16.421, -18.716, -6.075}, 2.8548);
+  ExpectAccurate(f, LocalizeLong(f));
+}
+
+// A faint face (long_appearance #21) that the template scored low, whose refined pose has every
+// edge in both images: found, the images' edges standing for the template's score.
+TEST(LocalizerTest, FaintFaceWithAllItsEdgesIsFound) {
+  const RenderedFrame f =
+      LongAppearanceFrame(934029444u, 1714626449u, {20.274, 17.813, 8.741}, -2.1770);
+  ExpectAccurate(f, LocalizeLong(f));
+}
+
+// Stamped inner blocks seen through a pocket (long_appearance #56) agree with the face plane's
+// disparity along their rows where the template's photo-consistency counted them: the pocket is
+// judged by the depth stage's points and windows that agree uniquely, and it is open.
+TEST(LocalizerTest, InnerBlocksSeenThroughAPocketDoNotBlockIt) {
+  const RenderedFrame f =
+      LongAppearanceFrame(882138649u, 1851913897u, {23.019, 3.431, -6.269}, -0.4561);
+  const LocalizeResult r = LocalizeLong(f);
+  ExpectAccurate(f, r);
+  for (const PocketEstimate& p : r.pallets[0].pockets) EXPECT_FALSE(p.blocked);
+}
+
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
   options.pockets.cell_mm = 0.0;

@@ -92,7 +92,18 @@ struct PocketDetectionOptions {
   // whether it is open (a closed, flush face whose boards the depth stage did not measure looks
   // the same), unless its core's mean grey level is at most max_void_brightness of the solid parts'
   // (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed
-  // 10-35%, faces with flush closed pockets 70-120%).
+  // 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its
+  // core, the left image and the right one at the face plane's disparity differ by at least
+  // void_min_residual_ratio times as much (squared, against what their noise gives) as over the
+  // solid parts: what lies behind the face shifts against it, the face's own surface does not
+  // (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid
+  // parts and flush closed pockets 0.7-1.6 times), the disparity searched within
+  // residual_tolerance_px of the plane's. The detection from edges asks the converse of the
+  // face's solid parts: none may differ by void_min_residual_ratio times as much as the parts'
+  // median and by at least min_unrelated_share of what unrelated pixels differ by (a face of the
+  // other side, whose pockets' inner edges are where this side's are, puts this side's outer
+  // blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly
+  // textured block a fraction of a pixel off in depth differs by a small share of it).
   int void_sample_px = 4;
   double min_void_evidence_share = 0.05;
   double min_void_share = 0.3;
@@ -101,6 +112,9 @@ struct PocketDetectionOptions {
   double void_uniqueness_px = 3.0;
   double void_uniqueness = 0.1;
   double max_void_brightness = 0.5;
+  double void_min_residual_ratio = 4.0;
+  double residual_tolerance_px = 1.0;
+  double min_unrelated_share = 0.5;
   bool photo_consistency_retry = true;
   double photo_min_face_share = 0.08;
   int photo_window_px = 9;
@@ -165,15 +179,21 @@ struct PoseRefinementOptions {
 // (5 mm cells, on a face the depth stage measured only in part) can be off by more than the
 // refinement's edge search. The pose is shifted by up to +-search_mm along each camera axis to
 // where the model's solid/void boundaries, sampled every spacing_mm, add up to the strongest
-// steps in the left and right images together (profiles across each edge in step_px steps,
-// averaged over 2 * half_length_px + 1 pixels along it; depth in depth_step_mm steps), and the
-// refinement runs again from there. Its result is kept when it scores better.
+// steps in the left and right images (each stretch of polarity_segment_mm with its own sign in
+// each image; profiles across each edge in step_px steps, averaged over 2 * half_length_px + 1
+// pixels along it; depth in depth_step_mm steps), and the refinement runs again from there
+// (from the template's pose itself where the shifted one lacks a pocket edge and the template's
+// has them all: a strong shadow line beside one long edge can outweigh the others). Its result
+// is kept when it scores better.
 //
 // The same search is the last detection attempt (detect_from_edges) where the depth stage's
 // cloud, the block evidence and the photo-consistency retry found no face: over the template's
-// whole search range and the envelope's yaw (in yaw_step_deg steps; first in steps coarse_factor
-// times larger on smoothed profiles). A face needs every pocket edge and min_edge_share of all
-// the face's edges present (a mean step of at least min_edge_sigmas of its noise), and its solid
+// whole search range and the envelope's yaw (first in steps coarse_factor times larger on
+// smoothed profiles, the yaw in coarse_yaw_step_deg steps, then in yaw_step_deg steps: a yaw of
+// 0.5 deg moves the long side's ends by about 2.4 px in the image, so the yaw's fine step is
+// about the lateral one's at the ends). A face needs every pocket edge and min_edge_share of all
+// the face's edges present (a mean step of min_edge_sigmas of its noise above what the noise
+// alone gives), and its solid
 // parts on the plane: at most max_solid_disagree_share of their textured windows (every
 // photo_sample_px pixels; textured at photo_min_signal_ratio times the noise's variance, more
 // than the template's photo test needs: a faint window agrees within the noise with any plane)
@@ -187,9 +207,15 @@ struct EdgeAlignmentOptions {
   int half_length_px = 3;
   double depth_step_mm = 1.0;
   bool detect_from_edges = true;
-  double yaw_step_deg = 0.5;
+  double yaw_step_deg = 0.1;
+  double coarse_yaw_step_deg = 0.5;
   double coarse_factor = 4.0;
   double min_edge_sigmas = 4.0;
+  // Each stretch of this length along an edge has a polarity of its own (which side is darker)
+  // in each image: what a pocket shows behind the face changes along its edge (the pallet's
+  // shadow, a lit wall beyond) and between the two images (parallax), and so does what lies
+  // beyond the outline.
+  double polarity_segment_mm = 25.0;
   double min_edge_share = 0.6;
   double max_solid_disagree_share = 0.5;
   int photo_sample_px = 4;
@@ -235,7 +261,10 @@ struct LocalizerOptions {
   // up to 0.5 mm were measured.
   double outside_envelope_sigma_floor_mm = 0.2;
   // found needs a score of at least min_found_score and 1-sigma position errors of at most
-  // max_sigma_mm; otherwise low_confidence.
+  // max_sigma_mm; otherwise low_confidence. The score: the square root of the face's score (the
+  // template's, or where every pocket edge is present in both images at the refined pose and
+  // that is higher, the share of the face's edges present there) times 1.5 times the share of
+  // the refinement's edge candidates it observed (at most 1).
   double min_found_score = 0.5;
   double max_sigma_mm = 2.0;
   // Exposure: a window that shows no pallet but is underexposed (mean grey level below

@@ -96,8 +96,12 @@ struct DisparityOptions {
   double coarse_agreement_px = 1.0;
   double coarse_smoothness_px = 0.5;
   double coarse_max_fine_share = 0.3;
-  // The grey-level spread (8-bit scale) below which the window counts as textureless.
+  // The grey-level spread (8-bit scale) below which a matching window counts as textureless.
   double min_window_stddev = 1.5;
+  // The grey-level spread (8-bit scale) of the whole search window below which the frame is
+  // bad input (textureless: a uniform image, a lens cap). The darkest frames of the appearance
+  // bench with a pallet in view (mean grey 5) have about 2.8, and their outline is found.
+  double min_search_window_stddev_grey = 1.5;
 
   void Check() const;  // throws std::invalid_argument
 };
