@@ -202,6 +202,7 @@ void PoseRefinementOptions::Check() const {
   }
   Require(std::isfinite(correlation_inflation) && correlation_inflation >= 1,
           "refinement: correlation_inflation must be at least 1");
+  Require(min_group_observations >= 1, "refinement: min_group_observations must be at least 1");
 }
 
 void WideSearchOptions::Check() const {

@@ -248,6 +248,9 @@ struct Refinement {
   int edge_candidates = 0;
   double plane_rms_px = 0.0;
   double edge_rms_px = 0.0;
+  // The chi-square per degree of freedom of the parts' (edges') mean residuals, by which that
+  // kind's weight was divided for the covariance (at least 1).
+  double plane_scatter = 1.0, edge_scatter = 1.0;
   std::vector<cv::Point2f> edge_points_px;
 };
 

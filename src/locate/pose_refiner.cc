@@ -4,6 +4,8 @@
 // loss; then its covariance.
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <vector>
@@ -80,12 +82,14 @@ struct EdgeCost {
 
 struct PlaneCell {
   double u, v, d;
+  int part = 0;  // the index of the face's solid rectangle it lies on
 };
 
 struct EdgePoint {
   Eigen::Vector3d q;
   Eigen::Vector2d e, g;
   bool right = false;  // found in the right image
+  int edge = 0;        // the model edge's index
 };
 
 // The disparity the face plane of `pose` predicts, affine in the pixel: a u + b v + c.
@@ -126,8 +130,9 @@ class Refiner {
     const double z = pose.translation().z();
     const double m_per_px = z / camera_.f;
     cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
-    for (const FaceRect& rect : face_.solid_rects) {
-      const FaceRect r = rect.Inset(3 * m_per_px + 0.003);
+    // (The mask holds each rectangle's index + 1.)
+    for (size_t index = 0; index < face_.solid_rects.size() && index < 255; ++index) {
+      const FaceRect r = face_.solid_rects[index].Inset(3 * m_per_px + 0.003);
       if (r.Width() <= 0 || r.Height() <= 0) continue;
       std::vector<cv::Point> polygon;
       for (const auto& corner :
@@ -138,7 +143,7 @@ class Refiner {
         polygon.emplace_back(static_cast<int>(std::lround(uv.x())) - roi.x,
                              static_cast<int>(std::lround(uv.y())) - roi.y);
       }
-      cv::fillConvexPoly(mask, polygon, cv::Scalar(255));
+      cv::fillConvexPoly(mask, polygon, cv::Scalar(static_cast<double>(index + 1)));
     }
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
     const PlaneDisparityModel plane(camera_, pose);
@@ -152,7 +157,7 @@ class Refiner {
         for (int column = 0; column < cell_cols; ++column) {
           const int x0 = column * k;
           double su = 0, sv = 0, sd = 0;
-          int n = 0;
+          int n = 0, part = 0;
           for (int y = y0; y < y0 + k; ++y) {
             const uint8_t* m = mask.ptr<uint8_t>(y);
             const float* d = cloud_.disparity_px.ptr<float>(y);
@@ -165,10 +170,11 @@ class Refiner {
               sv += v;
               sd += d[x];
               ++n;
+              part = m[x] - 1;
             }
           }
           if (n * 2 < k * k) continue;
-          per_row[row].push_back({su / n, sv / n, sd / n});
+          per_row[row].push_back({su / n, sv / n, sd / n, part});
         }
       }
     });
@@ -329,7 +335,10 @@ class Refiner {
         for (size_t i = 0; i < found.size(); ++i) sum += found[i].right ? 0 : signs[i];
         const int majority = sum >= 0 ? 1 : -1;
         for (size_t i = 0; i < found.size(); ++i) {
-          if (signs[i] == majority) per_edge[edge_index].push_back(found[i]);
+          if (signs[i] == majority) {
+            per_edge[edge_index].push_back(found[i]);
+            per_edge[edge_index].back().edge = edge_index;
+          }
         }
       }
     });
@@ -404,28 +413,34 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.disable_all_safety_checks = true;
+    // The residual blocks, each kind's weight scaled (for the covariance after the scatter).
+    auto add_blocks = [&](ceres::Problem* problem, double plane_scale, double edge_scale,
+                          std::vector<ceres::ResidualBlockId>* plane_blocks,
+                          std::vector<ceres::ResidualBlockId>* edge_blocks) {
+      for (const PlaneCell& cell : cells) {
+        const Eigen::Vector3d ray = camera.Ray(cell.u, cell.v);
+        auto* cost = new ceres::AutoDiffCostFunction<PlaneCellCost, 1, 3, 3>(new PlaneCellCost{
+            r0, {ray.x(), ray.y(), ray.z()}, cell.d, camera.fb, plane_scale / plane_sigma});
+        plane_blocks->push_back(problem->AddResidualBlock(cost, &plane_loss, w, t));
+      }
+      for (const EdgePoint& e : edges) {
+        auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 1, 3, 3>(
+            new EdgeCost{r0,
+                         {e.q.x(), e.q.y(), e.q.z()},
+                         {e.e.x(), e.e.y()},
+                         {e.g.x(), e.g.y()},
+                         camera.f,
+                         camera.fy,
+                         camera.cx,
+                         camera.cy,
+                         e.right ? camera.fb : 0.0,
+                         edge_scale / edge_sigma});
+        edge_blocks->push_back(problem->AddResidualBlock(cost, &edge_loss, w, t));
+      }
+    };
     ceres::Problem problem(problem_options);
     std::vector<ceres::ResidualBlockId> plane_ids, edge_ids;
-    for (const PlaneCell& cell : cells) {
-      const Eigen::Vector3d ray = camera.Ray(cell.u, cell.v);
-      auto* cost = new ceres::AutoDiffCostFunction<PlaneCellCost, 1, 3, 3>(
-          new PlaneCellCost{r0, {ray.x(), ray.y(), ray.z()}, cell.d, camera.fb, 1.0 / plane_sigma});
-      plane_ids.push_back(problem.AddResidualBlock(cost, &plane_loss, w, t));
-    }
-    for (const EdgePoint& e : edges) {
-      auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 1, 3, 3>(
-          new EdgeCost{r0,
-                       {e.q.x(), e.q.y(), e.q.z()},
-                       {e.e.x(), e.e.y()},
-                       {e.g.x(), e.g.y()},
-                       camera.f,
-                       camera.fy,
-                       camera.cx,
-                       camera.cy,
-                       e.right ? camera.fb : 0.0,
-                       1.0 / edge_sigma});
-      edge_ids.push_back(problem.AddResidualBlock(cost, &edge_loss, w, t));
-    }
+    add_blocks(&problem, 1.0, 1.0, &plane_ids, &edge_ids);
     ceres::Solver::Options solver;
     solver.linear_solver_type = ceres::DENSE_QR;
     solver.max_num_iterations = o.max_iterations;
@@ -472,13 +487,58 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
       edge_sigma = std::max(out.edge_rms_px, 0.2 * o.edge_sigma_px);
       continue;
     }
-    // Covariance at the solution, re-linearised at w = 0 is the same to first order.
+    // The scatter of the groups' mean residuals (in pixels) against the noise of such means:
+    // their chi-square per degree of freedom (1 where there are too few groups to tell).
+    auto scatter = [&](const std::vector<ceres::ResidualBlockId>& ids, double sigma, double rms_px,
+                       const std::function<int(size_t)>& group_of) {
+      if (!o.group_scatter_inflation || ids.empty() || !(rms_px > 0)) return 1.0;
+      ceres::Problem::EvaluateOptions eval;
+      eval.residual_blocks = ids;
+      eval.apply_loss_function = false;
+      std::vector<double> residuals;
+      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
+      std::map<int, std::pair<double, int>> groups;  // sum, count
+      for (size_t i = 0; i < residuals.size(); ++i) {
+        // (Clipped at 3 sigma: the loss has set the outliers aside.)
+        const double r = std::clamp(residuals[i] * sigma, -3 * rms_px, 3 * rms_px);
+        auto& g = groups[group_of(i)];
+        g.first += r;
+        ++g.second;
+      }
+      double chi2 = 0.0;
+      int used = 0;
+      for (const auto& [id, g] : groups) {
+        if (g.second < o.min_group_observations) continue;
+        const double mean = g.first / g.second;
+        chi2 += mean * mean * g.second / (rms_px * rms_px * o.correlation_inflation);
+        ++used;
+      }
+      // (Three of the pose's parameters are fitted to each kind: the plane's offset and tilts,
+      // the edges' lateral, vertical and depth shifts.)
+      const int dof = used - 3;
+      return dof >= 2 ? std::max(1.0, chi2 / dof) : 1.0;
+    };
+    out.plane_scatter =
+        scatter(plane_ids, plane_sigma, out.plane_rms_px, [&](size_t i) { return cells[i].part; });
+    out.edge_scatter = scatter(edge_ids, edge_sigma, out.edge_rms_px, [&](size_t i) {
+      return 2 * edges[i].edge + (edges[i].right ? 1 : 0);
+    });
+    // Covariance at the solution, re-linearised at w = 0 is the same to first order; with each
+    // kind's weight divided by its scatter.
+    ceres::Problem scaled(problem_options);
+    ceres::Problem* for_covariance = &problem;
+    if (out.plane_scatter > 1.0 || out.edge_scatter > 1.0) {
+      std::vector<ceres::ResidualBlockId> unused_plane, unused_edge;
+      add_blocks(&scaled, 1.0 / std::sqrt(out.plane_scatter), 1.0 / std::sqrt(out.edge_scatter),
+                 &unused_plane, &unused_edge);
+      for_covariance = &scaled;
+    }
     ceres::Covariance::Options cov_options;
     cov_options.algorithm_type = ceres::DENSE_SVD;
     cov_options.null_space_rank = -1;
     ceres::Covariance covariance(cov_options);
     const std::vector<std::pair<const double*, const double*>> blocks = {{t, t}, {t, w}, {w, w}};
-    if (!covariance.Compute(blocks, &problem)) {
+    if (!covariance.Compute(blocks, for_covariance)) {
       out.why = "the pose's covariance could not be computed";
       return out;
     }

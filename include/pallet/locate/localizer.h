@@ -171,6 +171,13 @@ struct PoseRefinementOptions {
   // Observations within a tile of the stereo stage share its plane, so their errors are
   // correlated: the covariance is multiplied by this (about the observations per tile).
   double correlation_inflation = 4.0;
+  // The observations' errors share biases within a part of the face (its texture, its grain's
+  // direction) and along a model edge (what lies beside it): where the mean residuals of the
+  // parts (face cells) or of the edges (edge points, per image) scatter more than their noise
+  // allows, the covariance is computed with that kind's weight divided by the ratio (their
+  // chi-square per degree of freedom, groups of at least min_group_observations; at least 1).
+  bool group_scatter_inflation = true;
+  int min_group_observations = 3;
   void Check() const;
 };
 
