@@ -564,8 +564,7 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
     std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
     const double reference = std::max(1.0, ratios[ratios.size() / 2]);
     for (const PlaneResidual& part : parts) {
-      if (part.Ratio() >= pockets.void_min_residual_ratio * reference &&
-          part.ShareOfUnrelated() >= pockets.min_unrelated_share) {
+      if (OffPlane(pockets, part, reference)) {
         why << "a part of the face lies off its plane (the images through it differ "
             << part.Ratio() / reference << " times as much as through the face's parts, "
             << 100 * part.ShareOfUnrelated() << "% of what unrelated pixels do)";

@@ -604,9 +604,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       };
       auto open = [&](const locate::PocketVoid& v) {
         return open_by_windows(v) ||
-               (!closed(v) && v.residual.samples > 0 && solid_residual.samples > 0 &&
-                v.residual.Ratio() >=
-                    o.pockets.void_min_residual_ratio * std::max(1.0, solid_residual.Ratio()));
+               (!closed(v) && solid_residual.samples > 0 &&
+                locate::OffPlane(o.pockets, v.residual, solid_residual.Ratio()));
       };
       // The depth stage's points first; the images only where they do not show both voids.
       examine(nullptr);

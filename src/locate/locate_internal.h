@@ -162,6 +162,10 @@ struct PlaneResidual {
 PlaneResidual ResidualThroughPlane(const Camera& camera, const PhotoEvidence& photo,
                                    const Pose& pose, const FaceRect& rect, double inset_m, int step,
                                    double tolerance_px);
+// Whether `r` shows a surface off the plane: at least void_min_residual_ratio times the
+// reference's ratio (at least 1) and at least min_unrelated_share of what unrelated pixels give
+// (PocketDetectionOptions).
+bool OffPlane(const PocketDetectionOptions& o, const PlaneResidual& r, double reference_ratio);
 
 // What a pocket's core (inset by pocket_inset_mm) shows, sampled every void_sample_px pixels:
 // depth-stage points seen through the face (at least void_depth_mm behind it) or on it (within
@@ -248,9 +252,6 @@ struct Refinement {
   int edge_candidates = 0;
   double plane_rms_px = 0.0;
   double edge_rms_px = 0.0;
-  // The chi-square per degree of freedom of the parts' (edges') mean residuals, by which that
-  // kind's weight was divided for the covariance (at least 1).
-  double plane_scatter = 1.0, edge_scatter = 1.0;
   std::vector<cv::Point2f> edge_points_px;
 };
 

@@ -193,6 +193,11 @@ PlaneResidual ResidualThroughPlane(const Camera& camera, const PhotoEvidence& ph
   return best;
 }
 
+bool OffPlane(const PocketDetectionOptions& o, const PlaneResidual& r, double reference_ratio) {
+  return r.samples > 0 && r.Ratio() >= o.void_min_residual_ratio * std::max(1.0, reference_ratio) &&
+         r.ShareOfUnrelated() >= o.min_unrelated_share;
+}
+
 PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, const Camera& camera,
                          const OrganizedCloud& cloud, const PhotoEvidence* photo,
                          const VoidTest& test, const Pose& pose, const FaceRect& pocket) {

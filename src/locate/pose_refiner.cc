@@ -518,18 +518,18 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
       const int dof = used - 3;
       return dof >= 2 ? std::max(1.0, chi2 / dof) : 1.0;
     };
-    out.plane_scatter =
+    const double plane_scatter =
         scatter(plane_ids, plane_sigma, out.plane_rms_px, [&](size_t i) { return cells[i].part; });
-    out.edge_scatter = scatter(edge_ids, edge_sigma, out.edge_rms_px, [&](size_t i) {
+    const double edge_scatter = scatter(edge_ids, edge_sigma, out.edge_rms_px, [&](size_t i) {
       return 2 * edges[i].edge + (edges[i].right ? 1 : 0);
     });
     // Covariance at the solution, re-linearised at w = 0 is the same to first order; with each
     // kind's weight divided by its scatter.
     ceres::Problem scaled(problem_options);
     ceres::Problem* for_covariance = &problem;
-    if (out.plane_scatter > 1.0 || out.edge_scatter > 1.0) {
+    if (plane_scatter > 1.0 || edge_scatter > 1.0) {
       std::vector<ceres::ResidualBlockId> unused_plane, unused_edge;
-      add_blocks(&scaled, 1.0 / std::sqrt(out.plane_scatter), 1.0 / std::sqrt(out.edge_scatter),
+      add_blocks(&scaled, 1.0 / std::sqrt(plane_scatter), 1.0 / std::sqrt(edge_scatter),
                  &unused_plane, &unused_edge);
       for_covariance = &scaled;
     }

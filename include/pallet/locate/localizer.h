@@ -95,12 +95,12 @@ struct PocketDetectionOptions {
   // 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its
   // core, the left image and the right one at the face plane's disparity differ by at least
   // void_min_residual_ratio times as much (squared, against what their noise gives) as over the
-  // solid parts: what lies behind the face shifts against it, the face's own surface does not
+  // solid parts, and by at least min_unrelated_share of what unrelated pixels (12 px along the
+  // row) differ by: what lies behind the face shifts against it, the face's own surface does not
   // (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid
   // parts and flush closed pockets 0.7-1.6 times), the disparity searched within
   // residual_tolerance_px of the plane's. The detection from edges asks the converse of the
-  // face's solid parts: none may differ by void_min_residual_ratio times as much as the parts'
-  // median and by at least min_unrelated_share of what unrelated pixels differ by (a face of the
+  // face's solid parts: none may differ so, against the parts' median (a face of the
   // other side, whose pockets' inner edges are where this side's are, puts this side's outer
   // blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly
   // textured block a fraction of a pixel off in depth differs by a small share of it).
