@@ -8,6 +8,7 @@
 // The same search over the whole envelope is the detection of last resort (MatchFaceEdges): a
 // face the depth stage could not measure (painted, faint, dim) still shows its pockets' outlines.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -92,13 +93,53 @@ std::vector<float> Profile(const cv::Mat& image, cv::Range rows, double scale,
   const int half = std::max(1, static_cast<int>(std::lround(0.5 / step)));
   std::vector<float> grey(2 * (n + half) + 1);
   std::vector<char> known(grey.size(), 0);
+  // Along an image axis (a face seen square on), the sums across the profile are those of the
+  // pixels' lines across it at whole pixels, interpolated: each line is summed once.
+  const bool along_x = g.y() == 0.0, along_y = g.x() == 0.0;
+  std::vector<float> lines;  // the sums at whole pixels along the profile, from `first`
+  int first = 0;
+  if (along_x || along_y) {
+    const double from = (along_x ? at.x() : at.y()) - (n + half) * step;
+    const double to = (along_x ? at.x() : at.y()) + (n + half) * step;
+    first = static_cast<int>(std::floor(from));
+    const int last = static_cast<int>(std::floor(to)) + 1;
+    const int limit = along_x ? image.cols : image.rows;
+    lines.assign(last - first + 1, 0.0f);
+    // Across: the tangent's offsets -half_length..half_length about the profile's line.
+    const double across = along_x ? at.y() : at.x();
+    const int a0 = static_cast<int>(std::floor(across));
+    const float w = static_cast<float>(across - a0);
+    for (int i = first; i <= last; ++i) {
+      if (i < 0 || i >= limit) continue;
+      float sum = 0.0f;
+      for (int t = -half_length; t <= half_length; ++t) {
+        const int c = a0 + t;
+        if (along_x) {
+          if (c < 0 || c + 1 >= image.rows) continue;
+          sum += (1 - w) * image.ptr<float>(c)[i] + w * image.ptr<float>(c + 1)[i];
+        } else {
+          if (c < 0 || c + 1 >= image.cols) continue;
+          const float* row = image.ptr<float>(i);
+          sum += (1 - w) * row[c] + w * row[c + 1];
+        }
+      }
+      lines[i - first] = sum;
+    }
+  }
   for (int k = -(n + half); k <= n + half; ++k) {
     const Eigen::Vector2d centre = at + (k * step) * g;
     if (!inside(centre, half_length + 1.0)) continue;
     float sum = 0.0f;
-    for (int t = -half_length; t <= half_length; ++t) {
-      const Eigen::Vector2d p = centre + t * tangent;
-      sum += BilinearAt(image, p.x(), p.y());
+    if (!lines.empty()) {
+      const double position = along_x ? centre.x() : centre.y();
+      const int i = static_cast<int>(std::floor(position));
+      const float w = static_cast<float>(position - i);
+      sum = (1 - w) * lines[i - first] + w * lines[i + 1 - first];
+    } else {
+      for (int t = -half_length; t <= half_length; ++t) {
+        const Eigen::Vector2d p = centre + t * tangent;
+        sum += BilinearAt(image, p.x(), p.y());
+      }
     }
     grey[k + n + half] = static_cast<float>(sum * scale / (2 * half_length + 1));
     known[k + n + half] = 1;
@@ -229,6 +270,7 @@ class Aligner {
       if (usable[i]) samples_.push_back(std::move(samples[i]));
     }
     sums_.assign(2 * segments_, 0.0);
+    Merge(range);
   }
 
   int samples() const { return static_cast<int>(samples_.size()); }
@@ -243,7 +285,7 @@ class Aligner {
   void Smooth(int width) {
     smoothed_.clear();
     if (width <= 1) return;
-    for (const EdgeSample& s : samples_) {
+    for (const EdgeSample& s : merged_) {
       smoothed_.push_back({Smoothed(s.left, width), Smoothed(s.right, width)});
     }
   }
@@ -252,10 +294,8 @@ class Aligner {
   // of the steps (one polarity each), its magnitude added up. (The two images see the void side
   // of an edge from two places: what lies behind a pocket's end differs between them.)
   double Score(const Hypothesis& h, bool across_y) {
-    std::fill(sums_.begin(), sums_.end(), 0.0);
-    for (size_t i = 0; i < samples_.size(); ++i) {
-      const EdgeSample& s = samples_[i];
-      if (s.across_y != across_y) continue;
+    for (const int i : of_direction_[across_y ? 1 : 0]) {
+      const EdgeSample& s = merged_[i];
       const std::vector<float>& left = smoothed_.empty() ? s.left : smoothed_[i].first;
       const std::vector<float>& right = smoothed_.empty() ? s.right : smoothed_[i].second;
       sums_[2 * s.segment] +=
@@ -264,7 +304,10 @@ class Aligner {
           At(right, s.right_per_m.dot(h.shift) + s.right_per_rad * h.yaw, o_.step_px, n_);
     }
     double total = 0.0;
-    for (double v : sums_) total += std::abs(v);
+    for (const int segment : segments_of_direction_[across_y ? 1 : 0]) {
+      total += std::abs(sums_[2 * segment]) + std::abs(sums_[2 * segment + 1]);
+      sums_[2 * segment] = sums_[2 * segment + 1] = 0.0;
+    }
     return total;
   }
   double Score(const Hypothesis& h) { return Score(h, true) + Score(h, false); }
@@ -308,12 +351,59 @@ class Aligner {
   int edges() const { return edges_; }
 
  private:
+  // The samples of one stretch that every hypothesis of the search moves alike (along a vertical
+  // edge, a shift or a yaw moves all its samples by the same offset; along a horizontal one
+  // nearly so) score as one: their profiles added up (interpolation and smoothing are linear).
+  // A sample whose move differs from its stretch's by more than kMergeTolerancePx anywhere in
+  // `range` keeps its own profile.
+  void Merge(const AlignmentRange& range) {
+    constexpr double kMergeTolerancePx = 0.05;
+    const Eigen::Vector3d reach(range.lateral_m, range.vertical_m, range.depth_m);
+    auto differs = [&](const EdgeSample& a, const EdgeSample& b) {
+      const double left = (a.left_per_m - b.left_per_m).cwiseAbs().dot(reach) +
+                          std::abs(a.left_per_rad - b.left_per_rad) * range.yaw_rad;
+      const double right = (a.right_per_m - b.right_per_m).cwiseAbs().dot(reach) +
+                           std::abs(a.right_per_rad - b.right_per_rad) * range.yaw_rad;
+      return std::max(left, right) > kMergeTolerancePx;
+    };
+    merged_.clear();
+    std::vector<int> first_of_segment(segments_, -1);
+    for (const EdgeSample& s : samples_) {
+      int& first = first_of_segment[s.segment];
+      if (first >= 0 && merged_[first].across_y == s.across_y && !differs(merged_[first], s)) {
+        EdgeSample& m = merged_[first];
+        for (size_t k = 0; k < m.left.size(); ++k) {
+          m.left[k] += s.left[k];
+          m.right[k] += s.right[k];
+        }
+        continue;
+      }
+      if (first < 0) first = static_cast<int>(merged_.size());
+      merged_.push_back(s);
+    }
+    for (int d = 0; d < 2; ++d) {
+      of_direction_[d].clear();
+      segments_of_direction_[d].clear();
+    }
+    std::vector<char> listed(2 * segments_, 0);
+    for (size_t i = 0; i < merged_.size(); ++i) {
+      const int d = merged_[i].across_y ? 1 : 0;
+      of_direction_[d].push_back(static_cast<int>(i));
+      char& seen = listed[2 * merged_[i].segment + d];
+      if (!seen) segments_of_direction_[d].push_back(merged_[i].segment);
+      seen = 1;
+    }
+  }
+
   const EdgeAlignmentOptions& o_;
   double px_per_m_ = 1.0;
   int n_ = 0;
   int edges_ = 0, segments_ = 0;
   std::vector<bool> pocket_edge_;
   std::vector<EdgeSample> samples_;
+  std::vector<EdgeSample> merged_;  // for the search's scores
+  // merged_'s entries and stretches of each direction (0 vertical edges, 1 horizontal ones).
+  std::array<std::vector<int>, 2> of_direction_, segments_of_direction_;
   std::vector<std::pair<std::vector<float>, std::vector<float>>> smoothed_;
   std::vector<double> sums_;
 };
