@@ -48,6 +48,9 @@ void EdgeAlignmentOptions::Check() const {
     throw std::invalid_argument(
         "edge alignment: min_edge_sigmas must not be negative and the shares must be in [0, 1]");
   }
+  if (min_textured_windows < 0) {
+    throw std::invalid_argument("edge alignment: min_textured_windows must not be negative");
+  }
   if (photo_sample_px < 1 || !positive(photo_min_signal_ratio)) {
     throw std::invalid_argument(
         "edge alignment: photo_sample_px must be at least 1, photo_min_signal_ratio positive");
@@ -631,7 +634,8 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
     disagree += d_r;
     judged += j_r;
   }
-  if (judged > 0 && static_cast<double>(disagree) / judged > o.max_solid_disagree_share) {
+  if (judged >= std::max(1, o.min_textured_windows) &&
+      static_cast<double>(disagree) / judged > o.max_solid_disagree_share) {
     why << "the face's boards and blocks do not lie on one plane (" << 100.0 * disagree / judged
         << "% of their textured windows off it)";
     match.why = why.str();
@@ -663,7 +667,9 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
       }
     }
   }
-  match.solid_fill = judged > 0 ? 1.0 - static_cast<double>(disagree) / judged : 1.0;
+  match.solid_fill = judged >= std::max(1, o.min_textured_windows)
+                         ? 1.0 - static_cast<double>(disagree) / judged
+                         : 1.0;
   match.block_fill = match.solid_fill;
   match.matched = true;
   return match;

@@ -203,6 +203,12 @@ void PoseRefinementOptions::Check() const {
   Require(std::isfinite(correlation_inflation) && correlation_inflation >= 1,
           "refinement: correlation_inflation must be at least 1");
   Require(min_group_observations >= 1, "refinement: min_group_observations must be at least 1");
+  Require(max_rejected_edge_groups >= 0,
+          "refinement: max_rejected_edge_groups must not be negative");
+  Require(std::isfinite(edge_group_max_offset_px) && edge_group_max_offset_px >= 0,
+          "refinement: edge_group_max_offset_px must be finite and not negative");
+  Require(std::isfinite(edge_group_max_sigmas) && edge_group_max_sigmas >= 0,
+          "refinement: edge_group_max_sigmas must be finite and not negative");
 }
 
 void WideSearchOptions::Check() const {

@@ -360,6 +360,26 @@ class Refiner {
   double scale_ = 1.0;
 };
 
+// An edge point's group: its model edge, in the left or the right image.
+int GroupOf(const EdgePoint& e) { return 2 * e.edge + (e.right ? 1 : 0); }
+
+// Edge points of the left image that fix x (vertical edges) and y; the right image's fix the
+// depth as the face cells do.
+struct EvidenceCount {
+  int across_x = 0, across_y = 0, right = 0;
+};
+EvidenceCount CountEvidence(const std::vector<EdgePoint>& edges) {
+  EvidenceCount c;
+  for (const EdgePoint& e : edges) {
+    if (e.right) {
+      ++c.right;
+    } else {
+      (std::abs(e.g.x()) > std::abs(e.g.y()) ? c.across_x : c.across_y)++;
+    }
+  }
+  return c;
+}
+
 double RobustSigma(std::vector<double> values) {
   if (values.empty()) return 0.0;
   for (double& v : values) v = std::abs(v);
@@ -382,17 +402,9 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     int candidates = 0;
     // The first round searches from the coarse pose, the later ones near the refined edges.
     const double search_px = round == 0 ? o.edge_search_px : std::min(o.edge_search_px, 2.0);
-    const std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
-    // Edge points of the left image that fix x (vertical edges) and y; the right image's fix the
-    // depth as the face cells do.
-    int across_x = 0, across_y = 0, right = 0;
-    for (const EdgePoint& e : edges) {
-      if (e.right) {
-        ++right;
-      } else {
-        (std::abs(e.g.x()) > std::abs(e.g.y()) ? across_x : across_y)++;
-      }
-    }
+    std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
+    const EvidenceCount count = CountEvidence(edges);
+    const int across_x = count.across_x, across_y = count.across_y, right = count.right;
     const bool depth_fixed = static_cast<int>(cells.size()) >= o.min_plane_cells ||
                              (photo != nullptr && right >= o.min_right_edge_points);
     if (!depth_fixed || across_x < o.min_edge_points || across_y < o.min_edge_points) {
@@ -451,6 +463,65 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     if (!summary.IsSolutionUsable()) {
       out.why = "the pose refinement did not converge";
       return out;
+    }
+    // A model edge whose points lie off the fitted projection as a whole (its image step is
+    // another line: a shadow, the beam's edge, a pocket's inner wall) is set aside, the worst
+    // first, and the pose solved again without it, while the rest still fixes the pose.
+    for (int rejected = 0; rejected < o.max_rejected_edge_groups; ++rejected) {
+      ceres::Problem::EvaluateOptions eval;
+      eval.residual_blocks = edge_ids;
+      eval.apply_loss_function = false;
+      std::vector<double> residuals;
+      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
+      for (double& r : residuals) r *= edge_sigma;
+      const double rms_px = RobustSigma(residuals);
+      std::map<int, std::pair<double, int>> groups;  // sum, count
+      for (size_t i = 0; i < residuals.size(); ++i) {
+        auto& g = groups[GroupOf(edges[i])];
+        g.first += std::clamp(residuals[i], -3 * rms_px, 3 * rms_px);
+        ++g.second;
+      }
+      int worst = -1;
+      double worst_sigmas = 0.0;
+      for (const auto& [id, g] : groups) {
+        if (g.second < o.min_group_observations) continue;
+        const double mean = std::abs(g.first / g.second);
+        const double sigmas = mean / (rms_px * std::sqrt(o.correlation_inflation / g.second));
+        if (mean > o.edge_group_max_offset_px && sigmas > o.edge_group_max_sigmas &&
+            sigmas > worst_sigmas) {
+          worst = id;
+          worst_sigmas = sigmas;
+        }
+      }
+      if (worst < 0) break;
+      std::vector<EdgePoint> kept_edges;
+      std::vector<ceres::ResidualBlockId> kept_ids, dropped_ids;
+      for (size_t i = 0; i < edges.size(); ++i) {
+        if (GroupOf(edges[i]) == worst) {
+          dropped_ids.push_back(edge_ids[i]);
+        } else {
+          kept_edges.push_back(edges[i]);
+          kept_ids.push_back(edge_ids[i]);
+        }
+      }
+      const EvidenceCount remaining = CountEvidence(kept_edges);
+      const bool still_fixed = (static_cast<int>(cells.size()) >= o.min_plane_cells ||
+                                (photo != nullptr && remaining.right >= o.min_right_edge_points)) &&
+                               remaining.across_x >= o.min_edge_points &&
+                               remaining.across_y >= o.min_edge_points;
+      if (!still_fixed) break;
+      for (ceres::ResidualBlockId id : dropped_ids) problem.RemoveResidualBlock(id);
+      edges = std::move(kept_edges);
+      edge_ids = std::move(kept_ids);
+      for (int i = 0; i < 3; ++i) {
+        w[i] = 0.0;
+        t[i] = pose.translation()[i];
+      }
+      ceres::Solve(solver, &problem, &summary);
+      if (!summary.IsSolutionUsable()) {
+        out.why = "the pose refinement did not converge";
+        return out;
+      }
     }
     double rotated[3][3];
     ceres::AngleAxisToRotationMatrix(w, &rotated[0][0]);  // column-major
@@ -520,9 +591,8 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     };
     const double plane_scatter =
         scatter(plane_ids, plane_sigma, out.plane_rms_px, [&](size_t i) { return cells[i].part; });
-    const double edge_scatter = scatter(edge_ids, edge_sigma, out.edge_rms_px, [&](size_t i) {
-      return 2 * edges[i].edge + (edges[i].right ? 1 : 0);
-    });
+    const double edge_scatter =
+        scatter(edge_ids, edge_sigma, out.edge_rms_px, [&](size_t i) { return GroupOf(edges[i]); });
     // Covariance at the solution, re-linearised at w = 0 is the same to first order; with each
     // kind's weight divided by its scatter.
     ceres::Problem scaled(problem_options);

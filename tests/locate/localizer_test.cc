@@ -487,12 +487,53 @@ TEST(LocalizerTest, InnerBlocksSeenThroughAPocketDoNotBlockIt) {
   for (const PocketEstimate& p : r.pallets[0].pockets) EXPECT_FALSE(p.blocked);
 }
 
+// A dark plastic face turned by 2.2 deg (appearance seed 16, long_appearance #199), found from its
+// edges alone: the bottom edges' points lie on other lines (the beam below, the pockets' floors)
+// as a whole, and with them the refinement took the face 9 mm nearer and 1 deg less turned than
+// the edge alignment had it (low_confidence through the groups' scatter). Set aside edge by edge,
+// the rest fixes the pose.
+TEST(LocalizerTest, EdgesOnOtherLinesAreSetAside) {
+  const RenderedFrame f =
+      LongAppearanceFrame(5005895u, 1290042122u, {18.579, 14.185, 13.103}, 2.1936);
+  ExpectAccurate(f, LocalizeLong(f));
+  LocalizerOptions keep_all;
+  keep_all.refinement.max_rejected_edge_groups = 0;
+  const LocalizeResult r = LocalizeLong(f, keep_all);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+}
+
+// A faint plastic face (appearance seed 16, short_appearance #75) whose only textured windows on
+// the face plane are a handful (11) that the two images see differently: too few to say the face
+// is not one plane. Found from its edges; with the test on any number of windows it is not.
+TEST(LocalizerTest, AFewTexturedWindowsDoNotRejectAFace) {
+  const RenderedFrame f = AppearanceFrame("short_nominal.yaml", 1774802852u, 655878309u,
+                                          {20.085, 14.722, -0.758}, -0.2977);
+  auto localize = [&f](const LocalizerOptions& options) {
+    return Localizer(f.rig, options)
+        .Localize(f.left, f.right, PalletSide::kShort,
+                  DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
+  };
+  ExpectAccurate(f, localize(LocalizerOptions()));
+  LocalizerOptions any_number;
+  any_number.alignment.min_textured_windows = 0;
+  EXPECT_NE(localize(any_number).status, Status::kFound);
+}
+
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
   options.pockets.cell_mm = 0.0;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
   options = LocalizerOptions();
   options.refinement.correlation_inflation = 0.5;
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+  options = LocalizerOptions();
+  options.refinement.max_rejected_edge_groups = -1;
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+  options = LocalizerOptions();
+  options.refinement.edge_group_max_offset_px = std::nan("");
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+  options = LocalizerOptions();
+  options.alignment.min_textured_windows = -1;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
 }
 

@@ -178,6 +178,13 @@ struct PoseRefinementOptions {
   // chi-square per degree of freedom, groups of at least min_group_observations; at least 1).
   bool group_scatter_inflation = true;
   int min_group_observations = 3;
+  // A model edge's points in one image whose mean residual is more than edge_group_max_offset_px
+  // and edge_group_max_sigmas of its noise (the edge points' spread, with correlation_inflation)
+  // lie on another line than the edge: up to max_rejected_edge_groups such groups are set aside,
+  // the worst first, and the pose solved again (while the rest still fixes it).
+  int max_rejected_edge_groups = 3;
+  double edge_group_max_offset_px = 0.5;
+  double edge_group_max_sigmas = 4.0;
   void Check() const;
 };
 
@@ -204,8 +211,9 @@ struct PoseRefinementOptions {
 // parts on the plane: at most max_solid_disagree_share of their textured windows (every
 // photo_sample_px pixels; textured at photo_min_signal_ratio times the noise's variance, more
 // than the template's photo test needs: a faint window agrees within the noise with any plane)
-// off it. Its pockets' voids are then examined as for every detection
-// (PocketDetectionOptions::min_void_share).
+// off it, where at least min_textured_windows are textured (a handful on a faint face, a glint
+// or a stamp, says nothing of the face's plane). Its pockets' voids are then examined as for every
+// detection (PocketDetectionOptions::min_void_share).
 struct EdgeAlignmentOptions {
   bool enabled = true;
   double search_mm = 20.0;
@@ -225,6 +233,7 @@ struct EdgeAlignmentOptions {
   double polarity_segment_mm = 25.0;
   double min_edge_share = 0.6;
   double max_solid_disagree_share = 0.5;
+  int min_textured_windows = 20;
   int photo_sample_px = 4;
   double photo_min_signal_ratio = 4.0;
   void Check() const;  // throws std::invalid_argument
