@@ -63,7 +63,7 @@ std::string Csv(const std::vector<EvaluationResult>& results) {
          "truth_z_mm,truth_yaw_deg,truth_pitch_deg,truth_roll_deg,estimate_x_mm,estimate_y_mm,"
          "estimate_z_mm,estimate_yaw_deg,estimate_pitch_deg,estimate_roll_deg,error_x_mm,"
          "error_y_mm,error_z_mm,error_yaw_deg,sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,"
-         "score,frame_read,render_ms,localize_ms";
+         "score,frame_read,render_ms,localize_ms,window_mean_grey,window_saturated_share";
   for (const std::string& s : stages) out << ",stage_" << s << "_ms";
   out << ",message\n";
   auto num = [](double v, int d) { return std::isfinite(v) ? Fixed(v, d) : std::string(); };
@@ -104,7 +104,8 @@ std::string Csv(const std::vector<EvaluationResult>& results) {
         out << ",,,,,";
       }
       out << ',' << (r.frame_read ? 1 : 0) << ',' << num(r.render_ms, 1) << ','
-          << num(r.localize_ms, 2);
+          << num(r.localize_ms, 2) << ',' << num(r.window_mean_grey, 2) << ','
+          << num(r.window_saturated_share, 4);
       for (const std::string& s : stages) {
         out << ',';
         for (const auto& stage : r.stages.stages_ms) {
@@ -168,6 +169,18 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
       }
       json.Key("frame_read").Value(r.frame_read).Key("render_ms").Value(r.render_ms);
       json.Key("localize_ms").Value(r.localize_ms);
+      json.Key("window_mean_grey");
+      if (std::isfinite(r.window_mean_grey)) {
+        json.Value(r.window_mean_grey);
+      } else {
+        json.Null();
+      }
+      json.Key("window_saturated_share");
+      if (std::isfinite(r.window_saturated_share)) {
+        json.Value(r.window_saturated_share);
+      } else {
+        json.Null();
+      }
       json.Key("stages_ms").BeginObject();
       for (const auto& [stage, ms] : r.stages.stages_ms) json.Key(stage).Value(ms);
       json.EndObject().EndObject();
@@ -381,6 +394,50 @@ void GroupTable(const EvaluationResult& result, std::ostringstream& md) {
   }
 }
 
+// Detection by the frame's exposure, for the detection groups that expect a pallet (full
+// variant): the window's mean grey under kDimGrey (darker than issue 15's dimmest frame), up to
+// kUsableGrey (the localizer's default min_mean_grey: found, with a camera hint), above it, and
+// more than kBrightShare saturated (brighter than the issue's brightest frame).
+void ExposureTable(const EvaluationResult& result, std::ostringstream& md) {
+  constexpr double kDimGrey = 8.0, kUsableGrey = 16.0, kBrightShare = 0.10;
+  struct Cells {
+    std::array<int, 5> frames{}, found{};  // dim, usable-dim, lit, bright, unknown
+  };
+  std::vector<std::pair<int, Cells>> rows;
+  for (const FrameRecord& r : result.records) {
+    const SuiteGroup& g = result.suite.groups[r.group];
+    if (g.kind != GroupKind::kDetection || r.expected != Status::kFound ||
+        r.variant != Variant::kFull) {
+      continue;
+    }
+    auto it =
+        std::find_if(rows.begin(), rows.end(), [&](const auto& x) { return x.first == r.group; });
+    if (it == rows.end()) it = rows.insert(rows.end(), {r.group, Cells()});
+    int bin = 4;
+    if (std::isfinite(r.window_mean_grey)) {
+      bin = r.window_saturated_share > kBrightShare ? 3
+            : r.window_mean_grey < kDimGrey         ? 0
+            : r.window_mean_grey < kUsableGrey      ? 1
+                                                    : 2;
+    }
+    ++it->second.frames[bin];
+    it->second.found[bin] += r.Found() ? 1 : 0;
+  }
+  if (rows.empty()) return;
+  md << "\nFound by the search window's exposure (full variant; mean grey of the left image in "
+        "the window, 8-bit scale):\n\n| group | mean grey < "
+     << Fixed(kDimGrey, 0) << " | " << Fixed(kDimGrey, 0) << "-" << Fixed(kUsableGrey, 0) << " | "
+     << Fixed(kUsableGrey, 0) << " and more | over " << Percent(kBrightShare)
+     << " saturated | no window |\n|---|---|---|---|---|---|\n";
+  for (const auto& [group, cells] : rows) {
+    md << "| " << result.suite.groups[group].name << " |";
+    for (int b = 0; b < 5; ++b) {
+      md << " " << cells.found[b] << " of " << cells.frames[b] << " |";
+    }
+    md << "\n";
+  }
+}
+
 void StageTable(const EvaluationResult& result, std::ostringstream& md) {
   bool any = false;
   for (const GroupSummary& s : result.summaries) {
@@ -468,6 +525,7 @@ std::string SummaryMarkdown(const std::vector<EvaluationResult>& results,
     md << "\n### Suite " << result.suite.name << " (" << result.suite.source_path << ")\n\n";
     if (!result.suite.description.empty()) md << result.suite.description << "\n\n";
     GroupTable(result, md);
+    ExposureTable(result, md);
     AblationTable(result, md);
     StageTable(result, md);
     Unexpected(result, md);

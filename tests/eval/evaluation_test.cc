@@ -143,6 +143,24 @@ TEST_F(EvaluationTest, AFailingFrameCountsAgainstTheGroup) {
   EXPECT_FALSE(result_->RequirementsMet());
 }
 
+// Each record carries the exposure of its window, measured on the frame (not the localizer's
+// report): the dark frame's is below the localizer's usable level, the nominal ones' above it.
+TEST_F(EvaluationTest, RecordsTheWindowsExposure) {
+  for (const FrameRecord& r : result_->records) {
+    ASSERT_TRUE(std::isfinite(r.window_mean_grey)) << r.group << " " << r.frame;
+    EXPECT_GE(r.window_mean_grey, 0.0);
+    EXPECT_LE(r.window_mean_grey, 255.0);
+    EXPECT_GE(r.window_saturated_share, 0.0);
+    EXPECT_LE(r.window_saturated_share, 1.0);
+    if (r.group == 0) {
+      EXPECT_GT(r.window_mean_grey, LocalizerOptions().min_mean_grey);
+    }
+  }
+  const FrameRecord& dark = result_->records[4];
+  ASSERT_EQ(dark.group, 1);
+  EXPECT_LT(dark.window_mean_grey, LocalizerOptions().min_mean_grey);
+}
+
 TEST_F(EvaluationTest, PlacementMeasuresTheChangeFromTheReference) {
   const GroupSummary& grid = Summary(2, Variant::kFull);
   EXPECT_TRUE(grid.reference_found);
@@ -177,6 +195,8 @@ TEST_F(EvaluationTest, WritesFramesSummaryAndPlots) {
   EXPECT_NE(md.find("| faces | detection | short | coarse_only |"), std::string::npos);
   EXPECT_NE(md.find("FAILED dark: detection rate"), std::string::npos);
   EXPECT_NE(md.find("expected found, got bad_input"), std::string::npos);
+  EXPECT_NE(md.find("Found by the search window's exposure"), std::string::npos);
+  EXPECT_NE(csv.find(",window_mean_grey,window_saturated_share,"), std::string::npos);
   EXPECT_NE(ReadText((dir / "summary.json").string()).find("\"requirements_met\": false"),
             std::string::npos);
   for (const char* plot : {"placement_tiny_grid.png", "errors_short.png", "detection_matrix.png",

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -43,6 +44,11 @@ struct FrameRecord {
   double render_ms = 0.0;
   double localize_ms = 0.0;  // wall clock of Localize (timing groups: median of the repeats)
   StageTimings stages;
+  // The left image over the localizer's search window (NaN where it had none): its mean grey
+  // level on the 8-bit scale and its share of saturated pixels, the frame's exposure as the
+  // issue's appearance range states it.
+  double window_mean_grey = std::nan("");
+  double window_saturated_share = std::nan("");
 
   bool Correct() const { return status == ToString(expected); }
   bool Found() const { return status == ToString(Status::kFound); }
