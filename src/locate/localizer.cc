@@ -790,9 +790,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       outside << "vertical offset " << off.y() << " mm (envelope +-" << e.MaxVerticalMm() << ")";
     } else if (std::abs(off.z()) > e.MaxDepthMm() + tol) {
       outside << "depth offset " << off.z() << " mm (envelope +-" << e.MaxDepthMm() << ")";
-    } else if (std::abs(estimate.angles.yaw_deg) > e.pallet_yaw_deg + o.envelope_tolerance_deg) {
-      outside << "yaw " << estimate.angles.yaw_deg << " deg (envelope +-" << e.pallet_yaw_deg
-              << ")";
+    } else if (std::abs(estimate.angles.yaw_deg) > e.MaxYawDeg() + o.envelope_tolerance_deg) {
+      outside << "yaw " << estimate.angles.yaw_deg << " deg (envelope +-" << e.MaxYawDeg() << ")";
     }
     if (!outside.str().empty()) {
       // The sigma floors hold inside the envelope, where they were measured; beyond it the face

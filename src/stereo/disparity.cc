@@ -1317,6 +1317,8 @@ void DisparityOptions::Check() const {
           "uniqueness_ratio_percent must be 0..100");
   Require(min_texture >= 0, "min_texture must be >= 0");
   Require(speckle_window_px >= 0 && speckle_range_px >= 0, "speckle settings must be >= 0");
+  Require(left_right_max_diff_px >= 0 && left_right_max_diff_px <= 16,
+          "left_right_max_diff_px must be 0..16");
   Require(refine_window_px >= 3 && refine_window_px % 2 == 1, "refine_window_px must be odd, >= 3");
   Require(tile_size_px >= 4 && tile_size_px <= 128, "tile_size_px must be 4..128");
   Require(plane_inlier_px > 0 && min_plane_pixels >= 3, "plane settings out of range");

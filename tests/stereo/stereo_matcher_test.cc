@@ -131,6 +131,10 @@ TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
   EXPECT_LE(s.pocket_at_face, 0.015 * s.pocket);
   options.disparity.match_row_step = 3;
   EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
+  // The left-right check's tolerance is checked too (a negative one would keep no match).
+  options = StereoOptions();
+  options.disparity.left_right_max_diff_px = -1;
+  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
 }
 
 // Block matching's parabola fit is drawn toward integer disparities; the tile-plane photometric

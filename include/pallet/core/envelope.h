@@ -28,6 +28,8 @@ struct EnvelopeOptions {
   double MaxLateralMm() const { return misplacement_lateral_mm + truck_side_shift_mm; }
   double MaxVerticalMm() const { return misplacement_vertical_mm; }
   double MaxDepthMm() const { return misplacement_depth_mm + truck_travel_mm; }
+  // The face's largest yaw seen from the camera: the pallet's own and the truck's rotation.
+  double MaxYawDeg() const { return pallet_yaw_deg + truck_rotation_deg; }
 };
 
 }  // namespace pallet

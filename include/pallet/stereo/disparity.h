@@ -42,6 +42,8 @@ struct DisparityOptions {
   // face's tile planes at the pockets' edges; SGBM rounds it up to whole pixels.
   int speckle_window_px = 150;
   double speckle_range_px = 1.0 / 16.0;
+  // Left-right check: a match is kept when the right image's best match back lands within this
+  // many pixels of it (whole pixels; the OpenCV matchers' disp12MaxDiff).
   int left_right_max_diff_px = 1;
   // Sub-pixel refinement by tile planes. A pixel joins a plane when its block-matching disparity
   // is within plane_inlier_px of it; a second plane is fitted where at least
