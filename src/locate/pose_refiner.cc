@@ -380,6 +380,19 @@ EvidenceCount CountEvidence(const std::vector<EdgePoint>& edges) {
   return c;
 }
 
+// The residuals of `ids` without their loss, in pixels (each block's residual is scaled by
+// 1 / sigma).
+std::vector<double> ResidualsPx(ceres::Problem& problem,
+                                const std::vector<ceres::ResidualBlockId>& ids, double sigma) {
+  ceres::Problem::EvaluateOptions eval;
+  eval.residual_blocks = ids;
+  eval.apply_loss_function = false;
+  std::vector<double> residuals;
+  problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
+  for (double& r : residuals) r *= sigma;
+  return residuals;
+}
+
 double RobustSigma(std::vector<double> values) {
   if (values.empty()) return 0.0;
   for (double& v : values) v = std::abs(v);
@@ -468,12 +481,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     // another line: a shadow, the beam's edge, a pocket's inner wall) is set aside, the worst
     // first, and the pose solved again without it, while the rest still fixes the pose.
     for (int rejected = 0; rejected < o.max_rejected_edge_groups; ++rejected) {
-      ceres::Problem::EvaluateOptions eval;
-      eval.residual_blocks = edge_ids;
-      eval.apply_loss_function = false;
-      std::vector<double> residuals;
-      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
-      for (double& r : residuals) r *= edge_sigma;
+      const std::vector<double> residuals = ResidualsPx(problem, edge_ids, edge_sigma);
       const double rms_px = RobustSigma(residuals);
       std::map<int, std::pair<double, int>> groups;  // sum, count
       for (size_t i = 0; i < residuals.size(); ++i) {
@@ -533,13 +541,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
 
     // The residuals' spread in pixels: the weights of the next round, and the covariance's.
     auto spread = [&problem](const std::vector<ceres::ResidualBlockId>& ids, double sigma) {
-      ceres::Problem::EvaluateOptions eval;
-      eval.residual_blocks = ids;
-      eval.apply_loss_function = false;
-      std::vector<double> residuals;
-      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
-      for (double& r : residuals) r *= sigma;
-      return RobustSigma(residuals);
+      return RobustSigma(ResidualsPx(problem, ids, sigma));
     };
     out.plane_rms_px = spread(plane_ids, plane_sigma);
     out.edge_rms_px = spread(edge_ids, edge_sigma);
@@ -563,15 +565,11 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     auto scatter = [&](const std::vector<ceres::ResidualBlockId>& ids, double sigma, double rms_px,
                        const std::function<int(size_t)>& group_of) {
       if (!o.group_scatter_inflation || ids.empty() || !(rms_px > 0)) return 1.0;
-      ceres::Problem::EvaluateOptions eval;
-      eval.residual_blocks = ids;
-      eval.apply_loss_function = false;
-      std::vector<double> residuals;
-      problem.Evaluate(eval, nullptr, &residuals, nullptr, nullptr);
+      const std::vector<double> residuals = ResidualsPx(problem, ids, sigma);
       std::map<int, std::pair<double, int>> groups;  // sum, count
       for (size_t i = 0; i < residuals.size(); ++i) {
         // (Clipped at 3 sigma: the loss has set the outliers aside.)
-        const double r = std::clamp(residuals[i] * sigma, -3 * rms_px, 3 * rms_px);
+        const double r = std::clamp(residuals[i], -3 * rms_px, 3 * rms_px);
         auto& g = groups[group_of(i)];
         g.first += r;
         ++g.second;
