@@ -12,6 +12,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "locate_internal.h"
+#include "pallet/core/error.h"
 #include "pallet/stereo/point_cloud.h"
 
 namespace pallet {
@@ -819,7 +820,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     message << "the " << side_name << " side of a EUR pallet at "
             << Mm(estimate.camera_from_pallet.translation().z());
     return finish(Status::kFound, message.str());
-  } catch (const std::exception& e) {
+  } catch (const InputError& e) {
+    // Only what the input caused is bad input; any other exception is a bug, and the caller
+    // sees it as one.
     measured = nullptr;
     result.pallets.clear();
     return finish(Status::kBadInput, e.what());
