@@ -91,6 +91,9 @@ def parse_args():
     parser.add_argument("--side", choices=["short", "long", "both"], default="both")
     parser.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel")
     parser.add_argument("--first", type=int, default=0, help="index of the first frame")
+    parser.add_argument("--wood", choices=["rich", "grain"], default="rich",
+                        help="rich: rings, fibres, pores, knots and dirt; grain: the rings and the "
+                             "fibre streaks only, the texture running along each board")
     args = parser.parse_args(argv)
     if args.frames < 1 or args.samples < 1 or args.first < 0:
         parser.error("--frames and --samples must be positive, --first not negative")
@@ -240,8 +243,12 @@ def scaled_rgb(rgb, factor):
     return tuple(min(1.0, c * factor) for c in rgb)
 
 
-def wood_material(name, size, grain_axis, rng):
+def wood_material(name, size, grain_axis, rng, grain_only=False):
     """Wood for one part of `size` (metres), its fibres along local axis `grain_axis`.
+
+    With `grain_only`, the rings and fibre streaks alone: no pores, knots or dirt, so that a
+    board's texture runs along it (the case that made the long side's deck boards lose their
+    disparity).
 
     Growth rings are a Wave Texture in ring mode about an axis near the grain axis (a board is
     never cut quite parallel to the log, so the rings cross its faces in long arches), around a
@@ -300,6 +307,9 @@ def wood_material(name, size, grain_axis, rng):
     fibres = noise(tree, mapping(tree, local, fibre_scale, location=offset), 1.0, 3.0, 0.6)
     color = multiply_by(fibres, [(0.25, 0.7), (0.75, 1.25)])
 
+    if grain_only:
+        return finish_wood(tree, bsdf, coordinates, color, grain_axis, rng, material)
+
     # Pores and torn fibres of rough-sawn wood: a fine isotropic noise, about 3 mm.
     pores = noise(tree, mapping(tree, local, location=offset), 300.0, 2.0)
     pore_contrast = rng.uniform(0.12, 0.25)
@@ -323,7 +333,11 @@ def wood_material(name, size, grain_axis, rng):
         dirt = noise(tree, mapping(tree, local, location=offset), dirt_scale, 4.0)
         color = multiply_by(dirt, [(0.35, 1.0 - rng.uniform(0.1, 0.35)), (0.65, 1.0)])
 
-    # End grain: the faces whose normal runs along the fibres are darker.
+    return finish_wood(tree, bsdf, coordinates, color, grain_axis, rng, material)
+
+
+def finish_wood(tree, bsdf, coordinates, color, grain_axis, rng, material):
+    """The end grain (faces whose normal runs along the fibres) darker, and the BSDF's inputs."""
     split = tree.nodes.new("ShaderNodeSeparateXYZ")
     link(tree, coordinates.outputs["Normal"], split.inputs["Vector"])
     along = tree.nodes.new("ShaderNodeMath")
@@ -369,7 +383,7 @@ def rack_paint(name, rgb, rng):
 # --- The pallet, the rack, the lamps, the cameras ----------------------------------------------
 
 
-def add_pallet(model, side, world_from_pallet, rng):
+def add_pallet(model, side, world_from_pallet, rng, grain_only=False):
     """The 20 parts of the model, each a wood box, placed by world_from_pallet."""
     body_from_pallet = matrix_from_rows(model["sides"][side]["body_from_pallet"])
     world_from_body = world_from_pallet @ body_from_pallet.inverted()
@@ -384,7 +398,8 @@ def add_pallet(model, side, world_from_pallet, rng):
         else:
             grain_axis = max(range(3), key=lambda a: size[a])  # boards: along their length
         name = "%s_%d" % (part["kind"], part["index"])
-        add_extent(name, lo, hi, world_from_body, wood_material(name, size, grain_axis, rng))
+        add_extent(name, lo, hi, world_from_body,
+                   wood_material(name, size, grain_axis, rng, grain_only))
 
 
 def add_rack(width, underside_y, depth, world_from_rack, rng):
@@ -673,7 +688,8 @@ def render_frame(frame, model, args, out_dir):
     camera_from_pallet = (camera_from_rack @ translation(frame["lateral_m"], 0.0, frame["depth_m"])
                           @ rotation_y_deg(frame["yaw_deg"]))
     if frame["present"]:
-        add_pallet(model, frame["side"], WORLD_FROM_CV @ camera_from_pallet, rng)
+        add_pallet(model, frame["side"], WORLD_FROM_CV @ camera_from_pallet, rng,
+                   args.wood == "grain")
     add_rack(side["width"], side["bounds"]["y_max"], side["depth"],
              WORLD_FROM_CV @ camera_from_rack, rng)
     add_lamps(rig["distance_m"], rng)

@@ -4,10 +4,13 @@
 # installs Blender when missing and takes about an hour for the default 30 frames on one core.
 #
 # usage: scripts/blender_crosscheck.sh [--frames N] [--seed S] [--samples K]
-#                                      [--side short|long|both] [--out DIR] [--no-render]
+#                                      [--side short|long|both] [--wood rich|grain]
+#                                      [--out DIR] [--no-render]
 #   --frames   frames to render (default 30: a third each short side, long side, empty slot)
 #   --seed     the scenes' random seed (default 1): the same seed gives the same scenes
 #   --samples  Cycles samples per pixel (default 16)
+#   --wood     rich (default): rings, fibres, pores, knots, dirt; grain: rings and fibre
+#              streaks only, the texture along each board
 #   --out      output folder (default /tmp/blender_xcheck), one frame_NNN folder per frame
 #   --no-render  locate and tabulate the frames already in --out
 # Needs the build (scripts/build.sh); PALLET overrides the program's path. Exits non-zero only
@@ -19,17 +22,19 @@ FRAMES=30
 SEED=1
 SAMPLES=16
 SIDE=both
+WOOD=rich
 OUT=/tmp/blender_xcheck
 RENDER=1
 PALLET=${PALLET:-build/bin/pallet}
 
-usage() { sed -n '6,12p' "$0" | sed 's/^# \{0,1\}//' >&2; exit "${1:-2}"; }
+usage() { sed -n '6,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit "${1:-2}"; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --frames) FRAMES=${2:?}; shift 2 ;;
     --seed) SEED=${2:?}; shift 2 ;;
     --samples) SAMPLES=${2:?}; shift 2 ;;
     --side) SIDE=${2:?}; shift 2 ;;
+    --wood) WOOD=${2:?}; shift 2 ;;
     --out) OUT=${2:?}; shift 2 ;;
     --no-render) RENDER=0; shift ;;
     -h|--help) usage 0 ;;
@@ -58,7 +63,7 @@ if [ "$RENDER" -eq 1 ]; then
   # --python-exit-code: a Python error fails Blender (it exits 0 otherwise).
   nice -n 19 blender -b --factory-startup -t 1 --python-exit-code 1 \
       -P scripts/blender_crosscheck.py -- --model "$OUT/model.json" --out "$OUT" \
-      --frames "$FRAMES" --seed "$SEED" --side "$SIDE" --samples "$SAMPLES" \
+      --frames "$FRAMES" --seed "$SEED" --side "$SIDE" --samples "$SAMPLES" --wood "$WOOD" \
       > "$OUT/blender.log" 2>&1 &
   blender_pid=$!
   # Follow the per-frame lines while it renders.
