@@ -416,11 +416,16 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     // The first round searches from the coarse pose, the later ones near the refined edges.
     const double search_px = round == 0 ? o.edge_search_px : std::min(o.edge_search_px, 2.0);
     std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
+    // Whether the face cells and these edge points fix the pose: the depth (cells, or the right
+    // image's points) and x and y (points on vertical and on horizontal edges).
+    auto fixes_pose = [&](const EvidenceCount& c) {
+      const bool depth_fixed = static_cast<int>(cells.size()) >= o.min_plane_cells ||
+                               (photo != nullptr && c.right >= o.min_right_edge_points);
+      return depth_fixed && c.across_x >= o.min_edge_points && c.across_y >= o.min_edge_points;
+    };
     const EvidenceCount count = CountEvidence(edges);
     const int across_x = count.across_x, across_y = count.across_y, right = count.right;
-    const bool depth_fixed = static_cast<int>(cells.size()) >= o.min_plane_cells ||
-                             (photo != nullptr && right >= o.min_right_edge_points);
-    if (!depth_fixed || across_x < o.min_edge_points || across_y < o.min_edge_points) {
+    if (!fixes_pose(count)) {
       out.why = "too little evidence for the refinement (" + std::to_string(cells.size()) +
                 " face cells, " + std::to_string(across_x) + " points on vertical edges, " +
                 std::to_string(across_y) + " on horizontal ones" +
@@ -512,12 +517,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
           kept_ids.push_back(edge_ids[i]);
         }
       }
-      const EvidenceCount remaining = CountEvidence(kept_edges);
-      const bool still_fixed = (static_cast<int>(cells.size()) >= o.min_plane_cells ||
-                                (photo != nullptr && remaining.right >= o.min_right_edge_points)) &&
-                               remaining.across_x >= o.min_edge_points &&
-                               remaining.across_y >= o.min_edge_points;
-      if (!still_fixed) break;
+      if (!fixes_pose(CountEvidence(kept_edges))) break;
       for (ceres::ResidualBlockId id : dropped_ids) problem.RemoveResidualBlock(id);
       edges = std::move(kept_edges);
       edge_ids = std::move(kept_ids);
