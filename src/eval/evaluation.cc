@@ -15,8 +15,6 @@
 #include <sstream>
 #include <thread>
 
-#include <opencv2/imgproc.hpp>
-
 #include "pallet/synth/renderer.h"
 
 namespace pallet {
@@ -175,33 +173,6 @@ void FillEstimate(const FrameRecord& base, const LocalizeResult& result, FrameRe
   record->stages = result.timings;
 }
 
-// The mean grey level (8-bit scale) and the saturated share of `image` over `roi`, clipped to
-// the image; a 16-bit image's full scale is the smallest of 10 to 16 bits that holds its largest
-// value, as the localizer reads it. False when nothing of `roi` is in the image.
-bool WindowExposure(const cv::Mat& image, const cv::Rect& roi, double* mean_grey,
-                    double* saturated_share) {
-  const cv::Rect inside = roi & cv::Rect(0, 0, image.cols, image.rows);
-  if (inside.empty()) return false;
-  cv::Mat grey = image(inside);
-  if (grey.channels() > 1) cv::cvtColor(grey, grey, cv::COLOR_BGR2GRAY);
-  double largest = 0.0;
-  cv::minMaxLoc(grey, nullptr, &largest);
-  double full_scale = 255.0;
-  if (grey.depth() == CV_16U) {
-    full_scale = 65535.0;
-    for (int bits = 10; bits <= 16; ++bits) {
-      if (largest <= (1 << bits) - 1) {
-        full_scale = (1 << bits) - 1;
-        break;
-      }
-    }
-  }
-  *mean_grey = cv::mean(grey)[0] * 255.0 / full_scale;
-  *saturated_share =
-      static_cast<double>(cv::countNonZero(grey >= 0.995 * full_scale)) / grey.total();
-  return true;
-}
-
 // Renders a job's frame and localises it with every variant: one record per variant.
 std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
                                 const EvaluationOptions& options) {
@@ -267,8 +238,11 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
         total_ms.push_back(MsSince(start));
         if (i == 0) {
           FillEstimate(base, result, &record);
-          WindowExposure(frame.left, result.window.roi_px, &record.window_mean_grey,
-                         &record.window_saturated_share);
+          // The localizer's own measure of its window's exposure.
+          if (!result.camera_hint.exposure_region_px.empty()) {
+            record.window_mean_grey = result.camera_hint.mean_grey;
+            record.window_saturated_share = result.camera_hint.saturated_share;
+          }
         }
         for (const auto& [stage, ms] : result.timings.stages_ms) {
           if (!stage_ms.count(stage)) stage_order.push_back(stage);

@@ -364,8 +364,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         result.message = result.window_check.reason + " (" + result.message + ")";
       }
     }
-    // What the camera should change goes with every frame whose exposure is out of range.
-    if (!exposure.problem.empty()) result.camera_hint = exposure.hint;
+    // The window's exposure goes with every frame whose window was read; what the camera should
+    // change (present) with every frame whose exposure is out of range.
+    result.camera_hint = exposure.hint;
     return result;
   };
   try {

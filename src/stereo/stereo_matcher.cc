@@ -93,6 +93,11 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
     return fail(e.what());
   }
   result.timings.Add("rectify", MsSince(start));
+  // (Kept when the depth stage fails too: the caller still judges the window's exposure.)
+  result.left_rectified = left_grey;
+  result.right_rectified = right_grey;
+  result.rows_read = rows;
+  result.left_rectified_roi = left_grey(result.window.roi_px);
 
   if (!ComputeDisparity(options_.disparity, left_grey, right_grey, result.window, &result.disparity,
                         &error)) {
@@ -103,10 +108,6 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
 
   start = SteadyClock::now();
   result.cloud = MakeOrganizedCloud(result.disparity, rectification_);
-  result.left_rectified = left_grey;
-  result.right_rectified = right_grey;
-  result.rows_read = rows;
-  result.left_rectified_roi = left_grey(result.window.roi_px);
   result.timings.Add("cloud", MsSince(start));
   result.status = Status::kOk;
   return result;

@@ -143,8 +143,8 @@ TEST_F(EvaluationTest, AFailingFrameCountsAgainstTheGroup) {
   EXPECT_FALSE(result_->RequirementsMet());
 }
 
-// Each record carries the exposure of its window, measured on the frame (not the localizer's
-// report): the dark frame's is below the localizer's usable level, the nominal ones' above it.
+// Each record carries the exposure of its window: the dark frame's is below the localizer's
+// usable level, the nominal ones' above it.
 TEST_F(EvaluationTest, RecordsTheWindowsExposure) {
   for (const FrameRecord& r : result_->records) {
     ASSERT_TRUE(std::isfinite(r.window_mean_grey)) << r.group << " " << r.frame;

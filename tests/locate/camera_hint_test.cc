@@ -73,6 +73,10 @@ TEST(CameraHint, WellExposedFrameHasNone) {
   EXPECT_EQ(r.status, Status::kFound) << r.message;
   EXPECT_FALSE(r.camera_hint.present);
   EXPECT_EQ(LocalizeJson(r, nullptr).find("camera_hint"), std::string::npos);
+  // Its window's exposure is measured all the same (the evaluation records it).
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window.roi_px);
+  EXPECT_GE(r.camera_hint.mean_grey, LocalizerOptions().min_mean_grey);
+  EXPECT_LE(r.camera_hint.saturated_share, LocalizerOptions().max_saturated_share);
 }
 
 }  // namespace

@@ -44,9 +44,9 @@ struct FrameRecord {
   double render_ms = 0.0;
   double localize_ms = 0.0;  // wall clock of Localize (timing groups: median of the repeats)
   StageTimings stages;
-  // The left image over the localizer's search window (NaN where it had none): its mean grey
-  // level on the 8-bit scale and its share of saturated pixels, the frame's exposure as the
-  // issue's appearance range states it.
+  // The left image over the localizer's search window (NaN where it had none), as the
+  // localizer measures it (LocalizeResult::camera_hint): its mean grey level on the 8-bit scale
+  // and its share of saturated pixels, the frame's exposure as issue 15's range states it.
   double window_mean_grey = std::nan("");
   double window_saturated_share = std::nan("");
 

@@ -356,8 +356,10 @@ struct LocalizeResult {
   SearchWindow window;
   cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
   std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
-  CameraHint camera_hint;                   // present when the window's exposure is out of range
-  WindowCheckResult window_check;           // ran when no pallet face was found
+  // The window's exposure (mean_grey, saturated_share over exposure_region_px, empty when no
+  // window was read); present, with a factor and the advice, when it is out of range.
+  CameraHint camera_hint;
+  WindowCheckResult window_check;  // ran when no pallet face was found
   StageTimings timings;
 };
 

@@ -28,7 +28,8 @@ struct StereoResult {
   DisparityMap disparity;
   OrganizedCloud cloud;
   // The rectified grey images (CV_32F, full size, in the input's grey units); only the rows in
-  // rows_read are filled. left_rectified_roi is the window of the left one.
+  // rows_read are filled. left_rectified_roi is the window of the left one. Set once the images
+  // are rectified, also when the depth stage then fails (a black or textureless window).
   cv::Mat left_rectified;
   cv::Mat right_rectified;
   cv::Range rows_read;
