@@ -48,6 +48,10 @@ void EdgeAlignmentOptions::Check() const {
     throw std::invalid_argument(
         "edge alignment: min_edge_sigmas must not be negative and the shares must be in [0, 1]");
   }
+  if (max_missing_pocket_side_edges < 0) {
+    throw std::invalid_argument(
+        "edge alignment: max_missing_pocket_side_edges must not be negative");
+  }
   if (min_textured_windows < 0) {
     throw std::invalid_argument("edge alignment: min_textured_windows must not be negative");
   }
@@ -213,6 +217,7 @@ class Aligner {
     };
     std::vector<Seed> seeds;
     pocket_edge_.assign(edges_, false);
+    side_edge_.assign(edges_, false);
     const int per_segment =
         std::max(1, static_cast<int>(std::lround(o.polarity_segment_mm / o.spacing_mm)));
     for (int k = 0; k < edges_; ++k) {
@@ -222,6 +227,7 @@ class Aligner {
       for (const FaceRect& p : face.pockets) {
         pocket_edge_[k] = pocket_edge_[k] || p.Contains(void_side.x(), void_side.y());
       }
+      side_edge_[k] = std::abs(edge.b.x() - edge.a.x()) < std::abs(edge.b.y() - edge.a.y());
       const double length = (edge.b - edge.a).norm();
       const int count = static_cast<int>(std::floor(length / (o.spacing_mm / 1000.0)));
       // Stretches of about per_segment samples each.
@@ -351,6 +357,7 @@ class Aligner {
     }
   }
   bool PocketEdge(int k) const { return pocket_edge_[k]; }
+  bool SideEdge(int k) const { return side_edge_[k]; }
   int edges() const { return edges_; }
 
  private:
@@ -402,7 +409,7 @@ class Aligner {
   double px_per_m_ = 1.0;
   int n_ = 0;
   int edges_ = 0, segments_ = 0;
-  std::vector<bool> pocket_edge_;
+  std::vector<bool> pocket_edge_, side_edge_;  // a pocket's edge; vertical on the face
   std::vector<EdgeSample> samples_;
   std::vector<EdgeSample> merged_;  // for the search's scores
   // merged_'s entries and stretches of each direction (0 vertical edges, 1 horizontal ones).
@@ -560,10 +567,24 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& o, const PalletFace& fa
     if (aligner.PocketEdge(k)) {
       ++out.pocket_edges_seen;
       out.pocket_edges_present += present ? 1 : 0;
+      if (aligner.SideEdge(k) && !present) ++out.pocket_side_edges_missing;
     }
   }
   out.ok = true;
   return out;
+}
+
+bool ShowsPocketEdges(const EdgeAlignment& a, int max_missing_side_edges) {
+  const int missing = a.pocket_edges_seen - a.pocket_edges_present;
+  return a.ok && a.edges_seen > 0 &&
+         (missing == 0 ||
+          (missing == a.pocket_side_edges_missing && missing <= max_missing_side_edges));
+}
+
+bool ShowsFaceEdges(const EdgeAlignmentOptions& o, const EdgeAlignment& a,
+                    int max_missing_side_edges) {
+  return ShowsPocketEdges(a, max_missing_side_edges) &&
+         a.edges_present >= o.min_edge_share * a.edges_seen;
 }
 
 FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOptions& pockets,
@@ -595,7 +616,8 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
   const double edge_share =
       a.edges_seen > 0 ? static_cast<double>(a.edges_present) / a.edges_seen : 0.0;
   match.score = edge_share;
-  if (a.pocket_edges_present < a.pocket_edges_seen || edge_share < o.min_edge_share) {
+  // (No missing edge here: without the depth stage's face the edges are all the evidence.)
+  if (!ShowsFaceEdges(o, a, 0)) {
     why << "the face's outline is not in the images (" << a.edges_present << " of " << a.edges_seen
         << " edges, " << a.pocket_edges_present << " of " << a.pocket_edges_seen
         << " pocket edges)";

@@ -559,8 +559,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       // The images through the plane judge the edges only where the aligned pose has all the
       // pockets' edges and most of the face's (not one shifted by a board's height).
       auto trusted = [&](const locate::EdgeAlignment& a) {
-        return a.ok && a.pocket_edges_present == a.pocket_edges_seen &&
-               a.edges_present >= o.alignment.min_edge_share * a.edges_seen;
+        return locate::ShowsFaceEdges(o.alignment, a, o.alignment.max_missing_pocket_side_edges);
       };
       if (!trusted(aligned)) {
         // A strong line beside one long edge (a shadow under the face) can outweigh the
@@ -732,13 +731,13 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     if (estimate.score < o.min_found_score && refined.ok && o.alignment.enabled) {
       // The template's score counts what the depth stage measured of the face; on a faint face
       // the images' own edges at the refined pose stand for it (every pocket edge present in
-      // both images, and the share of all the face's edges present).
+      // both images, as ShowsPocketEdges counts them, and the share of all the face's edges
+      // present).
       start = SteadyClock::now();
       const locate::EdgeAlignment at_pose = locate::AlignFaceEdges(
           o.alignment, face, camera, photo(), refined.camera_from_pallet, locate::AlignmentRange());
       result.timings.Add("edge_evidence", MsSince(start));
-      if (at_pose.ok && at_pose.edges_seen > 0 &&
-          at_pose.pocket_edges_present == at_pose.pocket_edges_seen) {
+      if (locate::ShowsPocketEdges(at_pose, o.alignment.max_missing_pocket_side_edges)) {
         const double edges = static_cast<double>(at_pose.edges_present) / at_pose.edges_seen;
         estimate.score = std::max(estimate.score, score_of(refined, edges));
       }

@@ -223,7 +223,14 @@ struct EdgeAlignment {
   int samples = 0;
   int edges_seen = 0, edges_present = 0;
   int pocket_edges_seen = 0, pocket_edges_present = 0;
+  int pocket_side_edges_missing = 0;  // of the pocket edges not present, those vertical on the face
 };
+
+// Whether an alignment shows the pockets: every pocket edge present, but for up to
+// max_missing_side_edges of their side edges; and the face: also min_edge_share of all its edges.
+bool ShowsPocketEdges(const EdgeAlignment& alignment, int max_missing_side_edges);
+bool ShowsFaceEdges(const EdgeAlignmentOptions& options, const EdgeAlignment& alignment,
+                    int max_missing_side_edges);
 
 EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& options, const PalletFace& face,
                              const Camera& camera, const PhotoEvidence& images, const Pose& start,

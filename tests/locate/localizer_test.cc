@@ -476,6 +476,34 @@ TEST(LocalizerTest, FaintFaceWithAllItsEdgesIsFound) {
   ExpectAccurate(f, LocalizeLong(f));
 }
 
+// Seen obliquely, a block's own side face beside a pocket can be lit as brightly as its front
+// (another renderer's long side, grain along the boards): that pocket side edge shows no step.
+// Here the faint face above (long_appearance #21, found from the edges at its refined pose) has
+// the left pocket's outer side in both images painted with the block's last column, row by
+// row. One pocket side edge may lack its step; with every one needed the face is not found.
+TEST(LocalizerTest, APocketSideEdgeWithoutAStepIsAllowed) {
+  RenderedFrame f = LongAppearanceFrame(934029444u, 1714626449u, {20.274, 17.813, 8.741}, -2.1770);
+  const PocketTruth& pocket = f.pockets[0];
+  const int top = static_cast<int>(std::ceil(pocket.bounding_box_px.y));
+  const int bottom = static_cast<int>(pocket.bounding_box_px.br().y);
+  const int edge = static_cast<int>(std::lround(pocket.bounding_box_px.x));
+  const int width = 16;
+  for (int v = top; v < bottom; ++v) {
+    const float d = f.truth_disparity_px.at<float>(v, edge - 3);
+    ASSERT_TRUE(std::isfinite(d));
+    for (cv::Mat* image : {&f.left, &f.right}) {
+      const int at = image == &f.left ? edge : static_cast<int>(std::lround(edge - d));
+      const cv::Mat block_column = (*image)(cv::Rect(at - 1, v, 1, 1)).clone();
+      for (int u = at; u < at + width; ++u) block_column.copyTo((*image)(cv::Rect(u, v, 1, 1)));
+    }
+  }
+  ExpectAccurate(f, LocalizeLong(f));
+  LocalizerOptions every_edge;
+  every_edge.alignment.max_missing_pocket_side_edges = 0;
+  const LocalizeResult strict = LocalizeLong(f, every_edge);
+  EXPECT_EQ(strict.status, Status::kLowConfidence) << strict.message;
+}
+
 // Stamped inner blocks seen through a pocket (long_appearance #56) agree with the face plane's
 // disparity along their rows where the template's photo-consistency counted them: the pocket is
 // judged by the depth stage's points and windows that agree uniquely, and it is open.
@@ -534,6 +562,9 @@ TEST(LocalizerTest, OptionsAreChecked) {
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
   options = LocalizerOptions();
   options.alignment.min_textured_windows = -1;
+  EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
+  options = LocalizerOptions();
+  options.alignment.max_missing_pocket_side_edges = -1;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
 }
 

@@ -232,6 +232,12 @@ struct EdgeAlignmentOptions {
   // beyond the outline.
   double polarity_segment_mm = 25.0;
   double min_edge_share = 0.6;
+  // Where the depth stage found the face (the alignment before the refinement, and the edges
+  // that stand for a faint face's score), up to this many of the pockets' side edges may lack
+  // their step: seen obliquely, a block's own side face beside its front can be lit as brightly
+  // (another renderer's long side). A pose shifted by a board's height or a block's width misses
+  // top or bottom edges or more side edges. The detection from edges alone needs them all.
+  int max_missing_pocket_side_edges = 1;
   double max_solid_disagree_share = 0.5;
   int min_textured_windows = 20;
   int photo_sample_px = 4;
