@@ -201,8 +201,8 @@ void PoseRefinementOptions::Check() const {
                        sigma_floor_yaw_deg}) {
     Require(std::isfinite(floor) && floor >= 0, "refinement: sigma floors must not be negative");
   }
-  Require(std::isfinite(correlation_inflation) && correlation_inflation >= 1,
-          "refinement: correlation_inflation must be at least 1");
+  Require(std::isfinite(min_correlation_inflation) && min_correlation_inflation >= 1,
+          "refinement: min_correlation_inflation must be at least 1");
   Require(min_group_observations >= 1, "refinement: min_group_observations must be at least 1");
   Require(max_rejected_edge_groups >= 0,
           "refinement: max_rejected_edge_groups must not be negative");
@@ -534,7 +534,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     locate::Refinement refined =
         o.refinement.enabled
             ? locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
-                                 o.plane.on_plane_mm, match.camera_from_pallet)
+                                 o.plane.on_plane_mm, o.stereo.disparity.tile_size_px,
+                                 match.camera_from_pallet)
             : locate::Refinement();
     result.timings.Add("pose_refine", MsSince(start));
     // The score: how well the face matched the model, and how much of the edges was found.
@@ -571,9 +572,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       result.timings.Add("edge_alignment", MsSince(start));
       if (trusted(aligned)) {
         start = SteadyClock::now();
-        locate::Refinement again =
-            locate::RefinePose(o.refinement, face, camera, stereo.left_rectified, stereo.cloud,
-                               o.plane.on_plane_mm, aligned.camera_from_pallet, &photo());
+        locate::Refinement again = locate::RefinePose(
+            o.refinement, face, camera, stereo.left_rectified, stereo.cloud, o.plane.on_plane_mm,
+            o.stereo.disparity.tile_size_px, aligned.camera_from_pallet, &photo());
         result.timings.Add("aligned_refine", MsSince(start));
         if (again.ok && (!refined.ok || score_of(again) > score_of(refined))) {
           refined = std::move(again);
@@ -669,7 +670,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     const PoseRefinementOptions& ro = o.refinement;
     if (refined.ok) {
       estimate.camera_from_pallet = refined.camera_from_pallet;
-      estimate.covariance = refined.covariance * ro.correlation_inflation;
+      estimate.covariance = refined.covariance * refined.correlation_inflation;
       estimate.plane_observations = refined.plane_observations;
       estimate.edge_observations = refined.edge_observations;
       result.edge_points_px = refined.edge_points_px;

@@ -259,13 +259,16 @@ struct Refinement {
   int edge_candidates = 0;
   double plane_rms_px = 0.0;
   double edge_rms_px = 0.0;
+  double correlation_inflation = 1.0;  // the face cells per tile of the depth stage
   std::vector<cv::Point2f> edge_points_px;
 };
 
 // With `photo`, an edge point where the depth stage has no disparity is judged by the images
 // through the plane: its solid side must agree with the plane, its void side must not.
+// `tile_px` is the depth stage's tile (DisparityOptions::tile_size_px).
 Refinement RefinePose(const PoseRefinementOptions& options, const PalletFace& face,
                       const Camera& camera, const cv::Mat& left, const OrganizedCloud& cloud,
-                      double on_plane_mm, const Pose& coarse, const PhotoEvidence* photo = nullptr);
+                      double on_plane_mm, int tile_px, const Pose& coarse,
+                      const PhotoEvidence* photo = nullptr);
 
 }  // namespace pallet::locate

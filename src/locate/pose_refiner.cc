@@ -123,6 +123,12 @@ class Refiner {
     scale_ = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
   }
 
+  // The side of a face cell in pixels at the distance of `pose`.
+  int CellPx(const Pose& pose) const {
+    const double m_per_px = pose.translation().z() / camera_.f;
+    return std::max(2, static_cast<int>(std::lround(o_.plane_cell_mm / 1000.0 / m_per_px)));
+  }
+
   // Face pixels, averaged in cells: inside the solid parts (inset by a few pixels' footprint)
   // and on the plane of `pose`.
   std::vector<PlaneCell> PlaneCells(const Pose& pose) const {
@@ -147,7 +153,7 @@ class Refiner {
     }
     const double tol_px = camera_.fb * on_plane_m_ / (z * z);
     const PlaneDisparityModel plane(camera_, pose);
-    const int k = std::max(2, static_cast<int>(std::lround(o_.plane_cell_mm / 1000.0 / m_per_px)));
+    const int k = CellPx(pose);
     // The rows of cells side by side; their cells are joined in the rows' order.
     const int cell_rows = roi.height / k, cell_cols = roi.width / k;
     std::vector<std::vector<PlaneCell>> per_row(cell_rows);
@@ -404,10 +410,15 @@ double RobustSigma(std::vector<double> values) {
 
 Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, const Camera& camera,
                       const cv::Mat& left, const OrganizedCloud& cloud, double on_plane_mm,
-                      const Pose& coarse, const PhotoEvidence* photo) {
+                      int tile_px, const Pose& coarse, const PhotoEvidence* photo) {
   Refinement out;
   out.camera_from_pallet = coarse;
   const Refiner refiner(o, face, camera, left, cloud, on_plane_mm, photo);
+  // The face cells per tile of the depth stage, at the coarse pose's distance.
+  const double cell_px = refiner.CellPx(coarse);
+  out.correlation_inflation =
+      std::max(o.min_correlation_inflation, std::pow(tile_px / cell_px, 2.0));
+  const double inflation = out.correlation_inflation;
   double plane_sigma = o.plane_sigma_px, edge_sigma = o.edge_sigma_px;
   Pose pose = coarse;
   for (int round = 0; round < std::max(1, o.rounds); ++round) {
@@ -499,7 +510,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
       for (const auto& [id, g] : groups) {
         if (g.second < o.min_group_observations) continue;
         const double mean = std::abs(g.first / g.second);
-        const double sigmas = mean / (rms_px * std::sqrt(o.correlation_inflation / g.second));
+        const double sigmas = mean / (rms_px * std::sqrt(inflation / g.second));
         if (mean > o.edge_group_max_offset_px && sigmas > o.edge_group_max_sigmas &&
             sigmas > worst_sigmas) {
           worst = id;
@@ -579,7 +590,7 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
       for (const auto& [id, g] : groups) {
         if (g.second < o.min_group_observations) continue;
         const double mean = g.first / g.second;
-        chi2 += mean * mean * g.second / (rms_px * rms_px * o.correlation_inflation);
+        chi2 += mean * mean * g.second / (rms_px * rms_px * inflation);
         ++used;
       }
       // (Three of the pose's parameters are fitted to each kind: the plane's offset and tilts,

@@ -309,8 +309,13 @@ cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shader
               }
               irradiance += static_cast<float>(light.intensity) * cosine / distance2;
             }
-            const float albedo =
-                std::clamp(Albedo(shaders[prim.shader], prim, local, hit.axis), 0.0f, 1.0f);
+            // The samples' spacing on the surface, across the direction of its slant: the range
+            // over the focal length, per sample. (A slanted surface, a pocket's inside or the
+            // floor, keeps the texture that its samples alias along the slant; the face, seen
+            // almost square on, is filtered whole.)
+            const float footprint = hit.t * direction.norm() / (static_cast<float>(fx) * n);
+            const float albedo = std::clamp(
+                Albedo(shaders[prim.shader], prim, local, hit.axis, footprint), 0.0f, 1.0f);
             out[sx] = albedo * irradiance * exposure;
           }
         }

@@ -29,13 +29,44 @@ const NoiseTable& Table() {
 
 inline float Smooth(float t) { return t * t * (3.0f - 2.0f * t); }
 
-// Two octaves of value noise, roughly in [-1, 1].
-inline float Fractal(const Eigen::Vector3f& p, uint32_t seed) {
-  return 0.7f * ValueNoise(p, seed) +
-         0.3f * ValueNoise(p * 2.31f + Eigen::Vector3f(5.1f, 1.7f, 3.3f), seed + 1);
+// The weight of a noise of lattice spacing `lattice_m` sampled `footprint_m` apart (0: not
+// filtered): value noise holds periods from about one lattice spacing up, and samples resolve
+// periods of two spacings, so the noise is kept whole down to two footprints, faded out linearly
+// to nothing at one. (Its mean, zero, stays; what the samples cannot resolve would alias, and
+// differently in the two views.)
+inline float Band(float lattice_m, float footprint_m) {
+  if (footprint_m <= 0.0f) return 1.0f;
+  return std::clamp(lattice_m / footprint_m - 1.0f, 0.0f, 1.0f);
 }
 
-float Wood(const Material& m, const Primitive& prim, const Eigen::Vector3f& local, float dirt) {
+// Value noise at `p` / `lattice_m` (metres), weighted by its Band; zero without computing it
+// where the weight is.
+inline float BandNoise(const Eigen::Vector3f& p, float lattice_m, float footprint_m,
+                       uint32_t seed) {
+  const float weight = Band(lattice_m, footprint_m);
+  return weight > 0.0f ? weight * ValueNoise(p / lattice_m, seed) : 0.0f;
+}
+
+// Two octaves of value noise of lattice spacing `lattice_m` and 2.31 times finer, roughly in
+// [-1, 1], band-limited for `footprint_m`.
+inline float Fractal(const Eigen::Vector3f& p, float lattice_m, float footprint_m, uint32_t seed) {
+  return 0.7f * BandNoise(p, lattice_m, footprint_m, seed) +
+         0.3f * BandNoise(p + Eigen::Vector3f(5.1f, 1.7f, 3.3f) * (lattice_m / 2.31f),
+                          lattice_m / 2.31f, footprint_m, seed + 1);
+}
+
+// The share of a footprint `h` wide (in the units of `a`) that lies where |a| < t: a thin line
+// (|a| < t) filtered over the footprint, so that one thinner than the samples' spacing darkens
+// them in proportion instead of hitting some and missing others.
+inline float LineCoverage(float a, float t, float h) {
+  a = std::abs(a);
+  if (h <= 1e-6f) return a < t ? 1.0f : 0.0f;
+  const float overlap = std::min(t, a + 0.5f * h) - std::max(-t, a - 0.5f * h);
+  return std::clamp(overlap, 0.0f, h) / h;
+}
+
+float Wood(const Material& m, const Primitive& prim, const Eigen::Vector3f& local, float dirt,
+           float footprint_m) {
   const int g = prim.grain_axis;
   const int a = (g + 1) % 3, b = (g + 2) % 3;
   const uint32_t s = prim.seed;
@@ -47,9 +78,9 @@ float Wood(const Material& m, const Primitive& prim, const Eigen::Vector3f& loca
   // Fibres: stretched along the grain.
   // Fibres stretched along the grain, over a finer grain that keeps texture across it.
   Eigen::Vector3f q = (local + prim.texture_offset) / feature;
-  const float fine = ValueNoise(q * 1.7f, s + 3);
+  const float fine = Band(feature / 1.7f, footprint_m) * ValueNoise(q * 1.7f, s + 3);
   q[g] *= 0.3f;
-  const float fibre = 0.6f * ValueNoise(q, s) + 0.4f * fine;
+  const float fibre = 0.6f * Band(feature, footprint_m) * ValueNoise(q, s) + 0.4f * fine;
   // The rings wobble slowly along the grain.
   const float warp = 0.0015f * std::sin(local[g] * 23.0f + static_cast<float>(s & 1023));
   const float r = std::hypot(local[a] - centre_a, local[b] - centre_b) + warp;
@@ -97,12 +128,18 @@ float StampDarkening(const Primitive& prim, const Eigen::Vector3f& local) {
   return GlyphStroke(prim.seed * 7u + static_cast<uint32_t>(glyph), gu, gv) ? 0.5f : 0.0f;
 }
 
-// Pressed wood chips: flat chips of their own brightness with sharp borders, a finer texture on
-// them.
-float Chips(const Eigen::Vector3f& p, float feature, float contrast, uint32_t seed) {
+// Pressed wood chips: flat chips of their own brightness with sharp borders (smoothed over the
+// footprint), a finer texture on them.
+float Chips(const Eigen::Vector3f& p, float feature, float contrast, float footprint_m,
+            uint32_t seed) {
   const float cell = ValueNoise(p / feature, seed);
-  const float level = std::floor((cell + 1.0f) * 3.0f) / 3.0f - 1.0f;
-  const float fine = ValueNoise(p / (feature * 0.3f), seed + 5);
+  // Three levels per unit of the noise; the noise changes by about 2 per lattice spacing.
+  const float x = (cell + 1.0f) * 3.0f;
+  const float width = std::min(1.0f, 6.0f * footprint_m / feature);
+  const float step = std::floor(x);
+  const float soft = width > 0.0f ? step + SmoothStep(1.0f - width, 1.0f, x - step) : step;
+  const float level = soft / 3.0f - 1.0f;
+  const float fine = BandNoise(p, feature * 0.3f, footprint_m, seed + 5);
   return 1.0f + contrast * (0.8f * level + 0.3f * fine);
 }
 
@@ -110,7 +147,7 @@ float Chips(const Eigen::Vector3f& p, float feature, float contrast, uint32_t se
 // rings that wander along the board, knots (branches across the grain), pores; weathering,
 // cracks, dirt, wet patches and stamps. `face_axis` is the axis of the box face being shaded.
 float SawnWood(const Material& m, const Primitive& prim, const Eigen::Vector3f& local,
-               int face_axis) {
+               int face_axis, float footprint_m) {
   int g = prim.grain_axis;
   if (prim.block) {
     if (m.block_face == Material::BlockFace::kSideGrain) g = 0;  // along the face, horizontal
@@ -123,13 +160,14 @@ float SawnWood(const Material& m, const Primitive& prim, const Eigen::Vector3f& 
   const float stretch = static_cast<float>(m.grain_stretch);
   float shade;
   if (prim.block && m.block_face == Material::BlockFace::kChipboard) {
-    shade = Chips(p, feature * 3.0f, static_cast<float>(m.grain_contrast) * 1.5f, s);
+    shade = Chips(p, feature * 3.0f, static_cast<float>(m.grain_contrast) * 1.5f, footprint_m, s);
   } else {
     // Streaks: noise stretched along the grain.
     Eigen::Vector3f q = p / feature;
     q[g] /= stretch;
-    const float streak = 0.6f * ValueNoise(q, s) +
-                         0.4f * ValueNoise(q * 2.3f + Eigen::Vector3f(3.1f, 7.7f, 1.3f), s + 1);
+    const float streak = 0.6f * Band(feature, footprint_m) * ValueNoise(q, s) +
+                         0.4f * Band(feature / 2.3f, footprint_m) *
+                             ValueNoise(q * 2.3f + Eigen::Vector3f(3.1f, 7.7f, 1.3f), s + 1);
     // Rings around the tree's axis (along the grain, off the board), wandering slowly along it.
     const float centre_a = (HashUnit(s * 3 + 1) - 0.5f) * 0.3f;
     const float centre_b = (HashUnit(s * 3 + 2) - 0.5f) * 0.3f + 0.12f;
@@ -158,17 +196,19 @@ float SawnWood(const Material& m, const Primitive& prim, const Eigen::Vector3f& 
     }
   }
   // Pores: fine isotropic texture.
-  shade += static_cast<float>(m.pore_contrast) * ValueNoise(p / 0.0011f, s + 4);
+  shade += static_cast<float>(m.pore_contrast) * BandNoise(p, 0.0011f, footprint_m, s + 4);
   const float board = 0.85f + 0.3f * HashUnit(s * 3 + 4);
   float albedo = static_cast<float>(m.albedo) * board * shade;
   // Weathering greys the wood (less contrast, toward a flat grey) and opens cracks.
   const float weathering = static_cast<float>(m.weathering);
   if (weathering > 0.0f) {
     albedo = albedo * (1.0f - 0.4f * weathering) + 0.4f * weathering * 0.4f;
+    // Cracks: thin lines along the grain where the noise (1.5 mm lattice across) is near zero;
+    // the noise changes by about 1 per lattice spacing.
     Eigen::Vector3f c = p / 0.0015f;
     c[g] = p[g] / 0.08f;
-    const float crack = std::abs(ValueNoise(c, s + 6));
-    if (crack < 0.05f * weathering) albedo *= 0.55f;
+    const float crack = ValueNoise(c, s + 6);
+    albedo *= 1.0f - 0.45f * LineCoverage(crack, 0.05f * weathering, footprint_m / 0.0015f);
   }
   if (m.dirt > 0.0) {
     const float blotch = ValueNoise(p * 30.0f, s + 11);
@@ -221,7 +261,7 @@ float ValueNoise(const Eigen::Vector3f& p, uint32_t seed) {
 }
 
 float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local,
-             int face_axis) {
+             int face_axis, float footprint_m) {
   if (shader.chessboard) return Chessboard(shader, local, prim);
   const Material& m = shader.material;
   const float albedo = static_cast<float>(m.albedo);
@@ -230,9 +270,9 @@ float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f&
   const Eigen::Vector3f p = local + prim.texture_offset;
   switch (m.kind) {
     case MaterialKind::kWoodNew:
-      return Wood(m, prim, local, 0.0f);
+      return Wood(m, prim, local, 0.0f, footprint_m);
     case MaterialKind::kWoodDirty:
-      return Wood(m, prim, local, 0.45f);
+      return Wood(m, prim, local, 0.45f, footprint_m);
     case MaterialKind::kTextureless:
       return albedo;
     case MaterialKind::kSlats: {
@@ -240,16 +280,16 @@ float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f&
       const float period = static_cast<float>(m.slat_period_mm) * 1e-3f;
       const float phase = p.x() / period - std::floor(p.x() / period);
       const float slat = phase < 0.5f ? 1.0f : -1.0f;
-      return albedo * (1.0f + 0.35f * slat + 0.02f * ValueNoise(p / feature, prim.seed));
+      return albedo * (1.0f + 0.35f * slat + 0.02f * BandNoise(p, feature, footprint_m, prim.seed));
     }
     case MaterialKind::kWood:
-      return SawnWood(m, prim, local, face_axis);
+      return SawnWood(m, prim, local, face_axis, footprint_m);
     case MaterialKind::kChipboard:
-      return albedo * Chips(p, feature, contrast, prim.seed);
+      return albedo * Chips(p, feature, contrast, footprint_m, prim.seed);
     case MaterialKind::kStretchWrap: {
       // Film round a load: soft vertical folds, bright where a fold faces the light.
       const Eigen::Vector3f q(p.x() / feature, p.y() / (feature * 5.0f), p.z() / feature);
-      const float fold = ValueNoise(q, prim.seed);
+      const float fold = Band(feature, footprint_m) * ValueNoise(q, prim.seed);
       return albedo * (1.0f + contrast * fold + 0.6f * std::max(0.0f, fold - 0.55f) * 2.0f);
     }
     case MaterialKind::kPlastic:
@@ -258,7 +298,7 @@ float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f&
     case MaterialKind::kRackPaint:
     case MaterialKind::kCardboard:
     case MaterialKind::kSteel:
-      return albedo * (1.0f + contrast * Fractal(p / feature, prim.seed));
+      return albedo * (1.0f + contrast * Fractal(p, feature, footprint_m, prim.seed));
   }
   return albedo;
 }

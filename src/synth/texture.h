@@ -30,7 +30,10 @@ float ValueNoise(const Eigen::Vector3f& p, uint32_t seed);
 
 // The albedo of a surface point. `local` is the point in the box's frame; `primitive` gives the
 // box, its seed and its grain axis; `face_axis` the axis of the box face the point lies on.
+// `footprint_m` is the distance between the renderer's samples on the surface there: texture
+// finer than the samples resolve is filtered out (SPEC §5: the pixels integrate the scene; what
+// the samples cannot resolve would alias, and differently in the two views). 0: unfiltered.
 float Albedo(const Shader& shader, const Primitive& primitive, const Eigen::Vector3f& local,
-             int face_axis);
+             int face_axis, float footprint_m = 0.0f);
 
 }  // namespace pallet::synth

@@ -477,17 +477,25 @@ TEST(LocalizerTest, FaintFaceWithAllItsEdgesIsFound) {
 }
 
 // Seen obliquely, a block's own side face beside a pocket can be lit as brightly as its front
-// (another renderer's long side, grain along the boards): that pocket side edge shows no step.
-// Here the faint face above (long_appearance #21, found from the edges at its refined pose) has
-// the left pocket's outer side in both images painted with the block's last column, row by
-// row. One pocket side edge may lack its step; with every one needed the face is not found.
+// (Blender's long side with grain along the boards): that pocket side edge shows no step. Here a
+// long side whose faint deck boards run along the face (the depth stage measures little of them,
+// so the template scores it low and the images' edges at the refined pose stand for the score)
+// has the left pocket's outer side painted, in both images, with the block's last column, row by
+// row. One pocket side edge may lack its step where the depth stage found the face; with every
+// one needed the score stays low. Unpainted, the frame is found either way.
 TEST(LocalizerTest, APocketSideEdgeWithoutAStepIsAllowed) {
-  RenderedFrame f = LongAppearanceFrame(934029444u, 1714626449u, {20.274, 17.813, 8.741}, -2.1770);
+  RenderedFrame f = Render(
+      "base: long_nominal.yaml\n"
+      "pallet: {position_mm: [12, -7, 1352], material: {type: wood, grain_contrast: 0.07, "
+      "grain_stretch: 40, pore_contrast: 0, knots_per_m2: 0, block_face: end_grain}}\n");
+  LocalizerOptions every_edge;
+  every_edge.alignment.max_missing_pocket_side_edges = 0;
+  ExpectAccurate(f, LocalizeLong(f, every_edge));
   const PocketTruth& pocket = f.pockets[0];
   const int top = static_cast<int>(std::ceil(pocket.bounding_box_px.y));
   const int bottom = static_cast<int>(pocket.bounding_box_px.br().y);
   const int edge = static_cast<int>(std::lround(pocket.bounding_box_px.x));
-  const int width = 16;
+  const int width = 8;
   for (int v = top; v < bottom; ++v) {
     const float d = f.truth_disparity_px.at<float>(v, edge - 3);
     ASSERT_TRUE(std::isfinite(d));
@@ -498,10 +506,9 @@ TEST(LocalizerTest, APocketSideEdgeWithoutAStepIsAllowed) {
     }
   }
   ExpectAccurate(f, LocalizeLong(f));
-  LocalizerOptions every_edge;
-  every_edge.alignment.max_missing_pocket_side_edges = 0;
   const LocalizeResult strict = LocalizeLong(f, every_edge);
   EXPECT_EQ(strict.status, Status::kLowConfidence) << strict.message;
+  EXPECT_NE(strict.message.find("too uncertain"), std::string::npos) << strict.message;
 }
 
 // Stamped inner blocks seen through a pocket (long_appearance #56) agree with the face plane's
@@ -515,14 +522,13 @@ TEST(LocalizerTest, InnerBlocksSeenThroughAPocketDoNotBlockIt) {
   for (const PocketEstimate& p : r.pallets[0].pockets) EXPECT_FALSE(p.blocked);
 }
 
-// A dark plastic face turned by 2.2 deg (appearance seed 16, long_appearance #199), found from its
-// edges alone: the bottom edges' points lie on other lines (the beam below, the pockets' floors)
-// as a whole, and with them the refinement took the face 9 mm nearer and 1 deg less turned than
-// the edge alignment had it (low_confidence through the groups' scatter). Set aside edge by edge,
-// the rest fixes the pose.
+// A dark plastic face turned by 2.8 deg (appearance seed 16, long_appearance #80, band-limited
+// renderer): some model edges' points lie on other lines as a whole (the beam below, the
+// pockets' floors), and with them the groups' scatter inflated the 1-sigma to 2.1 mm
+// (low_confidence). Set aside edge by edge, the rest fixes the pose.
 TEST(LocalizerTest, EdgesOnOtherLinesAreSetAside) {
   const RenderedFrame f =
-      LongAppearanceFrame(5005895u, 1290042122u, {18.579, 14.185, 13.103}, 2.1936);
+      LongAppearanceFrame(315447820u, 1350597400u, {-2.466, 15.937, 1.244}, 2.7860);
   ExpectAccurate(f, LocalizeLong(f));
   LocalizerOptions keep_all;
   keep_all.refinement.max_rejected_edge_groups = 0;
@@ -552,7 +558,7 @@ TEST(LocalizerTest, OptionsAreChecked) {
   options.pockets.cell_mm = 0.0;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
   options = LocalizerOptions();
-  options.refinement.correlation_inflation = 0.5;
+  options.refinement.min_correlation_inflation = 0.5;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
   options = LocalizerOptions();
   options.refinement.max_rejected_edge_groups = -1;

@@ -66,6 +66,61 @@ TEST(Appearance, SawnWoodGrainRunsAlongTheBoard) {
   EXPECT_LT(block[0], 3.0 * block[1]) << "dx " << block[0] << " dy " << block[1];
 }
 
+// How well the two views agree on the face of the long side in `material`, without noise or
+// lens blur: the ZNCC of the left image and the right one warped by the truth's disparity, over
+// the face's interior, each less its local mean (15 x 15 px), so the texture alone counts.
+double ViewAgreement(const std::string& material) {
+  const RenderedFrame frame = RenderStereoFrame(SceneFromText("base: long_nominal.yaml\n"
+                                                              "sensor: {noise: false}\n"
+                                                              "camera: {lens_blur_sigma_px: 0}\n"
+                                                              "pallet: {material: " +
+                                                              material + "}\n"),
+                                                1);
+  cv::Mat face = frame.truth_labels == static_cast<uint8_t>(SurfaceLabel::kPalletFace);
+  cv::erode(face, face, cv::Mat::ones(7, 7, CV_8U));
+  EXPECT_GT(cv::countNonZero(face), 50000);
+  cv::Mat map_x(frame.left.size(), CV_32F), map_y(frame.left.size(), CV_32F);
+  for (int v = 0; v < frame.left.rows; ++v) {
+    for (int u = 0; u < frame.left.cols; ++u) {
+      const float d = frame.truth_disparity_px.at<float>(v, u);
+      map_x.at<float>(v, u) = std::isfinite(d) ? u - d : -1.0f;
+      map_y.at<float>(v, u) = static_cast<float>(v);
+    }
+  }
+  cv::Mat left, right;
+  frame.left.convertTo(left, CV_32F);
+  frame.right.convertTo(right, CV_32F);
+  cv::remap(right, right, map_x, map_y, cv::INTER_CUBIC);
+  auto detail = [](const cv::Mat& image) {
+    cv::Mat mean;
+    cv::blur(image, mean, cv::Size(15, 15));
+    return cv::Mat(image - mean);
+  };
+  const cv::Mat l = detail(left), r = detail(right);
+  const double lr = cv::mean(l.mul(r), face)[0], ll = cv::mean(l.mul(l), face)[0];
+  const double rr = cv::mean(r.mul(r), face)[0];
+  EXPECT_GT(ll, 1.0);  // textured (grey levels squared)
+  return lr / std::sqrt(ll * rr);
+}
+
+// Texture finer than the renderer's samples (pores of 1.1 mm and narrower cracks, at the long
+// side's 1.3 mm per pixel and 2 x 2 samples) is filtered out, not point-sampled: point-sampled,
+// each view sees its own alias of it and the two disagree at the true disparity (appearance seed
+// 17, short_appearance #42, had a ZNCC of 0.44 there with the sensor's noise). What the views
+// still disagree on is the pixels' own aliasing of texture near two pixels' period (a camera's
+// too) and the warp's interpolation: here 0.031 of the ZNCC against 0.015 on a coarse grain, and
+// 0.062 when the renderer point-sampled the fine texture.
+TEST(Appearance, FineTextureLooksTheSameFromBothCameras) {
+  const double coarse = ViewAgreement(
+      "{type: wood, grain_contrast: 0.15, pore_contrast: 0, knots_per_m2: 0, weathering: 0, "
+      "block_face: end_grain}");
+  const double fine = ViewAgreement(
+      "{type: wood, grain_contrast: 0.03, pore_contrast: 0.4, knots_per_m2: 0, weathering: 1, "
+      "block_face: end_grain}");
+  EXPECT_GT(coarse, 0.95);
+  EXPECT_LT(1.0 - fine, 2.5 * (1.0 - coarse)) << "coarse " << coarse << ", fine " << fine;
+}
+
 TEST(Appearance, GrainContrastScalesTheTexture) {
   auto energy = [](double contrast) {
     const RenderedFrame frame =

@@ -169,8 +169,12 @@ struct PoseRefinementOptions {
   double sigma_floor_depth_mm = 0.04;
   double sigma_floor_yaw_deg = 0.003;
   // Observations within a tile of the stereo stage share its plane, so their errors are
-  // correlated: the covariance is multiplied by this (about the observations per tile).
-  double correlation_inflation = 4.0;
+  // correlated: the covariance is multiplied by the face cells per tile, (tile / cell)^2 in
+  // pixels with the depth stage's DisparityOptions::tile_size_px (about 7 on the short side at
+  // HD720, 3.5 on the long side at HD1080), and at least min_correlation_inflation. (A constant 4,
+  // the long side's, left the short side's depth and yaw 1-sigma a third too small on the
+  // appearance suite: 82-88% of depth errors within 2 sigma.)
+  double min_correlation_inflation = 1.0;
   // The observations' errors share biases within a part of the face (its texture, its grain's
   // direction) and along a model edge (what lies beside it): where the mean residuals of the
   // parts (face cells) or of the edges (edge points, per image) scatter more than their noise
@@ -179,7 +183,8 @@ struct PoseRefinementOptions {
   bool group_scatter_inflation = true;
   int min_group_observations = 3;
   // A model edge's points in one image whose mean residual is more than edge_group_max_offset_px
-  // and edge_group_max_sigmas of its noise (the edge points' spread, with correlation_inflation)
+  // and edge_group_max_sigmas of its noise (the edge points' spread, with the correlation's
+  // inflation)
   // lie on another line than the edge: up to max_rejected_edge_groups such groups are set aside,
   // the worst first, and the pose solved again (while the rest still fixes it).
   int max_rejected_edge_groups = 3;
