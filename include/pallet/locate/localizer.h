@@ -163,9 +163,11 @@ struct PoseRefinementOptions {
   // Errors that do not average out over the observations (the disparity's residual bias, the
   // edge profiles that the pockets' inner surfaces shape): added in quadrature to the
   // covariance's 1-sigma. Set from the spread of the errors over locate_accuracy_table's sweep
-  // (docs/RESULTS.md), so that about 95% of errors fall within 2 sigma.
+  // (docs/RESULTS.md), so that about 95% of errors fall within 2 sigma; the vertical one again
+  // on the band-limited renderer's frames (0.07 mm before: 99.5% / 100% of the sweep's vertical
+  // errors within 2 sigma there).
   double sigma_floor_lateral_mm = 0.04;
-  double sigma_floor_vertical_mm = 0.07;
+  double sigma_floor_vertical_mm = 0.05;
   double sigma_floor_depth_mm = 0.04;
   double sigma_floor_yaw_deg = 0.003;
   // Observations within a tile of the stereo stage share its plane, so their errors are
