@@ -5,22 +5,20 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include <opencv2/core/utility.hpp>
 
+#include "../core/require.h"
 #include "locate_internal.h"
 #include "pallet/core/error.h"
 #include "pallet/stereo/point_cloud.h"
 
 namespace pallet {
 namespace {
-
-void Require(bool ok, const char* what) {
-  if (!ok) throw std::invalid_argument(what);
-}
 
 bool Positive(double v) { return std::isfinite(v) && v > 0; }
 bool Share(double v) { return std::isfinite(v) && v >= 0 && v <= 1; }
@@ -353,11 +351,19 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       // no_pallet says the slot is empty: only when the frame can show that.
       const auto start = SteadyClock::now();
       const locate::Camera camera(stereo_.rectification());
-      result.window_check = CheckWindow(
-          options_.window_check, measured->left_rectified, measured->right_rectified,
-          measured->rows_read, 255.0 / exposure.full_scale, measured->window,
-          measured->disparity.disparity_px, face, window_options.envelope,
-          Eigen::Vector2d(camera.f, camera.fy), Eigen::Vector2d(camera.cx, camera.cy), expected);
+      // What the matcher measured: the plane-completed pixels are inferred from their
+      // segments' measurements, no evidence that the face was seen where they are.
+      cv::Mat matched = measured->disparity.disparity_px;
+      const cv::Mat& completed = measured->disparity.completed;
+      if (!completed.empty() && cv::countNonZero(completed) > 0) {
+        matched = matched.clone();
+        matched.setTo(std::numeric_limits<float>::quiet_NaN(), completed);
+      }
+      result.window_check =
+          CheckWindow(options_.window_check, measured->left_rectified, measured->right_rectified,
+                      measured->rows_read, 255.0 / exposure.full_scale, measured->window, matched,
+                      face, window_options.envelope, Eigen::Vector2d(camera.f, camera.fy),
+                      Eigen::Vector2d(camera.cx, camera.cy), expected);
       result.timings.Add("window_check", MsSince(start));
       if (result.window_check.verdict != Status::kOk) {
         result.status = result.window_check.verdict;

@@ -16,17 +16,17 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/require.h"
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
 #include "image_noise.h"
+#include "segment_completion.h"
 #include "speckle_filter.h"
 
 namespace pallet {
 namespace {
 
-void Require(bool ok, const char* message) {
-  if (!ok) throw std::invalid_argument(std::string("disparity: ") + message);
-}
+constexpr char kDisparity[] = "disparity: ";  // what Check()'s errors begin with
 
 // Row `y` of a CV_32F image at x, by Lanczos interpolation (a = 3, six taps, normalised, from a
 // table of 1/1024 px phases): its error depends far less on the sub-pixel phase than a cubic's,
@@ -1221,13 +1221,14 @@ int WorkMargin(const DisparityOptions& o) {
 constexpr int kCoarseDensityPx = 15;
 
 // The coarse level's options: the same settings one level fewer, without the sub-pixel
-// refinement and the growing (the full-size level refines what the coarse one seeds; its
-// fattening check and validation stay).
+// refinement, the growing and the plane completion (the full-size level refines what the coarse
+// one seeds; its fattening check and validation stay).
 DisparityOptions CoarseOptions(const DisparityOptions& o) {
   DisparityOptions c = o;
   c.coarse_levels = o.coarse_levels - 1;
   c.subpixel_refinement = false;
   c.grow_iterations = 0;
+  c.completion.enabled = false;  // the coarse level seeds matches, not planes
   return c;
 }
 
@@ -1308,36 +1309,40 @@ cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_row
 }
 
 void DisparityOptions::Check() const {
-  Require(match_row_step == 1 || match_row_step == 2, "disparity: match_row_step must be 1 or 2");
-  Require(match_row_step == 1 || matcher != Matcher::kGradientSad,
+  Require(match_row_step == 1 || match_row_step == 2, kDisparity, "match_row_step must be 1 or 2");
+  Require(match_row_step == 1 || matcher != Matcher::kGradientSad, kDisparity,
           "match_row_step 2 is for the OpenCV matchers (kBlockMatching, kSemiGlobal)");
-  Require(block_size_px >= 5 && block_size_px <= 21 && block_size_px % 2 == 1,
+  Require(block_size_px >= 5 && block_size_px <= 21 && block_size_px % 2 == 1, kDisparity,
           "block_size_px must be odd, 5..21");
-  Require(uniqueness_ratio_percent >= 0 && uniqueness_ratio_percent <= 100,
+  Require(uniqueness_ratio_percent >= 0 && uniqueness_ratio_percent <= 100, kDisparity,
           "uniqueness_ratio_percent must be 0..100");
-  Require(min_texture >= 0, "min_texture must be >= 0");
-  Require(speckle_window_px >= 0 && speckle_range_px >= 0, "speckle settings must be >= 0");
-  Require(left_right_max_diff_px >= 0 && left_right_max_diff_px <= 16,
+  Require(min_texture >= 0, kDisparity, "min_texture must be >= 0");
+  Require(speckle_window_px >= 0 && speckle_range_px >= 0, kDisparity,
+          "speckle settings must be >= 0");
+  Require(left_right_max_diff_px >= 0 && left_right_max_diff_px <= 16, kDisparity,
           "left_right_max_diff_px must be 0..16");
-  Require(refine_window_px >= 3 && refine_window_px % 2 == 1, "refine_window_px must be odd, >= 3");
-  Require(tile_size_px >= 4 && tile_size_px <= 128, "tile_size_px must be 4..128");
-  Require(plane_inlier_px > 0 && min_plane_pixels >= 3, "plane settings out of range");
-  Require(refine_iterations >= 0 && refine_iterations <= 20, "refine_iterations must be 0..20");
-  Require(min_zncc > -1 && min_zncc < 1, "min_zncc must be in (-1, 1)");
+  Require(refine_window_px >= 3 && refine_window_px % 2 == 1, kDisparity,
+          "refine_window_px must be odd, >= 3");
+  Require(tile_size_px >= 4 && tile_size_px <= 128, kDisparity, "tile_size_px must be 4..128");
+  Require(plane_inlier_px > 0 && min_plane_pixels >= 3, kDisparity, "plane settings out of range");
+  Require(refine_iterations >= 0 && refine_iterations <= 20, kDisparity,
+          "refine_iterations must be 0..20");
+  Require(min_zncc > -1 && min_zncc < 1, kDisparity, "min_zncc must be in (-1, 1)");
   Require(arm_relative_threshold > 0 && arm_min_threshold >= 0 && arm_max_length_px >= 1 &&
               arm_min_samples >= 3 && grow_iterations >= 0 && grow_iterations <= 255,
-          "arm settings out of range");
-  Require(grow_noise_min_samples >= 3, "grow_noise_min_samples must be >= 3");
-  Require(min_window_stddev >= 0, "min_window_stddev must be >= 0");
+          kDisparity, "arm settings out of range");
+  Require(grow_noise_min_samples >= 3, kDisparity, "grow_noise_min_samples must be >= 3");
+  Require(min_window_stddev >= 0, kDisparity, "min_window_stddev must be >= 0");
   Require(std::isfinite(min_search_window_stddev_grey) && min_search_window_stddev_grey >= 0,
-          "min_search_window_stddev_grey must be >= 0");
-  Require(coarse_levels >= 0 && coarse_levels <= 3, "coarse_levels must be 0..3");
-  Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0,
+          kDisparity, "min_search_window_stddev_grey must be >= 0");
+  Require(coarse_levels >= 0 && coarse_levels <= 3, kDisparity, "coarse_levels must be 0..3");
+  Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0, kDisparity,
           "coarse_agreement_px and coarse_smoothness_px must be > 0");
-  Require(coarse_max_fine_share > 0 && coarse_max_fine_share <= 1,
+  Require(coarse_max_fine_share > 0 && coarse_max_fine_share <= 1, kDisparity,
           "coarse_max_fine_share must be in (0, 1]");
-  Require(min_noise_signal_ratio >= 1 && max_noise_residual_ratio > 0,
+  Require(min_noise_signal_ratio >= 1 && max_noise_residual_ratio > 0, kDisparity,
           "min_noise_signal_ratio must be >= 1 and max_noise_residual_ratio > 0");
+  completion.Check();
 }
 
 bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
@@ -1550,9 +1555,10 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // Face pixels lost at depth edges: tried at their tile's plane nearest to their neighbours.
   start = SteadyClock::now();
   // (The noise, for the growing step's faint crosses and the validation.)
-  const NoiseModel noise = o.noise_consistent_validation || o.grow_noise_consistent
-                               ? EstimateNoise(area.left)
-                               : NoiseModel();
+  const NoiseModel noise =
+      o.noise_consistent_validation || o.grow_noise_consistent || o.completion.enabled
+          ? EstimateNoise(area.left)
+          : NoiseModel();
   auto hypothesis = [&grid, &o](int x, int y, float neighbours) {
     if (grid.planes.empty()) return neighbours;
     float best = std::numeric_limits<float>::quiet_NaN();
@@ -1574,6 +1580,15 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   const cv::Rect roi_in_work = roi - work.tl();
   Validate(o, area, disparity, roi_in_work, noise, coarse, &valid, map);
   map->timings.Add("validate", MsSince(start));
+
+  // Unmeasured pixels on the planes of their segments' measurements.
+  if (o.completion.enabled) {
+    start = SteadyClock::now();
+    CompleteBySegmentPlanes(o.completion, area.left, roi_in_work.tl(),
+                            area.right.rowRange(area.work.y, area.work.y + area.work.height),
+                            area.work.x, noise, &map->disparity_px, &map->valid, &map->completed);
+    map->timings.Add("complete", MsSince(start));
+  }
   return true;
 }
 

@@ -9,7 +9,9 @@
 // part whose face rectangle holds them more than 2 px inside its edges; pockets as in
 // stereo_accuracy_table.
 // Usage: appearance_table [--side short|long|both] [--frames N] [--seed S] [--locate]
-//                         [--scene SCENE.yaml] [--verbose]
+//                         [--scene SCENE.yaml] [--verbose] [--completion] (and the matcher's
+//                         settings, see --help); --dump DIR writes each window and its valid
+//                         pixels (green measured, blue plane-completed, red off the truth).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -177,7 +179,23 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
           .convertTo(left8, CV_8U, frame.left.depth() == CV_16U ? 1 / 257.0 : 1);
       cv::normalize(left8, left8, 0, 255, cv::NORM_MINMAX);
       cv::imwrite(name + "_left.png", left8);
-      cv::imwrite(name + "_valid.png", r.disparity.valid);
+      // Valid pixels: green measured, blue plane-completed, red off the truth by over 0.5 px.
+      cv::Mat valid(r.disparity.valid.size(), CV_8UC3, cv::Scalar::all(0));
+      for (int y = 0; y < valid.rows; ++y) {
+        for (int x = 0; x < valid.cols; ++x) {
+          if (!r.disparity.valid.at<uint8_t>(y, x)) continue;
+          const float d = r.disparity.disparity_px.at<float>(y, x);
+          const float truth =
+              frame.truth_disparity_px.at<float>(y + r.window.roi_px.y, x + r.window.roi_px.x);
+          const bool wrong = !(std::abs(d - truth) <= 0.5);
+          const bool completed =
+              !r.disparity.completed.empty() && r.disparity.completed.at<uint8_t>(y, x);
+          valid.at<cv::Vec3b>(y, x) = wrong       ? cv::Vec3b(0, 0, 255)
+                                      : completed ? cv::Vec3b(255, 128, 0)
+                                                  : cv::Vec3b(0, 200, 0);
+        }
+      }
+      cv::imwrite(name + "_valid.png", valid);
     }
     FrameRow row;
     if (r.status == Status::kOk) row = Measure(frame, r);
@@ -322,6 +340,16 @@ int main(int argc, char** argv) {
       options.stereo.disparity.coarse_levels = std::atoi(next().c_str());
     } else if (a == "--coarse-agreement-px") {
       options.stereo.disparity.coarse_agreement_px = std::atof(next().c_str());
+    } else if (a == "--completion") {  // the depth stage's plane completion (off by default)
+      options.stereo.disparity.completion.enabled = true;
+    } else if (a == "--fill-px") {
+      options.stereo.disparity.completion.max_fill_distance_px = std::atof(next().c_str());
+    } else if (a == "--grey-to-noise") {
+      options.stereo.disparity.completion.min_grey_to_noise = std::atof(next().c_str());
+    } else if (a == "--edge-sigmas") {
+      options.stereo.disparity.completion.edge_noise_sigmas = std::atof(next().c_str());
+    } else if (a == "--grow") {
+      options.stereo.disparity.grow_iterations = std::atoi(next().c_str());
     } else if (a == "--block") {
       options.stereo.disparity.block_size_px = std::atoi(next().c_str());
     } else {
@@ -329,7 +357,8 @@ int main(int argc, char** argv) {
                    "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
                    "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
                    "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
-                   "[--zncc-only] [--dump DIR]\n");
+                   "[--zncc-only] [--grow ITERATIONS] [--completion] [--fill-px PX] "
+                   "[--grey-to-noise X] [--edge-sigmas X] [--dump DIR]\n");
       return 2;
     }
   }

@@ -7,7 +7,7 @@
 // the camera in every frame, so `no_pallet` is always wrong, and so is a pose more than 3 sigma
 // off. A summary of the statuses per fault closes the table.
 // Usage: fault_table [--frames N] [--seed S] [--side short|long|both] [--appearance] [--verbose]
-//                    [--write DIR]
+//                    [--completion] [--write DIR]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   int frames = 100;
   uint64_t seed = 1;
   std::string side_text = "both";
-  bool appearance = false, verbose = false;
+  bool appearance = false, verbose = false, completion = false;
   std::string write_dir;  // --write DIR: each faulty frame as `pallet render` writes one
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -65,10 +65,12 @@ int main(int argc, char** argv) {
       write_dir = next();
     } else if (a == "--verbose") {
       verbose = true;
+    } else if (a == "--completion") {  // the depth stage's plane completion (off by default)
+      completion = true;
     } else {
       std::fprintf(stderr,
                    "usage: fault_table [--frames N] [--seed S] [--side short|long|both] "
-                   "[--appearance] [--verbose] [--write DIR]\n");
+                   "[--appearance] [--verbose] [--completion] [--write DIR]\n");
       return 2;
     }
   }
@@ -79,7 +81,8 @@ int main(int argc, char** argv) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
   const std::string scenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
-  const LocalizerOptions options;
+  LocalizerOptions options;
+  options.stereo.disparity.completion.enabled = completion;
   std::vector<Row> rows;
   std::printf(
       "frame side   fault       parameter          status            worst_err/sigma  "

@@ -330,8 +330,10 @@ TEST(LocalizerTest, BadExposureIsBadInputNotNoPallet) {
 
 // A dim frame (the nominal scene at an eighth of its exposure, a mean grey level near the
 // localizer's limit): the depth stage's growing step takes the face's faint crosses that agree
-// within the noise, and the pallet is found within the limits. Without that (and without the
-// later detections that do not need the depth stage) it cannot be decided (never no_pallet).
+// within the noise (or, where enabled, its plane completion the faint parts of measured
+// segments), and the pallet is found within the limits, by either of them alone. Without both (and
+// without the later detections that do not need the depth stage) it cannot be decided (never
+// no_pallet).
 TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   const RenderedFrame f =
       Render("base: short_nominal.yaml\nname: dim\nsensor: {exposure_ms: 1.0}\n", 5);
@@ -339,9 +341,18 @@ TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
   ExpectAccurate(f, r);
   LocalizerOptions off;
-  off.stereo.disparity.grow_noise_consistent = false;
   off.pockets.photo_consistency_retry = false;
   off.alignment.detect_from_edges = false;
+  LocalizerOptions completion_only = off, growing_only = off;
+  completion_only.stereo.disparity.grow_noise_consistent = false;
+  completion_only.stereo.disparity.completion.enabled = true;
+  growing_only.stereo.disparity.completion.enabled = false;
+  ExpectAccurate(
+      f, Localizer(f.rig, completion_only).Localize(f.left, f.right, PalletSide::kShort, expected));
+  ExpectAccurate(
+      f, Localizer(f.rig, growing_only).Localize(f.left, f.right, PalletSide::kShort, expected));
+  off.stereo.disparity.grow_noise_consistent = false;
+  off.stereo.disparity.completion.enabled = false;
   const LocalizeResult without =
       Localizer(f.rig, off).Localize(f.left, f.right, PalletSide::kShort, expected);
   EXPECT_NE(without.status, Status::kFound) << without.message;

@@ -111,6 +111,69 @@ TEST(StereoMatcher, LongSideAtHd1080) {
   EXPECT_LE(s.rms, 0.10);
 }
 
+// Plane completion on faces the matcher measures only in part (a dim exposure, grain along the
+// boards): the completed pixels lie on the face within the accuracy of measured ones, they add
+// to the valid share, and they do not fill the pockets. They are marked as completed and only
+// where the map is valid.
+TEST(StereoMatcher, PlaneCompletionAddsFacePixelsNotPockets) {
+  StereoRig rig;
+  for (const char* scene :
+       {"base: short_nominal.yaml\nsensor: {exposure_ms: 1.0}\n",
+        "base: short_nominal.yaml\nappearance: random\ntexture_seed: 300033\n",
+        "base: long_nominal.yaml\nappearance: random\ntexture_seed: 300021\n"}) {
+    SCOPED_TRACE(scene);
+    const RenderedFrame frame = Render(scene, 7);
+    rig = frame.rig;
+    const PalletSide side = std::string(scene).find("long") != std::string::npos
+                                ? PalletSide::kLong
+                                : PalletSide::kShort;
+    StereoOptions on;
+    on.disparity.completion.enabled = true;
+    const StereoResult measured = Match(frame, side), completed = Match(frame, side, on);
+    ASSERT_EQ(measured.status, Status::kOk) << measured.message;
+    ASSERT_EQ(completed.status, Status::kOk) << completed.message;
+    const FaceStats before = Measure(frame, measured), after = Measure(frame, completed);
+    const cv::Mat& marks = completed.disparity.completed;
+    ASSERT_EQ(marks.size(), completed.disparity.valid.size());
+    EXPECT_EQ(cv::countNonZero(marks & ~completed.disparity.valid), 0);
+    // The completed face pixels alone, against the truth.
+    const cv::Rect roi = completed.window.roi_px;
+    int n = 0, within = 0;
+    double sum2 = 0;
+    for (int y = 0; y < marks.rows; ++y) {
+      for (int x = 0; x < marks.cols; ++x) {
+        if (!marks.at<uint8_t>(y, x) || frame.truth_labels.at<uint8_t>(y + roi.y, x + roi.x) !=
+                                            static_cast<uint8_t>(SurfaceLabel::kPalletFace)) {
+          continue;
+        }
+        const double e = completed.disparity.disparity_px.at<float>(y, x) -
+                         frame.truth_disparity_px.at<float>(y + roi.y, x + roi.x);
+        ++n;
+        within += std::abs(e) < 0.5;
+        sum2 += e * e;
+      }
+    }
+    EXPECT_GE(after.valid - before.valid, 0.05 * before.face);
+    EXPECT_GE(n, after.valid - before.valid - 0.01 * before.face);  // on the face, not beside it
+    EXPECT_GE(within, 0.9 * n);
+    EXPECT_LE(std::sqrt(sum2 / std::max(1, n)), 0.3);
+    EXPECT_LE(after.rms, before.rms + 0.01);
+    EXPECT_LE(std::abs(after.bias), std::abs(before.bias) + 0.03);
+    EXPECT_LE(after.pocket_at_face, 0.01 * after.pocket);
+  }
+  // Its options are checked.
+  for (int i = 0; i < 4; ++i) {
+    StereoOptions bad;
+    SegmentCompletionOptions& c = bad.disparity.completion;
+    c.enabled = true;
+    if (i == 0) c.max_fill_distance_px = 0;
+    if (i == 1) c.consistency_window_px = 4;
+    if (i == 2) c.min_inlier_share = 1.5;
+    if (i == 3) c.edge_noise_sigmas = std::nan("");
+    EXPECT_THROW(StereoMatcher(rig, bad), std::invalid_argument) << i;
+  }
+}
+
 // OpenCV's StereoBM (an option) matching every other row (another): the rows between take their
 // neighbours' mean, and the refinement on every row keeps the face's accuracy.
 TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {

@@ -4,6 +4,7 @@
 
 #include "pallet/core/status.h"
 #include "pallet/stereo/search_window.h"
+#include "pallet/stereo/segment_completion.h"
 
 namespace pallet {
 
@@ -104,6 +105,10 @@ struct DisparityOptions {
   // bad input (textureless: a uniform image, a lens cap). The darkest frames of the appearance
   // bench with a pallet in view (mean grey 5) have about 2.8, and their outline is found.
   double min_search_window_stddev_grey = 1.5;
+  // The last step, where enabled (it is not by default): unmeasured pixels of segments whose
+  // measured pixels lie on a plane take that plane's disparity where the images agree
+  // (segment_completion.h).
+  SegmentCompletionOptions completion;
 
   void Check() const;  // throws std::invalid_argument
 };
@@ -113,6 +118,9 @@ struct DisparityMap {
   cv::Rect roi_px;
   cv::Mat disparity_px;
   cv::Mat valid;  // CV_8U, 255 where valid
+  // CV_8U, 255 where the disparity is its segment's plane (SegmentCompletionOptions) rather than
+  // a match of the pixel's own; such pixels are valid too. Empty where completion is off.
+  cv::Mat completed;
   StageTimings timings;
 };
 
