@@ -13,14 +13,11 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/require.h"
 #include "locate_internal.h"
 
 namespace pallet {
 namespace {
-
-void Require(bool ok, const char* what) {
-  if (!ok) throw std::invalid_argument(what);
-}
 
 bool Share(double v) { return std::isfinite(v) && v >= 0 && v <= 1; }
 

@@ -1,4 +1,5 @@
 #include "pallet/synth/scene.h"
+#include "../core/require.h"
 
 #include <cmath>
 #include <cstdio>
@@ -28,10 +29,6 @@ constexpr MaterialName kMaterialNames[] = {
     {MaterialKind::kPlastic, "plastic"},
     {MaterialKind::kStretchWrap, "stretch_wrap"},
 };
-
-void Require(bool ok, const std::string& message) {
-  if (!ok) throw std::invalid_argument(message);
-}
 
 bool Finite(const Pose& pose) { return pose.matrix().allFinite(); }
 

@@ -7,8 +7,12 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "../core/require.h"
+
 namespace pallet {
 namespace {
+
+constexpr char kSensor[] = "sensor: ";  // what Check()'s errors begin with
 
 inline uint64_t SplitMix64(uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
@@ -57,23 +61,20 @@ class PixelRandom {
   bool has_spare_ = false;
 };
 
-void Require(bool ok, const std::string& message) {
-  if (!ok) throw std::invalid_argument("sensor: " + message);
-}
-
 }  // namespace
 
 void SensorOptions::Check() const {
   Require(std::isfinite(quantum_efficiency) && quantum_efficiency > 0 && quantum_efficiency <= 1,
-          "quantum_efficiency must be in (0, 1]");
-  Require(std::isfinite(system_gain_dn_per_e) && system_gain_dn_per_e > 0,
+          kSensor, "quantum_efficiency must be in (0, 1]");
+  Require(std::isfinite(system_gain_dn_per_e) && system_gain_dn_per_e > 0, kSensor,
           "system_gain_dn_per_e must be positive");
-  Require(std::isfinite(dark_noise_e) && dark_noise_e >= 0, "dark_noise_e must be >= 0");
-  Require(std::isfinite(dark_signal_e) && dark_signal_e >= 0, "dark_signal_e must be >= 0");
-  Require(std::isfinite(saturation_capacity_e) && saturation_capacity_e > 0,
+  Require(std::isfinite(dark_noise_e) && dark_noise_e >= 0, kSensor, "dark_noise_e must be >= 0");
+  Require(std::isfinite(dark_signal_e) && dark_signal_e >= 0, kSensor,
+          "dark_signal_e must be >= 0");
+  Require(std::isfinite(saturation_capacity_e) && saturation_capacity_e > 0, kSensor,
           "saturation_capacity_e must be positive");
-  Require(bit_depth >= 8 && bit_depth <= 16, "bit_depth must be between 8 and 16");
-  Require(std::isfinite(exposure_ms) && exposure_ms > 0, "exposure_ms must be positive");
+  Require(bit_depth >= 8 && bit_depth <= 16, kSensor, "bit_depth must be between 8 and 16");
+  Require(std::isfinite(exposure_ms) && exposure_ms > 0, kSensor, "exposure_ms must be positive");
 }
 
 double SensorOptions::MeanGreyValue(double photons) const {
