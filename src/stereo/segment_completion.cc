@@ -14,6 +14,8 @@
 namespace pallet {
 namespace {
 
+constexpr char kContext[] = "segment completion: ";  // what Check()'s errors begin with
+
 // The standard deviation of one component of the central-difference gradient, (I(x+1) -
 // I(x-1)) / 2, of white noise of unit variance smoothed by the Gaussian `kernel` (separable):
 // the root of the sum of squares of the combined filter's taps.
@@ -99,29 +101,29 @@ struct Segment {
 
 void SegmentCompletionOptions::Check() const {
   Require(std::isfinite(edge_smoothing_px) && edge_smoothing_px >= 0.5 && edge_smoothing_px <= 4,
-          "segment completion: edge_smoothing_px must be 0.5..4");
-  Require(std::isfinite(edge_noise_sigmas) && edge_noise_sigmas > 0,
-          "segment completion: edge_noise_sigmas must be > 0");
-  Require(std::isfinite(min_edge_grey_per_px) && min_edge_grey_per_px >= 0,
-          "segment completion: min_edge_grey_per_px must be >= 0");
-  Require(edge_dilation_px >= 0 && edge_dilation_px <= 8,
-          "segment completion: edge_dilation_px must be 0..8");
-  Require(std::isfinite(min_grey_to_noise) && min_grey_to_noise >= 0,
-          "segment completion: min_grey_to_noise must be >= 0");
+          kContext, "edge_smoothing_px must be 0.5..4");
+  Require(std::isfinite(edge_noise_sigmas) && edge_noise_sigmas > 0, kContext,
+          "edge_noise_sigmas must be > 0");
+  Require(std::isfinite(min_edge_grey_per_px) && min_edge_grey_per_px >= 0, kContext,
+          "min_edge_grey_per_px must be >= 0");
+  Require(edge_dilation_px >= 0 && edge_dilation_px <= 8, kContext,
+          "edge_dilation_px must be 0..8");
+  Require(std::isfinite(min_grey_to_noise) && min_grey_to_noise >= 0, kContext,
+          "min_grey_to_noise must be >= 0");
   Require(min_measured_pixels >= 3, "segment completion: min_measured_pixels must be >= 3");
-  Require(std::isfinite(plane_inlier_px) && plane_inlier_px > 0,
-          "segment completion: plane_inlier_px must be > 0");
+  Require(std::isfinite(plane_inlier_px) && plane_inlier_px > 0, kContext,
+          "plane_inlier_px must be > 0");
   Require(std::isfinite(min_inlier_share) && min_inlier_share > 0 && min_inlier_share <= 1,
-          "segment completion: min_inlier_share must be in (0, 1]");
+          kContext, "min_inlier_share must be in (0, 1]");
   Require(span_margin_px >= 0, "segment completion: span_margin_px must be >= 0");
-  Require(std::isfinite(max_fill_distance_px) && max_fill_distance_px > 0,
-          "segment completion: max_fill_distance_px must be > 0");
-  Require(std::isfinite(grey_margin_sigmas) && grey_margin_sigmas > 0,
-          "segment completion: grey_margin_sigmas must be > 0");
-  Require(consistency_window_px >= 3 && consistency_window_px % 2 == 1,
-          "segment completion: consistency_window_px must be odd, >= 3");
-  Require(std::isfinite(max_residual_ratio) && max_residual_ratio > 0,
-          "segment completion: max_residual_ratio must be > 0");
+  Require(std::isfinite(max_fill_distance_px) && max_fill_distance_px > 0, kContext,
+          "max_fill_distance_px must be > 0");
+  Require(std::isfinite(grey_margin_sigmas) && grey_margin_sigmas > 0, kContext,
+          "grey_margin_sigmas must be > 0");
+  Require(consistency_window_px >= 3 && consistency_window_px % 2 == 1, kContext,
+          "consistency_window_px must be odd, >= 3");
+  Require(std::isfinite(max_residual_ratio) && max_residual_ratio > 0, kContext,
+          "max_residual_ratio must be > 0");
 }
 
 int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& left,

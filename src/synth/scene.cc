@@ -1,10 +1,11 @@
 #include "pallet/synth/scene.h"
-#include "../core/require.h"
 
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+
+#include "../core/require.h"
 
 namespace pallet {
 namespace {
