@@ -11,7 +11,8 @@
 // Usage: appearance_table [--side short|long|both] [--frames N] [--seed S] [--locate]
 //                         [--scene SCENE.yaml] [--verbose] [--completion] (and the matcher's
 //                         settings, see --help); --dump DIR writes each window and its valid
-//                         pixels (green measured, blue plane-completed, red off the truth).
+//                         pixels (green measured, blue plane-completed, red off the truth);
+//                         --bound adds what any matcher could measure (see MeasurableMask).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -48,17 +49,87 @@ std::string PartName(const PalletFace& face, int solid) {
   return std::string(ToString(part.kind)) + std::to_string(part.index);
 }
 
-FrameRow Measure(const RenderedFrame& frame, const StereoResult& r) {
-  FrameRow row;
-  const cv::Rect roi = r.window.roi_px;
+// Each face pixel's part (an index into the face's solid parts, -1 for none) and the eroded
+// face mask. Face pixels: truth-labelled face pixels whose 3x3 neighbourhood is all face;
+// a part holds them more than 2 px inside its edges.
+struct FaceParts {
+  cv::Mat face_mask;  // CV_8U, full image
+  cv::Mat part;       // CV_32S, full image, -1 off the parts
+  size_t count = 0;
+};
+
+FaceParts LabelParts(const RenderedFrame& frame, const cv::Rect& roi) {
+  FaceParts fp;
   const PalletFace& face = StandardEurPallet().Face(frame.side);
-  cv::Mat face_mask = frame.truth_labels == static_cast<uint8_t>(SurfaceLabel::kPalletFace);
-  cv::erode(face_mask, face_mask, cv::Mat::ones(3, 3, CV_8U));
+  fp.face_mask = frame.truth_labels == static_cast<uint8_t>(SurfaceLabel::kPalletFace);
+  cv::erode(fp.face_mask, fp.face_mask, cv::Mat::ones(3, 3, CV_8U));
+  fp.part = cv::Mat(frame.truth_labels.size(), CV_32S, cv::Scalar(-1));
+  fp.count = face.solid_rects.size();
   const Rectification& rect = frame.rectification;
   const double f = rect.FocalPx(), cx = rect.CxPx(), cy = rect.CyPx();
   const Pose pallet_from_camera = frame.camera_from_pallet.inverse();
-  const size_t parts = face.solid_rects.size();
-  std::vector<int> part_n(parts, 0), part_valid(parts, 0);
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    for (int x = roi.x; x < roi.br().x; ++x) {
+      if (!fp.face_mask.at<uint8_t>(y, x)) continue;
+      // Which part: the pixel's point on the face, in the pallet frame.
+      const double z = frame.truth_depth_m.at<float>(y, x);
+      const Eigen::Vector3d p =
+          pallet_from_camera * Eigen::Vector3d((x - cx) * z / f, (y - cy) * z / f, z);
+      const double margin = 2.0 * z / f;
+      for (size_t i = 0; i < fp.count; ++i) {
+        if (face.solid_rects[i].Inset(margin).Contains(p.x(), p.y())) {
+          fp.part.at<int>(y, x) = static_cast<int>(i);
+          break;
+        }
+      }
+    }
+  }
+  return fp;
+}
+
+// The share of face pixels where `is_set` holds, overall and on the worst part (parts of fewer
+// than 50 pixels, slivers cut by the window's edge, are left out).
+struct PartShares {
+  int face_pixels = 0, set_pixels = 0;
+  double overall = 0, worst_part = 100.0;
+  std::string worst_part_name;
+};
+
+template <typename Predicate>
+PartShares SharesByPart(const RenderedFrame& frame, const cv::Rect& roi, const FaceParts& fp,
+                        Predicate is_set) {
+  PartShares out;
+  std::vector<int> part_n(fp.count, 0), part_set(fp.count, 0);
+  for (int y = roi.y; y < roi.br().y; ++y) {
+    for (int x = roi.x; x < roi.br().x; ++x) {
+      if (!fp.face_mask.at<uint8_t>(y, x)) continue;
+      const bool set = is_set(x, y);
+      ++out.face_pixels;
+      out.set_pixels += set;
+      const int i = fp.part.at<int>(y, x);
+      if (i < 0) continue;
+      ++part_n[i];
+      part_set[i] += set;
+    }
+  }
+  out.overall = 100.0 * out.set_pixels / std::max(1, out.face_pixels);
+  const PalletFace& face = StandardEurPallet().Face(frame.side);
+  for (size_t i = 0; i < fp.count; ++i) {
+    if (part_n[i] < 50) continue;
+    const double share = 100.0 * part_set[i] / part_n[i];
+    if (share < out.worst_part) {
+      out.worst_part = share;
+      out.worst_part_name = PartName(face, static_cast<int>(i));
+    }
+  }
+  return out;
+}
+
+FrameRow Measure(const RenderedFrame& frame, const StereoResult& r, const FaceParts& fp) {
+  FrameRow row;
+  const cv::Rect roi = r.window.roi_px;
+  const Rectification& rect = frame.rectification;
+  const double f = rect.FocalPx();
   double sum = 0, sum2 = 0, grey_sum = 0;
   int grey_n = 0, saturated = 0;
   const double max_grey = frame.left.depth() == CV_16U ? 65535.0 : 255.0;
@@ -69,44 +140,27 @@ FrameRow Measure(const RenderedFrame& frame, const StereoResult& r) {
       grey_sum += g * 255.0 / max_grey;
       ++grey_n;
       saturated += g >= max_grey;
-      if (!face_mask.at<uint8_t>(y, x)) continue;
+      if (!fp.face_mask.at<uint8_t>(y, x)) continue;
       const float d = r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x);
-      const bool valid = std::isfinite(d);
-      ++row.face_pixels;
-      if (valid) {
-        ++row.valid_pixels;
+      if (std::isfinite(d)) {
         const double e = d - frame.truth_disparity_px.at<float>(y, x);
         sum += e;
         sum2 += e * e;
       }
-      // Which part: the pixel's point on the face, in the pallet frame.
-      const double z = frame.truth_depth_m.at<float>(y, x);
-      const Eigen::Vector3d p =
-          pallet_from_camera * Eigen::Vector3d((x - cx) * z / f, (y - cy) * z / f, z);
-      const double margin = 2.0 * z / f;
-      for (size_t i = 0; i < parts; ++i) {
-        if (face.solid_rects[i].Inset(margin).Contains(p.x(), p.y())) {
-          ++part_n[i];
-          part_valid[i] += valid;
-          break;
-        }
-      }
     }
   }
+  const PartShares shares = SharesByPart(frame, roi, fp, [&](int x, int y) {
+    return std::isfinite(r.disparity.disparity_px.at<float>(y - roi.y, x - roi.x));
+  });
+  row.face_pixels = shares.face_pixels;
+  row.valid_pixels = shares.set_pixels;
   row.mean_grey = grey_sum / std::max(1, grey_n);
   row.saturated = 100.0 * saturated / std::max(1, grey_n);
-  row.valid = 100.0 * row.valid_pixels / std::max(1, row.face_pixels);
+  row.valid = shares.overall;
   row.rms = std::sqrt(sum2 / std::max(1, row.valid_pixels));
   row.bias = sum / std::max(1, row.valid_pixels);
-  row.worst_part = 100.0;
-  for (size_t i = 0; i < parts; ++i) {
-    if (part_n[i] < 50) continue;  // a sliver cut by the window's edge
-    const double share = 100.0 * part_valid[i] / part_n[i];
-    if (share < row.worst_part) {
-      row.worst_part = share;
-      row.worst_part_name = PartName(face, static_cast<int>(i));
-    }
-  }
+  row.worst_part = shares.worst_part;
+  row.worst_part_name = shares.worst_part_name;
   // Pockets: pixels more than 2 px inside the pockets' rectangles that see the void.
   const double fb = f * rect.BaselineM();
   const double face_z = frame.camera_from_pallet.translation().z();
@@ -115,7 +169,7 @@ FrameRow Measure(const RenderedFrame& frame, const StereoResult& r) {
     const cv::Rect2d& b = pt.bounding_box_px;
     for (int y = static_cast<int>(std::ceil(b.y + 2)); y < b.br().y - 2; ++y) {
       for (int x = static_cast<int>(std::ceil(b.x + 2)); x < b.br().x - 2; ++x) {
-        if (!roi.contains({x, y}) || face_mask.at<uint8_t>(y, x) ||
+        if (!roi.contains({x, y}) || fp.face_mask.at<uint8_t>(y, x) ||
             !(frame.truth_depth_m.at<float>(y, x) > face_z + 0.030)) {
           continue;
         }
@@ -129,6 +183,68 @@ FrameRow Measure(const RenderedFrame& frame, const StereoResult& r) {
   return row;
 }
 
+// --bound: what any matcher could measure (issue 15's depth-stage target). The frame rendered
+// again without noise gives each pixel's expected grey value and, by the sensor model, its noise
+// variance. For a window of `window_px` on the face (only face pixels of the window count: the
+// best support a matcher could choose) the linearised least-squares disparity of two noisy
+// views has the variance sum(2 var g^2) / (sum g^2)^2, g the noise-free horizontal gradient; no
+// unbiased matcher with that support does better (Cramer-Rao). A pixel is measurable when that
+// 1-sigma is at most `max_sigma_px`. Saturated pixels carry no gradient.
+cv::Mat MeasurableMask(const cv::Mat& clean, const SensorOptions& sensor, const cv::Mat& face_mask,
+                       int window_px, double max_sigma_px) {
+  const double k = sensor.system_gain_dn_per_e, max_grey = sensor.MaxGreyValue();
+  cv::Mat g2(clean.size(), CV_32F, cv::Scalar(0)), weighted(clean.size(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < clean.rows; ++y) {
+    for (int x = 1; x + 1 < clean.cols; ++x) {
+      if (!face_mask.at<uint8_t>(y, x)) continue;
+      const float l = clean.at<float>(y, x - 1), c = clean.at<float>(y, x),
+                  r = clean.at<float>(y, x + 1);
+      if (std::max({l, c, r}) >= max_grey - 0.5) continue;
+      const double g = 0.5 * (r - l);
+      const double var = k * k * sensor.dark_noise_e * sensor.dark_noise_e +
+                         k * std::max(0.0, c - k * sensor.dark_signal_e) + 1.0 / 12.0;
+      g2.at<float>(y, x) = static_cast<float>(g * g);
+      weighted.at<float>(y, x) = static_cast<float>(2.0 * var * g * g);
+    }
+  }
+  const cv::Size w(window_px, window_px);
+  cv::boxFilter(g2, g2, CV_32F, w, cv::Point(-1, -1), false);
+  cv::boxFilter(weighted, weighted, CV_32F, w, cv::Point(-1, -1), false);
+  cv::Mat out(clean.size(), CV_8U, cv::Scalar(0));
+  const double max_var = max_sigma_px * max_sigma_px;
+  for (int y = 0; y < clean.rows; ++y) {
+    for (int x = 0; x < clean.cols; ++x) {
+      const double a = g2.at<float>(y, x);
+      out.at<uint8_t>(y, x) = a > 0 && weighted.at<float>(y, x) <= max_var * a * a ? 255 : 0;
+    }
+  }
+  return out;
+}
+
+// The left image of `scene` (appearance already drawn) without noise, in the grey units of its
+// sensor: rendered at 16 bit with the gain scaled to match, so that quantisation does not pass
+// for texture on dim frames.
+cv::Mat CleanLeft(const Scene& drawn, uint64_t seed, int frame_index) {
+  Scene clean = drawn;
+  const double scale = 65535.0 / drawn.sensor.MaxGreyValue();
+  clean.sensor.noise = false;
+  clean.sensor.bit_depth = 16;
+  clean.sensor.system_gain_dn_per_e *= scale;
+  const RenderedFrame frame = RenderStereoFrame(clean, seed, frame_index);
+  cv::Mat out;
+  frame.left.convertTo(out, CV_32F, 1.0 / scale);
+  return out;
+}
+
+struct BoundCase {
+  int window_px;
+  double max_sigma_px;
+};
+constexpr BoundCase kBoundCases[] = {{9, 0.1}, {9, 0.3}, {25, 0.1}, {25, 0.3}};
+constexpr int kBoundCaseCount = sizeof(kBoundCases) / sizeof(kBoundCases[0]);
+bool g_bound = false;
+bool g_fixed_appearance = false;  // --fixed-appearance: the base scene's own look, no draw
+
 struct Summary {
   int frames = 0, found = 0, face_pixels = 0, valid_pixels = 0;
   double worst_part = 100, sum_err2 = 0, sum_err = 0, worst_rms = 0, worst_bias = 0;
@@ -138,6 +254,9 @@ struct Summary {
   std::vector<Eigen::Vector3d> errors_mm;
   std::vector<double> yaw_errors_deg;
   std::vector<std::string> statuses;
+  int bound_set[kBoundCaseCount] = {};
+  int bound_face = 0;
+  double bound_worst_part[kBoundCaseCount] = {100, 100, 100, 100};
 };
 
 int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::string& scene_path,
@@ -161,8 +280,9 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
     const Eigen::Vector3d offset_mm(25 * u(rng), 20 * u(rng), 20 * u(rng));
     const double yaw = 3 * u(rng);
     std::snprintf(text, sizeof(text),
-                  "base: %s\nappearance: random\ntexture_seed: %llu\n"
-                  "pallet: {position_mm: [%.2f, %.2f, %.2f], yaw_deg: %.3f}\n",
+                  g_fixed_appearance ? "base: %s\ntexture_seed: %llu\n"
+                                     : "base: %s\nappearance: random\ntexture_seed: %llu\n"
+                                       "pallet: {position_mm: [%.2f, %.2f, %.2f], yaw_deg: %.3f}\n",
                   base.c_str(), static_cast<unsigned long long>(seed * 100003 + i),
                   nominal.x() * 1000 + offset_mm.x(), nominal.y() * 1000 + offset_mm.y(),
                   nominal.z() * 1000 + offset_mm.z(), yaw);
@@ -198,7 +318,30 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
       cv::imwrite(name + "_valid.png", valid);
     }
     FrameRow row;
-    if (r.status == Status::kOk) row = Measure(frame, r);
+    std::string bound_text;
+    if (r.status == Status::kOk) {
+      const FaceParts fp = LabelParts(frame, r.window.roi_px);
+      row = Measure(frame, r, fp);
+      if (g_bound) {
+        const Scene drawn = DrawAppearance(scene);
+        const cv::Mat clean = CleanLeft(drawn, seed * 1000 + i, 0);
+        bound_text = "       bound (window px / 1-sigma px: share, worst part):";
+        for (int c = 0; c < kBoundCaseCount; ++c) {
+          const cv::Mat m = MeasurableMask(clean, drawn.sensor, fp.face_mask,
+                                           kBoundCases[c].window_px, kBoundCases[c].max_sigma_px);
+          const PartShares b = SharesByPart(frame, r.window.roi_px, fp,
+                                            [&](int x, int y) { return m.at<uint8_t>(y, x) != 0; });
+          s.bound_set[c] += b.set_pixels;
+          s.bound_worst_part[c] = std::min(s.bound_worst_part[c], b.worst_part);
+          if (c == 0) s.bound_face += b.face_pixels;
+          char t[96];
+          std::snprintf(t, sizeof(t), "  %d/%.1f: %.1f%%, %.1f%% %s", kBoundCases[c].window_px,
+                        kBoundCases[c].max_sigma_px, b.overall, b.worst_part,
+                        b.worst_part_name.c_str());
+          bound_text += t;
+        }
+      }
+    }
     std::string status = r.status == Status::kOk ? "-" : "stereo_bad_input";
     Eigen::Vector3d e = Eigen::Vector3d::Constant(std::nan(""));
     double eyaw = std::nan("");
@@ -235,6 +378,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         i, row.mean_grey, row.saturated, row.valid, row.worst_part, row.worst_part_name.c_str(),
         row.rms, row.bias, row.pocket, status.c_str(), e.x(), e.y(), e.z(), eyaw,
         frame.appearance.c_str());
+    if (!bound_text.empty()) std::printf("%s\n", bound_text.c_str());
     std::fflush(stdout);
     s.face_pixels += row.face_pixels;
     s.valid_pixels += row.valid_pixels;
@@ -257,6 +401,16 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
       s.worst_part, s.worst_part_frame.c_str(), s.parts_below_90, s.frames,
       std::sqrt(s.sum_err2 / std::max(1, s.valid_pixels)), s.sum_err / std::max(1, s.valid_pixels),
       s.worst_rms, s.worst_bias, s.worst_pocket);
+  if (g_bound) {
+    std::printf("summary %s: measurable by any matcher (Cramer-Rao, noise-free gradient):",
+                ToString(side));
+    for (int c = 0; c < kBoundCaseCount; ++c) {
+      std::printf(" window %d px, 1-sigma <= %.1f px: %.2f%% (worst part %.2f%%);",
+                  kBoundCases[c].window_px, kBoundCases[c].max_sigma_px,
+                  100.0 * s.bound_set[c] / std::max(1, s.bound_face), s.bound_worst_part[c]);
+    }
+    std::printf("\n");
+  }
   if (locate) {
     Eigen::Vector3d rms = Eigen::Vector3d::Zero(), worst = Eigen::Vector3d::Zero();
     double yaw_rms = 0;
@@ -326,6 +480,10 @@ int main(int argc, char** argv) {
       frame_dir = next();
     } else if (a == "--dump") {
       g_dump_dir = next();
+    } else if (a == "--fixed-appearance") {
+      g_fixed_appearance = true;
+    } else if (a == "--bound") {
+      g_bound = true;
     } else if (a == "--verbose") {
       verbose = true;
     } else if (a == "--min-texture") {  // experiments with the matcher's settings
@@ -353,12 +511,13 @@ int main(int argc, char** argv) {
     } else if (a == "--block") {
       options.stereo.disparity.block_size_px = std::atoi(next().c_str());
     } else {
-      std::fprintf(stderr,
-                   "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
-                   "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
-                   "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
-                   "[--zncc-only] [--grow ITERATIONS] [--completion] [--fill-px PX] "
-                   "[--grey-to-noise X] [--edge-sigmas X] [--dump DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
+          "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
+          "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
+          "[--zncc-only] [--grow ITERATIONS] [--completion] [--fill-px PX] "
+          "[--grey-to-noise X] [--edge-sigmas X] [--dump DIR] [--bound] [--fixed-appearance]\n");
       return 2;
     }
   }
