@@ -339,6 +339,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
   ExposureCheck exposure;
   std::string second_pallet;               // a sentence when a second face was seen
   const StereoResult* measured = nullptr;  // the depth stage's result, once it has one
+  bool face_plane_found = false;           // the detection found a plane for the face
   const PalletFace& face = StandardEurPallet().Face(side);
   auto finish = [&](Status status, const std::string& message) {
     result.status = status;
@@ -359,11 +360,14 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         matched = matched.clone();
         matched.setTo(std::numeric_limits<float>::quiet_NaN(), completed);
       }
-      result.window_check =
-          CheckWindow(options_.window_check, measured->left_rectified, measured->right_rectified,
-                      measured->rows_read, 255.0 / exposure.full_scale, measured->window, matched,
-                      face, window_options.envelope, Eigen::Vector2d(camera.f, camera.fy),
-                      Eigen::Vector2d(camera.cx, camera.cy), expected);
+      // A plane at the face's depth that the template turned down is something face-like:
+      // missing pocket edges elsewhere do not show that the slot is empty.
+      WindowCheckOptions check_options = options_.window_check;
+      check_options.use_pocket_edges = check_options.use_pocket_edges && !face_plane_found;
+      result.window_check = CheckWindow(
+          check_options, measured->left_rectified, measured->right_rectified, measured->rows_read,
+          255.0 / exposure.full_scale, measured->window, matched, face, window_options.envelope,
+          Eigen::Vector2d(camera.f, camera.fy), Eigen::Vector2d(camera.cx, camera.cy), expected);
       result.timings.Add("window_check", MsSince(start));
       if (result.window_check.verdict != Status::kOk) {
         result.status = result.window_check.verdict;
@@ -506,6 +510,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     const locate::FaceMatch& match = detection.match;
     const std::string& why = detection.why;
     info->has_plane = has_plane;
+    face_plane_found = has_plane;
     if (!has_plane) return finish(Status::kNoPallet, "no pallet face: " + why);
     info->matched = match.matched;
     info->at_edge = match.matched && match.at_search_edge;

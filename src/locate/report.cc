@@ -103,6 +103,8 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
     json.Key("samples").Value(c.samples);
     json.Key("measured_share").Value(c.measured_share);
     json.Key("textureless_share").Value(c.textureless_share);
+    json.Key("pocket_edges_seen").Value(c.pocket_edges_seen);
+    json.Key("ruled_out_by_edges").Value(c.ruled_out_by_edges);
     json.Key("textured").Value(c.textured).Key("dense_valid").Value(c.dense_valid);
     json.Key("matched_nearer").Value(c.matched_nearer);
     json.Key("matched_farther").Value(c.matched_farther);

@@ -104,15 +104,44 @@ TEST(WindowCheck, EmptySlotWithMeasuredBackgroundIsNoPallet) {
 
 TEST(WindowCheck, UnmeasuredFaceCannotTell) {
   // A face in flat paint: the depth stage measures its edges only. Whatever it is, it is not
-  // the empty slot.
-  const RenderedFrame f = Render("base: short_textureless.yaml\n");
-  const LocalizeResult r = Locate(f, f.left, f.right);
-  EXPECT_NE(r.status, Status::kNoPallet) << r.message;
-  if (r.status != Status::kFound) {
-    EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
-    EXPECT_TRUE(Says(r, "cannot tell")) << r.message;
-    EXPECT_LT(r.window_check.measured_share, LocalizerOptions().window_check.min_measured_share);
+  // the empty slot; before a flat wall too, though nothing behind its pockets can be measured:
+  // its pockets' edges are there.
+  for (const char* text : {"base: short_textureless.yaml\n",
+                           "base: short_textureless.yaml\n"
+                           "rack: {wall_material: {type: textureless, albedo: 0.5}}\n"}) {
+    const RenderedFrame f = Render(text);
+    const LocalizeResult r = Locate(f, f.left, f.right);
+    EXPECT_NE(r.status, Status::kNoPallet) << text << r.message;
+    if (r.status != Status::kFound) {
+      EXPECT_EQ(r.status, Status::kLowConfidence) << text << r.message;
+      EXPECT_TRUE(Says(r, "cannot tell")) << r.message;
+      EXPECT_LT(r.window_check.measured_share, LocalizerOptions().window_check.min_measured_share);
+      EXPECT_FALSE(r.window_check.ruled_out_by_edges);
+    }
   }
+}
+
+// An empty slot before a wall without texture: the wall cannot be measured, but a face there,
+// however faint, would show its pockets' edges; the image shows none, so the slot is empty. Not
+// looking at the edges, the same frame cannot tell.
+TEST(WindowCheck, EmptySlotBeforeAFlatWallIsNoPalletByTheMissingPocketEdges) {
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "rack: {wall_material: {type: textureless, albedo: 0.5}}\n");
+  const LocalizeResult r = Locate(f, f.left, f.right);
+  ASSERT_EQ(r.status, Status::kNoPallet) << r.message;
+  ASSERT_TRUE(r.window_check.ran);
+  EXPECT_TRUE(r.window_check.ruled_out_by_edges);
+  EXPECT_GE(r.window_check.pocket_edges_seen, 0);
+  EXPECT_LE(r.window_check.pocket_edges_seen,
+            LocalizerOptions().window_check.max_pocket_edges_seen);
+  EXPECT_GT(r.window_check.textureless_share, 0.1);
+
+  LocalizerOptions without;
+  without.window_check.use_pocket_edges = false;
+  const LocalizeResult w = Localizer(f.rig, without).Localize(f.left, f.right, PalletSide::kShort);
+  EXPECT_EQ(w.status, Status::kLowConfidence) << w.message;
+  EXPECT_TRUE(Says(w, "cannot tell")) << w.message;
 }
 
 // The detection's block evidence: blocks the depth stage left invalid get the disparity of their
@@ -175,6 +204,15 @@ TEST(WindowCheck, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o = WindowCheckOptions();
   o.max_row_offset_px = 5;  // beyond the row search
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = WindowCheckOptions();
+  o.min_pocket_edge_step_grey = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = WindowCheckOptions();
+  o.max_pocket_edges_seen = 6;  // every edge seen would still pass as none
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = WindowCheckOptions();
+  o.pocket_edge_span_share = 0;
   EXPECT_THROW(o.Check(), std::invalid_argument);
   LocalizerOptions lo;
   lo.window_check.max_cost_ratio = 0;

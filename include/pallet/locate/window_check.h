@@ -61,6 +61,25 @@ struct WindowCheckOptions {
   // was seen.
   double placement_step_mm = 10.0;
   double min_measured_share = 0.5;
+  // A placement whose pockets have no edges in the left image also counts its blocks without
+  // texture as measured: a face there, painted or dim, would show the steps between its boards
+  // and blocks and its pockets' voids. Of each pocket its top, bottom and inner side edge are
+  // looked for (the outer one is where a neighbour's silhouette or an upright often stands).
+  // An edge's step: the mean across it (3 rows or columns on either side) over the middle
+  // pocket_edge_span_share of its length, in four pieces each of which must show it, at its
+  // largest within the placement's rounding (half of placement_step_mm) plus
+  // pocket_edge_slack_px, less the largest such step on its continuation beyond the pocket's
+  // corners on the face (where a beam's edge runs on, and where the surface's texture shows what
+  // its own steps are). The edge is there when that is at least min_pocket_edge_step_grey
+  // (8-bit scale).
+  // A placement is ruled out by its edges when at most max_pocket_edges_seen of the six are
+  // there. The localizer looks at the edges only when the detection found no plane for the face
+  // (a plane it turned down, a face hidden in part by a cable say, is something face-like).
+  bool use_pocket_edges = true;
+  double min_pocket_edge_step_grey = 2.0;
+  int pocket_edge_slack_px = 3;
+  double pocket_edge_span_share = 0.6;
+  int max_pocket_edges_seen = 1;
   // Faults are judged on at least min_fault_matches confident matches (or textured blocks) of
   // the fault search: a median row offset of max_row_offset_px or more is a misaligned rig; a
   // share of max_negative_share or more at negative disparities, swapped images; a share of
@@ -100,6 +119,11 @@ struct WindowCheckResult {
   // there without texture.
   double measured_share = 0.0;
   double textureless_share = 0.0;
+  // Of the worst placement: how many of its pockets' six edges the left image shows (-1 when
+  // the edges were not looked at), and whether its blocks without texture counted as measured
+  // for want of them.
+  int pocket_edges_seen = -1;
+  bool ruled_out_by_edges = false;
   double row_offset_px = 0.0;  // median of the fault search's row offsets (right - left)
   double right_stddev_grey = 0.0;
   double right_mean_grey = 0.0;
