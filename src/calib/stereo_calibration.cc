@@ -22,6 +22,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/text.h"
 #include "pallet/core/error.h"
 
 namespace pallet {
@@ -29,14 +30,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDegreesPerRadian = 180.0 / CV_PI;
-
-std::string Fixed(double value, int digits) {
-  std::ostringstream text;
-  text.setf(std::ios::fixed);
-  text.precision(digits);
-  text << value;
-  return text.str();
-}
 
 // "a, b and c", at most `max_names` names and then "and N more".
 std::string NameList(const std::vector<std::string>& names, size_t max_names = 6) {

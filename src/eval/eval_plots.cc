@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/text.h"
 #include "eval_internal.h"
 #include "pallet/core/error.h"
 
@@ -20,12 +21,6 @@ namespace fs = std::filesystem;
 const cv::Scalar kBlack(0, 0, 0), kGrey(160, 160, 160), kLight(235, 235, 235);
 const cv::Scalar kBlue(180, 90, 20), kRed(40, 40, 200), kGreen(60, 150, 40);
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
-
-std::string Fixed(double value, int decimals) {
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*f", decimals, value);
-  return text;
-}
 
 void Text(cv::Mat& image, const std::string& text, cv::Point at, double scale = 0.45,
           const cv::Scalar& colour = kBlack, bool centred = false) {

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "../core/text.h"
 #include "eval_internal.h"
 #include "pallet/core/error.h"
 #include "pallet/core/json_writer.h"
@@ -18,13 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using internal::IsAccuracyRecord;
-
-std::string Fixed(double value, int decimals) {
-  if (!std::isfinite(value)) return "-";
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*f", decimals, value);
-  return text;
-}
 
 std::string Percent(double share) { return Fixed(100.0 * share, 1) + "%"; }
 
