@@ -37,6 +37,7 @@ struct Occupancy {
   double cell_m = 0.0;
   double half_width_m = 0.0, half_height_m = 0.0;  // the grid spans +-half around the origin
   cv::Mat on, total;                               // CV_32F
+  cv::Mat behind;  // CV_32F: of `total`, the samples measured behind the plane (seen through it)
   cv::Point2d CellCenter(int i, int j) const {
     return {-half_width_m + (i + 0.5) * cell_m, -half_height_m + (j + 0.5) * cell_m};
   }
@@ -53,6 +54,7 @@ Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, cons
   occ.half_height_m = ny * occ.cell_m / 2;
   occ.on = cv::Mat::zeros(ny, nx, CV_32F);
   occ.total = cv::Mat::zeros(ny, nx, CV_32F);
+  occ.behind = cv::Mat::zeros(ny, nx, CV_32F);
   // About two samples per cell along each axis (every other pixel at least).
   const double cell_px = occ.cell_m * camera.f / frame.origin.z();
   const int step = std::max(2, static_cast<int>(cell_px / 2));
@@ -77,6 +79,8 @@ Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, cons
           occ.on.at<float>(j, i) += 1.0f;
         } else if (h < void_m) {
           continue;  // just behind or in front of the plane: neither face nor void
+        } else {
+          occ.behind.at<float>(j, i) += 1.0f;
         }
       } else if (photo != nullptr && PhotoConsistent(*photo, roi.x + x, roi.y + y,
                                                      camera.fb * along / plane.distance_m)) {
@@ -134,10 +138,15 @@ const cv::Mat& CachedFaceTemplate(const PalletFace& face, double cell_m, int* kx
   return it->second.templ;
 }
 
-// The share of on-plane pixels over the cells whose centres lie in `rect` (face coordinates
-// relative to the face centre at grid position `center`).
-double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
-  double on = 0.0, total = 0.0;
+// The shares of on-plane samples and of samples seen behind the plane over the cells whose
+// centres lie in `rect` (face coordinates relative to the face centre at grid position
+// `center`); the rest is unknown (not measured).
+struct PartShares {
+  double on = 0.0, behind = 0.0;
+};
+
+PartShares Shares(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
+  double on = 0.0, behind = 0.0, total = 0.0;
   // The cells whose centres may lie in the rectangle (a cell of margin; Contains decides).
   auto first = [&](double lo, double half) {
     return static_cast<int>(std::floor((lo + half) / occ.cell_m - 0.5)) - 1;
@@ -154,10 +163,16 @@ double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rec
       const cv::Point2d c = occ.CellCenter(i, j) - center;
       if (!rect.Contains(c.x, c.y)) continue;
       on += occ.on.at<float>(j, i);
+      behind += occ.behind.at<float>(j, i);
       total += occ.total.at<float>(j, i);
     }
   }
-  return total > 0 ? on / total : 0.0;
+  if (total <= 0) return {};
+  return {on / total, behind / total};
+}
+
+double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rect) {
+  return Shares(occ, center, rect).on;
 }
 
 // The template's best position on the fine cells within [i_lo, i_hi] x [j_lo, j_hi] (top-left
@@ -166,6 +181,8 @@ struct FacePlacement {
   cv::Point2d center;  // grid metres
   double score = 0.0;
   double solid_fill = 0.0, block_fill = 0.0;
+  // Seen behind the plane: on the weakest block, and over the solid parts.
+  double block_behind = 0.0, solid_behind = 0.0;
   std::array<double, 2> pocket_fill{0.0, 0.0};
 };
 
@@ -201,19 +218,23 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
   placement.score = best / std::max(1e-9, cv::norm(templ, cv::NORM_L1));
   // The checks: every block and the face as a whole on the plane, the pockets not.
   const double inset = cell / 2;
-  double on = 0.0, total = 0.0;
+  double on = 0.0, behind = 0.0, total = 0.0;
   placement.block_fill = 1.0;
   for (size_t k = 0; k < face.solid_rects.size(); ++k) {
     const FaceRect rect = face.solid_rects[k].Inset(inset);
     if (rect.Width() <= 0 || rect.Height() <= 0) continue;
-    const double fill = Fill(occ, placement.center, rect);
-    on += fill * rect.Width() * rect.Height();
+    const PartShares part = Shares(occ, placement.center, rect);
+    on += part.on * rect.Width() * rect.Height();
+    behind += part.behind * rect.Width() * rect.Height();
     total += rect.Width() * rect.Height();
-    if (face.parts[face.solid_part_indices[k]].kind == PartKind::kBlock) {
-      placement.block_fill = std::min(placement.block_fill, fill);
+    if (face.parts[face.solid_part_indices[k]].kind == PartKind::kBlock &&
+        part.on < placement.block_fill) {
+      placement.block_fill = part.on;
+      placement.block_behind = part.behind;
     }
   }
   placement.solid_fill = total > 0 ? on / total : 0.0;
+  placement.solid_behind = total > 0 ? behind / total : 0.0;
   for (int p = 0; p < 2; ++p) {
     placement.pocket_fill[p] =
         Fill(occ, placement.center, face.pockets[p].Inset(o.pocket_inset_mm / 1000.0));
@@ -322,6 +343,8 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   match.score = first.score;
   match.solid_fill = first.solid_fill;
   match.block_fill = first.block_fill;
+  match.block_behind = first.block_behind;
+  match.solid_behind = first.solid_behind;
   match.pocket_fill = first.pocket_fill;
   Eigen::Matrix3d rotation;
   rotation.col(0) = frame.ex;

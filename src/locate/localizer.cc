@@ -140,7 +140,7 @@ void PocketDetectionOptions::Check() const {
   Require(std::isfinite(search_beyond_envelope_mm) && search_beyond_envelope_mm >= 0,
           "pockets: search_beyond_envelope_mm must be finite and not negative");
   Require(Share(min_match_score) && Share(min_part_fill) && Share(max_pocket_fill) &&
-              Share(min_blocked_share),
+              Share(min_blocked_share) && Share(min_missing_seen_share),
           "pockets: scores and shares must be in [0, 1]");
   Require(std::isfinite(pocket_inset_mm) && pocket_inset_mm >= 0 && pocket_inset_mm < 40,
           "pockets: pocket_inset_mm must be in [0, 40)");
@@ -532,6 +532,24 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       message << "no pallet: a face without pockets (" << match.pocket_fill[0] * 100 << "% and "
               << match.pocket_fill[1] * 100 << "% of the pockets lie in the face plane)";
       return finish(Status::kNoPallet, message.str());
+    }
+    // A part short of the plane is missing only where it was seen behind it; not measured, it
+    // may be hidden (a cable in front) or too faint.
+    auto unmeasured = [&](double fill, double behind) {
+      return fill < o.pockets.min_part_fill &&
+             behind < o.pockets.min_missing_seen_share * (1.0 - fill);
+    };
+    if (unmeasured(match.block_fill, match.block_behind) ||
+        unmeasured(match.solid_fill, match.solid_behind)) {
+      const bool block = unmeasured(match.block_fill, match.block_behind);
+      const double fill = block ? match.block_fill : match.solid_fill;
+      const double behind = block ? match.block_behind : match.solid_behind;
+      message << "cannot tell whether a pallet is there: a face at "
+              << Mm(match.camera_from_pallet.translation().z()) << " whose "
+              << (block ? "weakest block lies" : "boards and blocks lie") << " only " << fill * 100
+              << "% on the face plane and " << behind * 100
+              << "% behind it, the rest not measured (hidden by something in front, or too faint)";
+      return finish(Status::kLowConfidence, message.str());
     }
     if (match.block_fill < o.pockets.min_part_fill || match.solid_fill < o.pockets.min_part_fill) {
       message << "no pallet: the blocks of the " << side_name

@@ -77,6 +77,9 @@ struct FaceMatch {
   double score = 0.0;  // normalised correlation with the template
   double solid_fill = 0.0;
   double block_fill = 0.0;  // the weakest block (pillar) part
+  // Seen behind the plane: on that block, and over the solid parts (the rest of what is not on
+  // the plane was not measured).
+  double block_behind = 0.0, solid_behind = 0.0;
   std::array<double, 2> pocket_fill{0.0, 0.0};
   // The best placement lies at the edge of the search range (the face may be beyond it).
   bool at_search_edge = false;

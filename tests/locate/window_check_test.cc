@@ -144,6 +144,27 @@ TEST(WindowCheck, EmptySlotBeforeAFlatWallIsNoPalletByTheMissingPocketEdges) {
   EXPECT_TRUE(Says(w, "cannot tell")) << w.message;
 }
 
+// A face with one block hidden in the left image (a cable down the lens): the block is not on the
+// face plane, but nothing was seen behind it either. That does not show the slot empty.
+TEST(WindowCheck, FaceWithAHiddenBlockCannotTell) {
+  const RenderedFrame& f = Nominal();
+  cv::Mat left = f.left.clone();
+  // The middle block: around the face's centre, on the optical axis.
+  const int u = static_cast<int>(std::lround(f.rectification.CxPx()));
+  cv::line(left, {u, 0}, {u + 10, left.rows - 1}, cv::Scalar(12), 70);
+  const LocalizeResult r = Locate(f, left, f.right);
+  EXPECT_NE(r.status, Status::kNoPallet) << r.message;
+  if (r.status != Status::kFound) {
+    EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+    EXPECT_TRUE(Says(r, "cannot tell")) << r.message;
+  }
+  // Taking a part that was not measured for a missing one, the same frame is no_pallet.
+  LocalizerOptions any;
+  any.pockets.min_missing_seen_share = 0.0;
+  const LocalizeResult w = Localizer(f.rig, any).Localize(left, f.right, PalletSide::kShort);
+  EXPECT_EQ(w.status, Status::kNoPallet) << w.message;
+}
+
 // The detection's block evidence: blocks the depth stage left invalid get the disparity of their
 // confident match, which agrees with the truth; blocks it measured keep its disparities.
 TEST(WindowCheck, BlockEvidenceFillsLostBlocksWithTheirTrueDisparity) {

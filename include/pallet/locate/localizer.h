@@ -47,6 +47,11 @@ struct PocketDetectionOptions {
   double min_match_score = 0.45;
   // Each solid part of the face must have at least this share of its cells on the plane...
   double min_part_fill = 0.5;
+  // ... and where it does not, the part is missing (no_pallet) only when at least this share of
+  // its shortfall was seen behind the plane; a part that was mostly not measured (hidden by
+  // something in front of it, or too faint) cannot show that the pallet is not there, and the
+  // frame is low_confidence ("cannot tell").
+  double min_missing_seen_share = 0.5;
   // ... and a pocket at most this share, or the face has no pocket there (a fake face).
   double max_pocket_fill = 0.35;
   // The pocket's core, inset from its edges, is what the fills and the probe look at.
