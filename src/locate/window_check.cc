@@ -91,8 +91,9 @@ Match MatchBlock(const WindowCheckOptions& o, const cv::Mat& left, const cv::Mat
 // plane, looked for in the left image (see WindowCheckOptions::use_pocket_edges).
 class PocketEdgeProbe {
  public:
+  // `mean_grey`: the left window's mean on the 8-bit scale.
   PocketEdgeProbe(const WindowCheckOptions& o, const cv::Mat& left, cv::Range rows, double scale,
-                  const PalletFace& face, const Eigen::Vector2d& focal_px,
+                  double mean_grey, const PalletFace& face, const Eigen::Vector2d& focal_px,
                   const Eigen::Vector2d& centre_px, const Eigen::Vector3d& expected)
       : o_(o),
         left_(left),
@@ -104,6 +105,9 @@ class PocketEdgeProbe {
         e_(expected) {
     const double rounding_px = 0.5 * o.placement_step_mm / 1000.0 * f_.maxCoeff() / e_.z();
     slack_px_ = static_cast<int>(std::ceil(rounding_px)) + o.pocket_edge_slack_px;
+    // A dim window's edges are as faint as its grey levels.
+    min_step_grey_ =
+        std::min(o.min_pocket_edge_step_grey, o.min_pocket_edge_step_share_of_mean * mean_grey);
   }
 
   // How many of the pockets' six edges (top, bottom and the side towards the face's centre: a
@@ -126,7 +130,7 @@ class PocketEdgeProbe {
                                Step(false, inner_u, v0, v1, dv, fv0, fv1)};
       for (double s : steps) {
         if (s < 0) return -1;
-        seen += s >= o_.min_pocket_edge_step_grey ? 1 : 0;
+        seen += s >= min_step_grey_ ? 1 : 0;
       }
     }
     return seen;
@@ -219,6 +223,7 @@ class PocketEdgeProbe {
   Eigen::Vector2d f_, c_;
   Eigen::Vector3d e_;
   int slack_px_ = 0;
+  double min_step_grey_ = 0.0;
 };
 
 std::string Percent(double share) {
@@ -259,8 +264,11 @@ void WindowCheckOptions::Check() const {
           "window_check: max_row_offset_px must be positive and below search_rows_px");
   Require(std::isfinite(min_window_stddev_grey) && min_window_stddev_grey >= 0,
           "window_check: min_window_stddev_grey must not be negative");
-  Require(std::isfinite(min_pocket_edge_step_grey) && min_pocket_edge_step_grey > 0,
-          "window_check: min_pocket_edge_step_grey must be positive");
+  Require(std::isfinite(min_pocket_edge_step_grey) && min_pocket_edge_step_grey > 0 &&
+              std::isfinite(min_pocket_edge_step_share_of_mean) &&
+              min_pocket_edge_step_share_of_mean > 0,
+          "window_check: min_pocket_edge_step_grey and min_pocket_edge_step_share_of_mean must "
+          "be positive");
   Require(pocket_edge_slack_px >= 0 && pocket_edge_slack_px <= 50,
           "window_check: pocket_edge_slack_px must be in [0, 50]");
   Require(std::isfinite(pocket_edge_span_share) && pocket_edge_span_share > 0 &&
@@ -358,6 +366,7 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
   }
   cv::meanStdDev(left(cv::Rect(roi.x, row0, roi.width, row1 - row0)), mean, stddev);
   const double left_stddev = stddev[0] * grey_to_8bit;
+  const double left_mean = mean[0] * grey_to_8bit;
 
   // The map's grid: blocks inside the window whose rows (with the row search) have been read.
   const int step = std::max(
@@ -474,7 +483,8 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
   const double vertical = envelope.MaxVerticalMm() / 1000.0;
   const double place_step = o.placement_step_mm / 1000.0;
   bool any_placement = false;
-  const PocketEdgeProbe edges(o, left, rows, grey_to_8bit, face, focal_px, centre_px, expected);
+  const PocketEdgeProbe edges(o, left, rows, grey_to_8bit, left_mean, face, focal_px, centre_px,
+                              expected);
   for (double dy = -vertical; dy <= vertical + 1e-9; dy += place_step) {
     for (double dx = -lateral; dx <= lateral + 1e-9; dx += place_step) {
       int on_solid = 0, solid_measured = 0, solid_textureless = 0;

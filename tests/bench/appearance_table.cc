@@ -12,7 +12,8 @@
 //                         [--scene SCENE.yaml] [--verbose] [--completion] (and the matcher's
 //                         settings, see --help); --dump DIR writes each window and its valid
 //                         pixels (green measured, blue plane-completed, red off the truth);
-//                         --bound adds what any matcher could measure (see MeasurableMask).
+//                         --bound adds what any matcher could measure (see MeasurableMask);
+//                         --window-check the window check on every frame (g_window_check).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +27,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pallet/locate/localizer.h"
+#include "pallet/locate/window_check.h"
 #include "pallet/model/eur_pallet.h"
 #include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
@@ -244,6 +246,10 @@ constexpr BoundCase kBoundCases[] = {{9, 0.1}, {9, 0.3}, {25, 0.1}, {25, 0.3}};
 constexpr int kBoundCaseCount = sizeof(kBoundCases) / sizeof(kBoundCases[0]);
 bool g_bound = false;
 bool g_fixed_appearance = false;  // --fixed-appearance: the base scene's own look, no draw
+// --window-check: the window check on each frame's depth stage as if no face had been found,
+// with and without the pockets' edges: a pallet is there, so a placement cleared by the edges
+// alone (verdict ok with them, "cannot tell" without) would be a wrong no_pallet.
+bool g_window_check = false;
 
 struct Summary {
   int frames = 0, found = 0, face_pixels = 0, valid_pixels = 0;
@@ -254,6 +260,7 @@ struct Summary {
   std::vector<Eigen::Vector3d> errors_mm;
   std::vector<double> yaw_errors_deg;
   std::vector<std::string> statuses;
+  int check_cannot_tell = 0, check_ok_both = 0, check_cleared_by_edges = 0;
   int bound_set[kBoundCaseCount] = {};
   int bound_face = 0;
   double bound_worst_part[kBoundCaseCount] = {100, 100, 100, 100};
@@ -378,6 +385,26 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         i, row.mean_grey, row.saturated, row.valid, row.worst_part, row.worst_part_name.c_str(),
         row.rms, row.bias, row.pocket, status.c_str(), e.x(), e.y(), e.z(), eyaw,
         frame.appearance.c_str());
+    if (g_window_check && r.status == Status::kOk) {
+      const Rectification& rect = frame.rectification;
+      const double to_8bit = frame.left.depth() == CV_16U ? 255.0 / 65535.0 : 1.0;
+      auto check = [&](bool edges) {
+        WindowCheckOptions wc = options.window_check;
+        wc.use_pocket_edges = edges;
+        return CheckWindow(wc, r.left_rectified, r.right_rectified, r.rows_read, to_8bit, r.window,
+                           r.disparity.disparity_px, StandardEurPallet().Face(side),
+                           options.stereo.window.envelope,
+                           Eigen::Vector2d(rect.FocalPx(), rect.FocalPx()),
+                           Eigen::Vector2d(rect.CxPx(), rect.CyPx()), nominal);
+      };
+      const WindowCheckResult with = check(true), without = check(false);
+      const bool ok_with = with.verdict == Status::kOk, ok_without = without.verdict == Status::kOk;
+      s.check_ok_both += ok_with && ok_without;
+      s.check_cleared_by_edges += ok_with && !ok_without;
+      s.check_cannot_tell += !ok_with;
+      std::printf("       window check: %s with the edges (%d of 6 seen), %s without\n",
+                  ToString(with.verdict), with.pocket_edges_seen, ToString(without.verdict));
+    }
     if (!bound_text.empty()) std::printf("%s\n", bound_text.c_str());
     std::fflush(stdout);
     s.face_pixels += row.face_pixels;
@@ -401,6 +428,12 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
       s.worst_part, s.worst_part_frame.c_str(), s.parts_below_90, s.frames,
       std::sqrt(s.sum_err2 / std::max(1, s.valid_pixels)), s.sum_err / std::max(1, s.valid_pixels),
       s.worst_rms, s.worst_bias, s.worst_pocket);
+  if (g_window_check) {
+    std::printf(
+        "summary %s: window check as if no face were found: cannot tell or bad input %d, ok "
+        "with and without the edges %d, cleared by the edges alone %d\n",
+        ToString(side), s.check_cannot_tell, s.check_ok_both, s.check_cleared_by_edges);
+  }
   if (g_bound) {
     std::printf("summary %s: measurable by any matcher (Cramer-Rao, noise-free gradient):",
                 ToString(side));
@@ -482,6 +515,8 @@ int main(int argc, char** argv) {
       g_dump_dir = next();
     } else if (a == "--fixed-appearance") {
       g_fixed_appearance = true;
+    } else if (a == "--window-check") {
+      g_window_check = true;
     } else if (a == "--bound") {
       g_bound = true;
     } else if (a == "--verbose") {
@@ -511,13 +546,13 @@ int main(int argc, char** argv) {
     } else if (a == "--block") {
       options.stereo.disparity.block_size_px = std::atoi(next().c_str());
     } else {
-      std::fprintf(
-          stderr,
-          "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
-          "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
-          "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
-          "[--zncc-only] [--grow ITERATIONS] [--completion] [--fill-px PX] "
-          "[--grey-to-noise X] [--edge-sigmas X] [--dump DIR] [--bound] [--fixed-appearance]\n");
+      std::fprintf(stderr,
+                   "usage: appearance_table [--side short|long|both] [--frames N] [--seed S] "
+                   "[--locate] [--scene SCENE.yaml] [--verbose] [--min-texture X] "
+                   "[--uniqueness PERCENT] [--min-zncc X] [--block PX] [--coarse LEVELS] "
+                   "[--zncc-only] [--grow ITERATIONS] [--completion] [--fill-px PX] "
+                   "[--grey-to-noise X] [--edge-sigmas X] [--dump DIR] [--bound] "
+                   "[--fixed-appearance] [--window-check]\n");
       return 2;
     }
   }

@@ -71,12 +71,14 @@ struct WindowCheckOptions {
   // pocket_edge_slack_px, less the largest such step on its continuation beyond the pocket's
   // corners on the face (where a beam's edge runs on, and where the surface's texture shows what
   // its own steps are). The edge is there when that is at least min_pocket_edge_step_grey
-  // (8-bit scale).
+  // (8-bit scale), or in a dim window min_pocket_edge_step_share_of_mean of its mean grey if
+  // that is less: a dim face's edges are as faint as its grey levels.
   // A placement is ruled out by its edges when at most max_pocket_edges_seen of the six are
   // there. The localizer looks at the edges only when the detection found no plane for the face
   // (a plane it turned down, a face hidden in part by a cable say, is something face-like).
   bool use_pocket_edges = true;
   double min_pocket_edge_step_grey = 2.0;
+  double min_pocket_edge_step_share_of_mean = 0.05;
   int pocket_edge_slack_px = 3;
   double pocket_edge_span_share = 0.6;
   int max_pocket_edges_seen = 1;
