@@ -119,13 +119,14 @@ void FillPoseTruth(const Scene& scene, RenderedFrame* frame) {
 
 }  // namespace
 
-RenderedFrame RenderStereoFrame(const Scene& scene_in, uint64_t seed, int frame_index) {
+std::vector<RenderedFrame> RenderStillFrames(const Scene& scene_in,
+                                             const std::vector<uint64_t>& seeds,
+                                             int first_frame_index) {
   scene_in.Check();
+  if (seeds.empty()) return {};
   RenderedFrame frame;
   const Scene scene = DrawAppearance(scene_in, &frame.appearance);
   frame.scene_name = scene.name;
-  frame.seed = seed;
-  frame.frame_index = frame_index;
   const Rectification rect = scene.rig.ComputeRectification();
 
   synth::SceneGeometry geometry = synth::BuildSceneGeometry(scene);
@@ -155,19 +156,30 @@ RenderedFrame RenderStereoFrame(const Scene& scene_in, uint64_t seed, int frame_
   }
   frame.rectification = frame.rig.ComputeRectification();
 
-  const uint64_t stream = static_cast<uint64_t>(frame_index) * 2;
   const ViewCamera* views[2] = {&left, &right};
-  cv::Mat* images[2] = {&frame.left, &frame.right};
+  cv::Mat photons[2];
   for (int i = 0; i < 2; ++i) {
-    const cv::Mat photons = synth::RenderPhotons(
-        caster, geometry.shaders, lighting, *views[i], scene.camera.supersampling,
-        scene.sensor.exposure_ms, scene.camera.lens_blur_sigma_px);
-    *images[i] = ApplySensor(scene.sensor, photons, seed, stream + i);
+    photons[i] = synth::RenderPhotons(caster, geometry.shaders, lighting, *views[i],
+                                      scene.camera.supersampling, scene.sensor.exposure_ms,
+                                      scene.camera.lens_blur_sigma_px);
   }
   // The truth is on the rectified left grid: the same P1 whichever images were written.
   RenderTruth(caster, frame.rectification, scene.rig.image_size, &frame);
   FillPoseTruth(scene, &frame);
-  return frame;
+  std::vector<RenderedFrame> frames(seeds.size(), frame);
+  for (size_t k = 0; k < seeds.size(); ++k) {
+    RenderedFrame& f = frames[k];
+    f.seed = seeds[k];
+    f.frame_index = first_frame_index + static_cast<int>(k);
+    const uint64_t stream = static_cast<uint64_t>(f.frame_index) * 2;
+    f.left = ApplySensor(scene.sensor, photons[0], f.seed, stream);
+    f.right = ApplySensor(scene.sensor, photons[1], f.seed, stream + 1);
+  }
+  return frames;
+}
+
+RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_index) {
+  return std::move(RenderStillFrames(scene, {seed}, frame_index).front());
 }
 
 RenderedFrame ReadRenderedFrame(const std::string& directory) {

@@ -237,6 +237,25 @@ TEST(Renderer, SameSeedGivesIdenticalBytes) {
   EXPECT_LT(cv::mean(diff)[0], 4.0);
 }
 
+// A still scene's frames rendered together are the frames rendered one by one.
+TEST(Renderer, StillFramesAreTheSingleFrames) {
+  const Scene scene = DefaultScene("camera: {supersampling: 1}\n");
+  const std::vector<RenderedFrame> still = RenderStillFrames(scene, {7, 9}, 3);
+  ASSERT_EQ(still.size(), 2u);
+  auto same = [](const cv::Mat& x, const cv::Mat& y) {
+    return x.size() == y.size() && x.type() == y.type() &&
+           std::equal(x.datastart, x.dataend, y.datastart);
+  };
+  for (int i = 0; i < 2; ++i) {
+    const RenderedFrame single = RenderStereoFrame(scene, i == 0 ? 7 : 9, 3 + i);
+    EXPECT_TRUE(same(still[i].left, single.left)) << i;
+    EXPECT_TRUE(same(still[i].right, single.right)) << i;
+    EXPECT_TRUE(same(still[i].truth_disparity_px, single.truth_disparity_px)) << i;
+    EXPECT_EQ(TruthJson(still[i]), TruthJson(single)) << i;
+  }
+  EXPECT_FALSE(same(still[0].left, still[1].left));
+}
+
 TEST(Renderer, TruthJsonHoldsThePoseAndThePockets) {
   const Scene scene = DefaultScene(
       "pallet: {position_mm: [12, 0, 950], blocked_pockets: [right]}\ncamera: {supersampling: "

@@ -65,6 +65,11 @@ struct RenderedFrame {
 // textures are the same for every frame; only the noise differs. Deterministic: the same scene,
 // seed and frame give the same bytes, whatever the number of threads.
 RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_index = 0);
+// Frames first_frame_index, first_frame_index + 1, ... of a still scene, one per seed: the
+// views rendered once, the sensor noise drawn per frame. Each is the frame RenderStereoFrame
+// gives for its seed and index (the truth maps are shared).
+std::vector<RenderedFrame> RenderStillFrames(const Scene& scene, const std::vector<uint64_t>& seeds,
+                                             int first_frame_index = 0);
 
 // Writes left.png, right.png, rig.yaml, truth_depth.tiff, truth_disparity.tiff,
 // truth_labels.png and truth.json into `directory` (created if needed). Throws InputError when
