@@ -271,6 +271,8 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   };
   if (!w.enabled) return at_edge ? edge_is_no_pose(", the wider search is off") : first;
   if (!(first.status == Status::kNoPallet || cannot_tell || at_edge)) return first;
+  // A pallet turned the other way stands in the slot: no face of this side can be near it.
+  if (info.other_side) return first;
   // A frame with nothing near the window (no plane in it, and what was matched outside its
   // depths lies beyond the wider search's too: an empty slot's back wall) has no pallet for the
   // wider search to find; it is spared that second depth stage.
@@ -340,6 +342,9 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
   std::string second_pallet;               // a sentence when a second face was seen
   const StereoResult* measured = nullptr;  // the depth stage's result, once it has one
   bool face_plane_found = false;           // the detection found a plane for the face
+  // The frame shows what stands where the face would be (the pallet's other side, a face whose
+  // pockets are measured closed): its no_pallet does not rest on what was not measured.
+  bool shown_not_there = false;
   const PalletFace& face = StandardEurPallet().Face(side);
   auto finish = [&](Status status, const std::string& message) {
     result.status = status;
@@ -348,7 +353,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       result.status = Status::kBadInput;
       result.message =
           exposure.problem + ": cannot tell whether a pallet is there (" + message + ")";
-    } else if (status == Status::kNoPallet && measured != nullptr && check_window) {
+    } else if (status == Status::kNoPallet && measured != nullptr && check_window &&
+               !shown_not_there) {
       // no_pallet says the slot is empty: only when the frame can show that.
       const auto start = SteadyClock::now();
       const locate::Camera camera(stereo_.rectification());
@@ -411,11 +417,13 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       // along the rows (grain, a board's edge seen inside a pocket) they agree at any disparity,
       // so its pockets' fills are no measure of what closes them.
       bool photo_occupancy = false;
+      const OrganizedCloud* cloud = nullptr;  // the cloud the template was matched on
     };
     auto detect = [&](const OrganizedCloud& cloud, const FacePlaneOptions& plane_options,
                       const char* plane_stage, const char* pockets_stage,
                       const locate::PhotoEvidence* photo) {
       Detection d;
+      d.cloud = &cloud;
       auto start = SteadyClock::now();
       d.has_plane =
           locate::FitFacePlane(plane_options, cloud, stereo.window, face_pixels, &d.plane, &d.why);
@@ -500,6 +508,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       if (by_edges.match.matched) {
         const Pose& pose = by_edges.match.camera_from_pallet;
         by_edges.has_plane = true;
+        by_edges.cloud = &stereo.cloud;
         by_edges.plane.normal = pose.linear().col(2);
         by_edges.plane.distance_m = by_edges.plane.normal.dot(pose.translation());
         if (is_face(by_edges)) detection = std::move(by_edges);
@@ -521,7 +530,28 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     message.setf(std::ios::fixed);
     const char* side_name = ToString(side);
     if (!match.matched) return finish(Status::kNoPallet, "no pallet face: " + match.why);
+    // A plane the template turned down may be the pallet's other side, turned towards the truck:
+    // a face seen where this side's would be shows that no pallet of this side stands there.
+    auto other_side_seen = [&]() {
+      if (!o.pockets.recognise_other_side || detection.cloud == nullptr) return false;
+      const PalletSide other = side == PalletSide::kShort ? PalletSide::kLong : PalletSide::kShort;
+      const auto start = SteadyClock::now();
+      Detection turned = detection;
+      turned.match = locate::MatchFaceTemplate(
+          o.pockets, o.plane, window_options.envelope, StandardEurPallet().Face(other), camera,
+          *detection.cloud, plane, expected, detection.photo_occupancy ? &photo() : nullptr);
+      result.timings.Add("other_side", MsSince(start));
+      if (!is_face(turned) || turned.match.score <= match.score) return false;
+      info->other_side = true;
+      shown_not_there = true;
+      message << "no pallet of the " << side_name << " side: the plane at "
+              << Mm(turned.match.camera_from_pallet.translation().z()) << " shows the "
+              << ToString(other) << " side of a EUR pallet (template score " << turned.match.score
+              << "; the " << side_name << " side's " << match.score << ")";
+      return true;
+    };
     if (match.score < o.pockets.min_match_score) {
+      if (other_side_seen()) return finish(Status::kNoPallet, message.str());
       message << "no pallet: the plane at " << Mm(plane.distance_m / plane.normal.z())
               << " does not look like the " << side_name << " side of a EUR pallet (template score "
               << match.score << ", needs " << o.pockets.min_match_score << ")";
@@ -531,6 +561,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         match.pocket_fill[1] > o.pockets.max_pocket_fill) {
       message << "no pallet: a face without pockets (" << match.pocket_fill[0] * 100 << "% and "
               << match.pocket_fill[1] * 100 << "% of the pockets lie in the face plane)";
+      // (Fills from windows that agree through the plane are no measure of what closes them.)
+      shown_not_there = !detection.photo_occupancy;
       return finish(Status::kNoPallet, message.str());
     }
     // A part short of the plane is missing only where it was seen behind it; not measured, it
@@ -552,6 +584,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       return finish(Status::kLowConfidence, message.str());
     }
     if (match.block_fill < o.pockets.min_part_fill || match.solid_fill < o.pockets.min_part_fill) {
+      if (other_side_seen()) return finish(Status::kNoPallet, message.str());
       message << "no pallet: the blocks of the " << side_name
               << " side are not where the model has "
               << "them (weakest block " << match.block_fill * 100
@@ -673,6 +706,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
              << voids[0].VoidShare() * 100 << "% and " << voids[1].VoidShare() * 100
              << "% lies behind the face; " << voids[0].OnPlaneShare() * 100 << "% and "
              << voids[1].OnPlaneShare() * 100 << "% of them on it)";
+        shown_not_there = true;
         return finish(Status::kNoPallet, text.str());
       }
       for (int p = 0; p < 2; ++p) closed_at_face[p] = closed(voids[p]);
@@ -697,6 +731,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     estimate.coarse_camera_from_pallet = match.camera_from_pallet;
     estimate.template_score = match.score;
     const PoseRefinementOptions& ro = o.refinement;
+    estimate.refined = refined.ok;
     if (refined.ok) {
       estimate.camera_from_pallet = refined.camera_from_pallet;
       estimate.covariance = refined.covariance * refined.correlation_inflation;
@@ -711,7 +746,10 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         ro.sigma_floor_lateral_mm / 1000.0,    ro.sigma_floor_vertical_mm / 1000.0,
         ro.sigma_floor_depth_mm / 1000.0,      0.0,
         ro.sigma_floor_yaw_deg * M_PI / 180.0, 0.0};
-    for (int i = 0; i < 6; ++i) estimate.covariance(i, i) += floors[i] * floors[i];
+    for (int i = 0; i < 6; ++i) {
+      estimate.covariance(i, i) += floors[i] * floors[i];
+      estimate.frame_correlated_covariance(i, i) = floors[i] * floors[i];
+    }
     DeriveFromPose(judged, &estimate);
 
     // The pockets: closed at the face, or a surface close behind it.
@@ -807,6 +845,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     if (estimate.score < o.min_found_score && refined.ok) {
       PalletEstimate& reported = result.pallets[0];
       reported.covariance += CoarseCovariance(o, face);
+      reported.frame_correlated_covariance += CoarseCovariance(o, face);
       DeriveFromPose(judged, &reported);
     }
     const EnvelopeOptions& e = o.stereo.window.envelope;
@@ -829,7 +868,10 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
       // is seen from elsewhere, with errors of its own.
       PalletEstimate& reported = result.pallets[0];
       const double floor = o.outside_envelope_sigma_floor_mm / 1000.0;
-      for (int i = 0; i < 3; ++i) reported.covariance(i, i) += floor * floor;
+      for (int i = 0; i < 3; ++i) {
+        reported.covariance(i, i) += floor * floor;
+        reported.frame_correlated_covariance(i, i) += floor * floor;
+      }
       DeriveFromPose(judged, &reported);
       return finish(Status::kOutsideEnvelope, "a pallet outside the envelope: " + outside.str());
     }

@@ -163,6 +163,41 @@ INSTANTIATE_TEST_SUITE_P(Scenes, NegativeSceneTest,
                          ::testing::Values("short_empty_slot.yaml", "short_fake_face.yaml",
                                            "short_boxes.yaml", "short_wrong_side.yaml"));
 
+// A pallet turned the other way, its short side where the long side was asked for, between two
+// neighbours of its kind: the slot holds no long side (no_pallet, naming the side it shows), not
+// "cannot tell" because the long side's outer blocks would lie where the neighbours' faces are.
+TEST(LocalizerTest, PalletShowingItsOtherSideIsNoPalletOfTheAskedSide) {
+  const RenderedFrame frame = Render(
+      "base: long_nominal.yaml\n"
+      "pallet: {side: short, position_mm: [-12, 8, 1358]}\n"
+      "rack: {bay_width_mm: 2700}\n"
+      "neighbours: {offsets_mm: [-900, 900]}\n");
+  const LocalizeResult r =
+      Localizer(frame.rig).Localize(frame.left, frame.right, PalletSide::kLong);
+  EXPECT_EQ(r.status, Status::kNoPallet) << r.message;
+  EXPECT_TRUE(r.pallets.empty());
+  EXPECT_NE(r.message.find("shows the short side"), std::string::npos) << r.message;
+  EXPECT_FALSE(r.window_check.ran);
+
+  // Without the other side's template the same frame cannot show that the slot holds no long
+  // side: the window check finds the long side's parts unmeasured.
+  LocalizerOptions options;
+  options.pockets.recognise_other_side = false;
+  const LocalizeResult without =
+      Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kLong);
+  EXPECT_NE(without.status, Status::kFound) << without.message;
+  EXPECT_EQ(without.message.find("shows the short side"), std::string::npos) << without.message;
+
+  // Asked for the short side, the same frame is found where the truth has it.
+  const LocalizeResult short_side = Localizer(frame.rig).Localize(
+      frame.left, frame.right, PalletSide::kShort, Eigen::Vector3d(0.0, 0.0, 1.35));
+  ASSERT_EQ(short_side.status, Status::kFound) << short_side.message;
+  const Eigen::Vector3d error = (short_side.pallets[0].camera_from_pallet.translation() -
+                                 frame.camera_from_pallet.translation()) *
+                                1000.0;
+  EXPECT_LT(error.cwiseAbs().maxCoeff(), 2.0) << error.transpose();
+}
+
 // Two short faces side by side (20 mm apart, 1.4 m away) in a window that holds both: the one at
 // the expected position is measured, the other reported as pallets[1] with the template's pose,
 // never fitted into the first.

@@ -52,6 +52,10 @@ struct PocketDetectionOptions {
   // something in front of it, or too faint) cannot show that the pallet is not there, and the
   // frame is low_confidence ("cannot tell").
   double min_missing_seen_share = 0.5;
+  // A plane the template turned down is matched with the other side's template too: where that
+  // is a face (and scores higher), the pallet stands turned, and the frame is no_pallet for
+  // this side, whatever the window check could measure around it.
+  bool recognise_other_side = true;
   // ... and a pocket at most this share, or the face has no pocket there (a fake face).
   double max_pocket_fill = 0.35;
   // The pocket's core, inset from its edges, is what the fills and the probe look at.
@@ -333,6 +337,9 @@ struct PalletEstimate {
   // Covariance of (x, y, z of the pallet origin in the camera frame [m], rotation vector of a
   // small rotation in the pallet frame [rad]: about its x (pitch), y (yaw), z (roll)).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // The part of `covariance` that frames of a still scene share and that averaging frames does
+  // not reduce (the sigma floors, the coarse pose's where it is added): PoseFilter's split.
+  Eigen::Matrix<double, 6, 6> frame_correlated_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Vector3d sigma_position_m = Eigen::Vector3d::Zero();
   double sigma_yaw_deg = 0.0;
   double sigma_pitch_deg = 0.0;
@@ -340,6 +347,7 @@ struct PalletEstimate {
   double score = 0.0;                     // in [0, 1]
   std::array<PocketEstimate, 2> pockets;  // left, right
   // Diagnostics: observations used by the refinement.
+  bool refined = false;  // the Ceres refinement's pose (else the template's coarse one)
   int plane_observations = 0;
   int edge_observations = 0;
   double template_score = 0.0;
@@ -406,6 +414,7 @@ class Localizer {
     bool has_plane = false;  // a plane facing the camera within the window's depths
     bool at_edge = false;    // the face was found at the edge of the search range
     double score = 0.0;
+    bool other_side = false;  // the plane showed the pallet's other side
     Eigen::Vector3d face_center_m = Eigen::Vector3d::Zero();
   };
   // One search with the window's options `window` around `expected`; the pose is judged (offset,
