@@ -177,6 +177,44 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
   return json.str();
 }
 
+std::string FilteredPoseJson(const FilteredPose& f) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("valid").Value(f.valid);
+  if (f.valid) {
+    json.Key("camera_from_pallet").BeginArray();
+    const Eigen::Matrix4d m = f.camera_from_pallet.matrix();
+    for (int r = 0; r < 4; ++r) json.Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+    json.EndArray();
+    json.Key("position_mm").Numbers(Mm(f.camera_from_pallet.translation()));
+    json.Key("yaw_deg").Value(f.angles.yaw_deg);
+    json.Key("pitch_deg").Value(f.angles.pitch_deg);
+    json.Key("roll_deg").Value(f.angles.roll_deg);
+    json.Key("sigma").BeginObject();
+    json.Key("x_mm").Value(f.sigma_position_m.x() * 1e3);
+    json.Key("y_mm").Value(f.sigma_position_m.y() * 1e3);
+    json.Key("z_mm").Value(f.sigma_position_m.z() * 1e3);
+    json.Key("yaw_deg").Value(f.sigma_yaw_deg);
+    json.Key("pitch_deg").Value(std::sqrt(f.covariance(3, 3)) * 180.0 / M_PI);
+    json.Key("roll_deg").Value(std::sqrt(f.covariance(5, 5)) * 180.0 / M_PI);
+    json.EndObject();
+    json.Key("covariance").BeginArray();
+    for (int r = 0; r < 6; ++r) {
+      std::vector<double> row(6);
+      for (int c = 0; c < 6; ++c) row[c] = f.covariance(r, c);
+      json.Numbers(row);
+    }
+    json.EndArray();
+  }
+  json.Key("frames_used").Value(f.frames_used);
+  json.Key("frame_used").Value(f.frame_used);
+  json.Key("outlier").Value(f.outlier);
+  json.Key("restarted").Value(f.restarted);
+  json.Key("event").Value(f.event);
+  json.EndObject();
+  return json.str();
+}
+
 cv::Mat RectifiedLeftImage(const StereoRig& rig, const cv::Mat& left) {
   if (rig.IsRectified()) return left.clone();
   const Rectification r = rig.ComputeRectification();

@@ -7,6 +7,7 @@
 #include "pallet/core/pose.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/localizer.h"
+#include "pallet/locate/pose_filter.h"
 
 namespace pallet {
 
@@ -37,6 +38,11 @@ Pose ParseTruckFromCamera(const std::string& text, const std::string& source_nam
 // position, angles, sigma, score, pockets, fork_adjustment when `truck_from_camera` is given),
 // timing_ms per stage and total.
 std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_camera = nullptr);
+
+// The temporal filter's pose after a frame as JSON (one object, no newline): valid, and when it
+// is, the pose, position_mm, angles, sigma, covariance, frames_used, frame_used, outlier,
+// restarted and the event.
+std::string FilteredPoseJson(const FilteredPose& filtered);
 
 // The rectified left image of a frame, as the localizer saw it (a copy of `left` for a
 // rectified rig), in the input's type.
