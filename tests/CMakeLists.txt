@@ -38,3 +38,9 @@ add_test(NAME install/find_package_consumer
          COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -DSANITIZE=${PALLET_SANITIZE} -P
                  ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+
+# The configuration file's option table is what the options headers give (every field of every
+# options struct, none left out when a field is added).
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME locate/options_table_is_current
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/gen_options_table.py --check)

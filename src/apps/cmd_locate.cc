@@ -1,6 +1,6 @@
 // pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
 //               [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]
-//               [--json OUT] [--overlay OUT.png]
+//               [--config FILE.yaml] [--json OUT] [--overlay OUT.png]
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
@@ -22,7 +22,9 @@
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
+#include "pallet/locate/config.h"
 #include "pallet/locate/localizer.h"
+#include "pallet/locate/pose_filter.h"
 #include "pallet/locate/report.h"
 
 namespace pallet::apps {
@@ -33,17 +35,21 @@ namespace fs = std::filesystem;
 const char kUsage[] =
     "usage: pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
     "                     [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
-    "                     [--json OUT] [--overlay OUT.png]\n"
+    "                     [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
     "  finds the EUR pallet in one stereo frame and prints its pose and pockets\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
     "  --left/--right  the two images, or --sbs one side-by-side frame (left half, right half)\n"
     "  --sequence   a folder of frames (pairs named *left*/*right*, or side-by-side images) or a\n"
-    "               video of side-by-side frames: one JSON line per frame, to --json or stdout\n"
+    "               video of side-by-side frames: one JSON line per frame, to --json or stdout,\n"
+    "               with `filtered`: the poses of the frames so far fused (a truck standing\n"
+    "               still; restarted when the pose jumps or a frame shows no pallet)\n"
     "  --side       the pallet side expected (default short)\n"
     "  --expect-mm  the expected centre of the face in the camera frame, millimetres\n"
     "               (default 0,0,<nominal distance of the side>)\n"
     "  --truck-from-camera  a YAML/JSON file with the 4x4 truck_from_camera (metres): adds the\n"
     "               fork adjustment (x forward, y left, z up)\n"
+    "  --config     a YAML file setting options of the localizer and the filter by name (start\n"
+    "               from `pallet config --defaults`); the JSON records it under `config`\n"
     "  --json       writes the result as JSON; --overlay writes the overlay picture\n"
     "exit status: 0 found, 3 a frame without a usable pallet (no_pallet, pocket_blocked,\n"
     "  outside_envelope, low_confidence), 1 bad input, 2 usage; a sequence exits 0 once it has\n"
@@ -57,13 +63,14 @@ struct LocateArgs {
   std::string sequence;
   FrameExpectation frame;  // --side, --expect-mm
   std::string truck_path;
+  std::string config_path;
   std::string json_path;
   std::string overlay_path;
 };
 
 LocateArgs ParseArgs(const Args& args) {
   const ArgParser parser(args, {"rig", "left", "right", "sbs", "sequence", "side", "expect-mm",
-                                "truck-from-camera", "json", "overlay"});
+                                "truck-from-camera", "config", "json", "overlay"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
@@ -85,6 +92,7 @@ LocateArgs ParseArgs(const Args& args) {
   parsed.sequence = parser.Get("sequence", "");
   parsed.frame = ParseFrameExpectation(parser);
   parsed.truck_path = parser.Get("truck-from-camera", "");
+  parsed.config_path = parser.Get("config", "");
   parsed.json_path = parser.Get("json", "");
   parsed.overlay_path = parser.Get("overlay", "");
   if (!parsed.sequence.empty() && !parsed.overlay_path.empty()) {
@@ -152,13 +160,19 @@ LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
   return r;
 }
 
+// `json` (an object) with one more key at its end.
+std::string WithKey(std::string json, const std::string& key, const std::string& value_json) {
+  json.pop_back();  // the closing brace
+  return json + ", \"" + key + "\": " + value_json + "}";
+}
+
 std::string WithSource(const std::string& json, int index, const std::string& source) {
   // {"frame": i, "source": "...", ...the result's keys}
   JsonWriter head;
   head.BeginObject().Key("frame").Value(index).Key("source").Value(source).EndObject();
   std::string h = head.str();
   h.pop_back();  // the closing brace
-  return h + "," + json.substr(1);
+  return h + ", " + json.substr(1);
 }
 
 // The frames of a sequence: (source name, reader). A reader fills left/right or throws.
@@ -229,7 +243,7 @@ std::vector<SequenceFrame> ListFolder(const std::string& folder) {
 }
 
 int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
-                const Eigen::Vector3d& expected, const Pose* truck) {
+                const LocateConfig& config, const Eigen::Vector3d& expected, const Pose* truck) {
   std::ofstream file;
   if (!args.json_path.empty()) {
     file.open(args.json_path);
@@ -239,8 +253,14 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
   std::map<std::string, int> counts;
   int index = 0;
   bool ended_early = false;
+  // A truck standing still: the frames' poses fused (reset by a frame without a pallet, restarted
+  // when the pose jumps).
+  PoseFilter filter(config.pose_filter);
+  const std::string config_json = ConfigJson(config, args.config_path);
   auto emit = [&](const LocalizeResult& r, const std::string& source) {
-    out << WithSource(LocalizeJson(r, truck), index++, source) << "\n";
+    std::string json = WithSource(LocalizeJson(r, truck), index++, source);
+    json = WithKey(json, "filtered", FilteredPoseJson(filter.Add(r)));
+    out << WithKey(json, "config", config_json) << "\n";
     out.flush();
     ++counts[ToString(r.status)];
   };
@@ -348,18 +368,25 @@ int RunOnce(const LocateArgs& args) {
   std::unique_ptr<Pose> truck;
   if (!args.truck_path.empty())
     truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));
-  const LocalizerOptions options;
+  const LocateConfig config =
+      args.config_path.empty() ? LocateConfig() : ReadLocateConfig(args.config_path);
+  const LocalizerOptions& options = config.localizer;
   const Eigen::Vector3d expected =
       args.frame.has_expected
           ? args.frame.expected_m
           : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.frame.side);
   const Localizer localizer(rig, options);
-  if (!args.sequence.empty()) return RunSequence(args, rig, localizer, expected, truck.get());
+  if (!args.sequence.empty())
+    return RunSequence(args, rig, localizer, config, expected, truck.get());
 
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);
   const LocalizeResult result = localizer.Localize(left, right, args.frame.side, expected);
-  if (!args.json_path.empty()) WriteText(args.json_path, LocalizeJson(result, truck.get()) + "\n");
+  if (!args.json_path.empty()) {
+    WriteText(args.json_path, WithKey(LocalizeJson(result, truck.get()), "config",
+                                      ConfigJson(config, args.config_path)) +
+                                  "\n");
+  }
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,
                DrawOverlay(RectifiedLeftImage(rig, left), result, localizer.rectification()));

@@ -16,5 +16,6 @@ int RunCalibrate(const Args& args);
 int RunLocate(const Args& args);
 int RunEval(const Args& args);
 int RunModel(const Args& args);
+int RunConfig(const Args& args);
 
 }  // namespace pallet::apps

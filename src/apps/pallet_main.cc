@@ -11,7 +11,7 @@ void PrintUsage() {
                "commands:\n"
                "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
                "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
-               "         [--json OUT] [--overlay OUT.png]\n"
+               "         [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
                "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
                "  render SCENE.yaml --out DIR [--seed N] [--frames N]\n"
                "      render a synthetic stereo scene with its ground truth\n"
@@ -30,7 +30,9 @@ void PrintUsage() {
                "  eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N] [--variants LIST]\n"
                "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n"
                "  model --json [--side short|long]\n"
-               "      the EPAL model's parts and faces as JSON, for tools outside the product\n";
+               "      the EPAL model's parts and faces as JSON, for tools outside the product\n"
+               "  config --defaults | --show FILE.yaml\n"
+               "      every option `locate --config` takes, with its default and unit\n";
 }
 
 }  // namespace
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
   if (command == "locate") return pallet::apps::RunLocate(args);
   if (command == "eval") return pallet::apps::RunEval(args);
   if (command == "model") return pallet::apps::RunModel(args);
+  if (command == "config") return pallet::apps::RunConfig(args);
   std::cerr << "pallet: unknown command '" << command << "'\n";
   PrintUsage();
   return 2;

@@ -170,6 +170,11 @@ TEST_F(LocateCliTest, SequenceKeepsGoingPastBadFrames) {
       EXPECT_NE(lines[i].find("\"pallets\": []"), std::string::npos) << lines[i];
     }
   }
+  // The temporal filter: every found frame (the same one) fused, bad frames leave it standing.
+  EXPECT_NE(lines[0].find("\"filtered\": {\"valid\": true"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("\"frames_used\": 1,"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[5].find("\"frames_used\": 1,"), std::string::npos) << lines[5];
+  EXPECT_NE(lines[8].find("\"frames_used\": 3,"), std::string::npos) << lines[8];
   EXPECT_NE(lines[3].find("calibrated for"), std::string::npos) << lines[3];
   EXPECT_NE(lines[4].find("black"), std::string::npos) << lines[4];
   EXPECT_NE(lines[5].find("no right image for 0006_left.png"), std::string::npos) << lines[5];
@@ -277,6 +282,44 @@ TEST_F(LocateCliTest, BadInputAndUsageErrors) {
   r = RunPallet("locate --rig " + Path("rig.yaml") + " --sequence " + Path("nowhere"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("no such folder"), std::string::npos) << r.output;
+}
+
+// `pallet config --defaults` is a configuration file `--show` and `locate --config` read back; a
+// file's option takes effect and the JSON records it; a bad key fails before any work.
+TEST_F(LocateCliTest, ConfigFileSetsOptionsByName) {
+  auto r = RunPallet("config --defaults");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("max_sigma_mm: "), std::string::npos) << r.output;
+  WriteText(Path("defaults.yaml"), r.output);
+  r = RunPallet("config --show " + Path("defaults.yaml"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("changes 0 options"), std::string::npos) << r.output;
+
+  // A found frame needs 1-sigma errors under 1 micrometre: low_confidence.
+  WriteText(Path("strict.yaml"), "localizer:\n  max_sigma_mm: 0.001\n");
+  r = RunPallet("locate " + PairArgs() + " --config " + Path("strict.yaml") + " --json " +
+                Path("strict.json"));
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  const std::string json = ReadText(Path("strict.json"));
+  EXPECT_EQ(JsonString(json, "status"), "low_confidence") << json;
+  EXPECT_NE(json.find("\"localizer.max_sigma_mm\": 0.001"), std::string::npos) << json;
+  EXPECT_NE(json.find("strict.yaml"), std::string::npos) << json;
+
+  // Without a file the JSON says so.
+  r = RunPallet("locate " + PairArgs() + " --json " + Path("plain.json"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(ReadText(Path("plain.json")).find("\"config\": {\"file\": null, \"changed\": {}}"),
+            std::string::npos);
+
+  WriteText(Path("typo.yaml"), "localizer:\n  max_sigma: 2\n");
+  r = RunPallet("locate " + PairArgs() + " --config " + Path("typo.yaml"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("typo.yaml:2:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("max_sigma_mm"), std::string::npos) << r.output;
+  r = RunPallet("config --show " + Path("typo.yaml"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  r = RunPallet("config");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
 }
 
 TEST_F(LocateCliTest, NegativeSceneExitsWithNotFound) {
