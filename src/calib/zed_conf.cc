@@ -273,6 +273,47 @@ StereoRig ParseZedConf(const std::string& text, cv::Size image_size,
   return rig;
 }
 
+std::string ZedConfText(const StereoRig& rig, int serial_number) {
+  const ZedResolution* resolution = nullptr;
+  for (const ZedResolution& candidate : kZedResolutions) {
+    if (candidate.width == rig.image_size.width && candidate.height == rig.image_size.height) {
+      resolution = &candidate;
+    }
+  }
+  const std::string size =
+      std::to_string(rig.image_size.width) + "x" + std::to_string(rig.image_size.height);
+  if (resolution == nullptr) throw InputError("a ZED .conf: " + size + " is not a ZED resolution");
+  std::ostringstream out;
+  out.precision(12);
+  const std::string name = resolution->name;
+  for (const auto& [section, camera] :
+       {std::pair<std::string, const CameraIntrinsics*>{"LEFT_CAM_", &rig.left},
+        std::pair<std::string, const CameraIntrinsics*>{"RIGHT_CAM_", &rig.right}}) {
+    const cv::Matx33d& K = camera->K;
+    if (K(0, 1) != 0.0 || K(1, 0) != 0.0 || K(2, 0) != 0.0 || K(2, 1) != 0.0 || K(2, 2) != 1.0) {
+      throw InputError("a ZED .conf: the camera matrix must be fx, fy, cx, cy without skew");
+    }
+    if (camera->distortion.size() > 5) {
+      throw InputError("a ZED .conf holds k1 k2 p1 p2 k3, not " +
+                       std::to_string(camera->distortion.size()) + " distortion coefficients");
+    }
+    std::vector<double> d = camera->distortion;
+    d.resize(5, 0.0);
+    out << "[" << section << name << "]\n"
+        << "fx=" << K(0, 0) << "\nfy=" << K(1, 1) << "\ncx=" << K(0, 2) << "\ncy=" << K(1, 2)
+        << "\nk1=" << d[0] << "\nk2=" << d[1] << "\np1=" << d[2] << "\np2=" << d[3]
+        << "\nk3=" << d[4] << "\n\n";
+  }
+  // The signs as ParseZedConf reads them: T = (-Baseline, TY, TZ) mm, R = Rodrigues(RX, CV, RZ).
+  cv::Vec3d rotation_vector;
+  cv::Rodrigues(rig.R, rotation_vector);
+  out << "[STEREO]\nBaseline=" << -rig.T[0] * 1e3 << "\nTY_" << name << "=" << rig.T[1] * 1e3
+      << "\nTZ_" << name << "=" << rig.T[2] * 1e3 << "\nRX_" << name << "=" << rotation_vector[0]
+      << "\nCV_" << name << "=" << rotation_vector[1] << "\nRZ_" << name << "="
+      << rotation_vector[2] << "\n\n[MISC]\nSensor_ID=0\nSerial=" << serial_number << "\n";
+  return out.str();
+}
+
 StereoRig ImportZedConf(const std::string& path, cv::Size image_size) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) {

@@ -127,6 +127,26 @@ TEST(ZedConf, ParsesHd) {
   EXPECT_NO_THROW(rig.Check());
 }
 
+// A rig written as a .conf (a recording's SN.conf) reads back as the same rig.
+TEST(ZedConf, WrittenConfReadsBackAsTheRig) {
+  const StereoRig rig = ParseZedConf(kConf, kHd, "SN1.conf");
+  const std::string text = ZedConfText(rig, 1234);
+  EXPECT_NE(text.find("[LEFT_CAM_HD]"), std::string::npos) << text;
+  const StereoRig again = ParseZedConf(text, kHd, "written.conf");
+  EXPECT_LE(cv::norm(again.left.K - rig.left.K, cv::NORM_INF), 1e-9);
+  EXPECT_LE(cv::norm(again.right.K - rig.right.K, cv::NORM_INF), 1e-9);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(again.left.distortion[i], rig.left.distortion[i], 1e-12) << i;
+    EXPECT_NEAR(again.right.distortion[i], rig.right.distortion[i], 1e-12) << i;
+  }
+  EXPECT_LE(cv::norm(again.R - rig.R, cv::NORM_INF), 1e-11);
+  EXPECT_LE(cv::norm(again.T - rig.T, cv::NORM_INF), 1e-12);
+  // Not a ZED resolution.
+  StereoRig odd = rig;
+  odd.image_size = cv::Size(1000, 700);
+  EXPECT_THROW(ZedConfText(odd, 1), InputError);
+}
+
 TEST(ZedConf, ParsesFhdWithTheGenericTranslation) {
   const StereoRig rig = ParseZedConf(kConf, kFhd, "SN1.conf");
   EXPECT_EQ(rig.image_size, kFhd);

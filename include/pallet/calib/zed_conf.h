@@ -21,4 +21,10 @@ StereoRig ImportZedConf(const std::string& path, cv::Size image_size);
 StereoRig ParseZedConf(const std::string& text, cv::Size image_size,
                        const std::string& source_name);
 
+// The inverse: a ZED .conf text holding `rig` for its resolution (the camera sections of that
+// resolution and [STEREO] with its suffixed keys), as a recording's SN.conf. Throws InputError
+// when the rig's image size is not a ZED resolution, its distortion has more than the five
+// coefficients a .conf holds, or its cameras' K are not fx, fy, cx, cy without skew.
+std::string ZedConfText(const StereoRig& rig, int serial_number);
+
 }  // namespace pallet
