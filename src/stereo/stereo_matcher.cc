@@ -32,7 +32,36 @@ StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options)
     cv::initUndistortRectifyMap(rig_.right.K, rig_.right.distortion, rectification_.R2,
                                 rectification_.P2, rig_.image_size, CV_32FC1, map_right_x_,
                                 map_right_y_);
+    source_left_ = SourceRects(map_left_x_, map_left_y_, rig_.image_size);
+    source_right_ = SourceRects(map_right_x_, map_right_y_, rig_.image_size);
   }
+}
+
+// For each rectified row, the raw pixels its remap reads: the bounding box of the map's
+// coordinates inside the image, widened by the bilinear neighbour (empty when none is inside).
+std::vector<cv::Rect> StereoMatcher::SourceRects(const cv::Mat& map_x, const cv::Mat& map_y,
+                                                 cv::Size size) {
+  std::vector<cv::Rect> rects(map_x.rows);
+  const cv::Rect image(0, 0, size.width, size.height);
+  for (int r = 0; r < map_x.rows; ++r) {
+    const float* xs = map_x.ptr<float>(r);
+    const float* ys = map_y.ptr<float>(r);
+    float x0 = 1e30f, x1 = -1e30f, y0 = 1e30f, y1 = -1e30f;
+    for (int c = 0; c < map_x.cols; ++c) {
+      if (xs[c] < -1 || ys[c] < -1 || xs[c] > size.width || ys[c] > size.height) continue;
+      x0 = std::min(x0, xs[c]);
+      x1 = std::max(x1, xs[c]);
+      y0 = std::min(y0, ys[c]);
+      y1 = std::max(y1, ys[c]);
+    }
+    if (x1 < x0) continue;
+    const int left = static_cast<int>(std::floor(x0)) - 1;
+    const int top = static_cast<int>(std::floor(y0)) - 1;
+    rects[r] = cv::Rect(left, top, static_cast<int>(std::ceil(x1)) + 3 - left,
+                        static_cast<int>(std::ceil(y1)) + 3 - top) &
+               image;
+  }
+  return rects;
 }
 
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
@@ -77,18 +106,27 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   cv::Mat left_grey(rig_.image_size, CV_32F), right_grey(rig_.image_size, CV_32F);
   try {
     // The two images side by side.
-    auto one = [&](const cv::Mat& image, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat grey) {
+    auto one = [&](const cv::Mat& image, const cv::Mat& map_x, const cv::Mat& map_y,
+                   const std::vector<cv::Rect>& sources, cv::Mat grey) {
       if (needs_remap_) {
-        // Remap reads raw pixels anywhere: convert the whole raw frame, remap only the band.
-        cv::remap(ToGreyFloat(image), grey(band), map_x(band), map_y(band), cv::INTER_LINEAR,
+        // Only the raw pixels the band's remap reads are converted (into a full-size frame at
+        // their place, the rest left unset and never read); then the band is remapped.
+        cv::Rect source;
+        for (int r = band.y; r < band.y + band.height; ++r) source |= sources[r];
+        cv::Mat raw_grey(image.size(), CV_32F);
+        if (!source.empty()) {
+          cv::Mat part = raw_grey(source);
+          ToGreyFloat(image(source), &part);
+        }
+        cv::remap(raw_grey, grey(band), map_x(band), map_y(band), cv::INTER_LINEAR,
                   cv::BORDER_CONSTANT);
       } else {
         cv::Mat grey_band = grey(band);  // written in place
         ToGreyFloat(image(band), &grey_band);
       }
     };
-    SideBySide([&] { one(left, map_left_x_, map_left_y_, left_grey); },
-               [&] { one(right, map_right_x_, map_right_y_, right_grey); });
+    SideBySide([&] { one(left, map_left_x_, map_left_y_, source_left_, left_grey); },
+               [&] { one(right, map_right_x_, map_right_y_, source_right_, right_grey); });
   } catch (const InputError& e) {
     return fail(e.what());
   }

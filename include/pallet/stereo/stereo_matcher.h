@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -61,6 +62,10 @@ class StereoMatcher {
   bool needs_remap_ = false;
   std::string unit_error_;  // CheckRigUnits' error: every frame is bad_input
   cv::Mat map_left_x_, map_left_y_, map_right_x_, map_right_y_;  // CV_32F, full size
+  // Per rectified row, the raw pixels its remap reads (left and right camera).
+  std::vector<cv::Rect> source_left_, source_right_;
+  static std::vector<cv::Rect> SourceRects(const cv::Mat& map_x, const cv::Mat& map_y,
+                                           cv::Size size);
 };
 
 }  // namespace pallet
