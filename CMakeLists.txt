@@ -74,7 +74,7 @@ target_include_directories(pallet PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(pallet
   PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
-  PRIVATE opencv_imgcodecs opencv_calib3d Ceres::ceres ${PCL_SEGMENTATION_LIBRARY} ${PCL_LIBRARIES} yaml-cpp Threads::Threads)
+  PRIVATE opencv_imgcodecs opencv_calib3d opencv_videoio Ceres::ceres ${PCL_SEGMENTATION_LIBRARY} ${PCL_LIBRARIES} yaml-cpp Threads::Threads)
 target_include_directories(pallet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 set_target_properties(pallet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
