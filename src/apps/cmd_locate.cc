@@ -2,8 +2,11 @@
 //               [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]
 //               [--config FILE.yaml] [--json OUT] [--overlay OUT.png]
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,7 +16,6 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "args.h"
 #include "commands.h"
@@ -22,6 +24,7 @@
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
+#include "pallet/live/capture.h"
 #include "pallet/locate/config.h"
 #include "pallet/locate/localizer.h"
 #include "pallet/locate/pose_filter.h"
@@ -33,8 +36,10 @@ namespace {
 namespace fs = std::filesystem;
 
 const char kUsage[] =
-    "usage: pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
-    "                     [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
+    "usage: pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH |\n"
+    "                     --video FILE [--realtime] | --camera N|/dev/videoN\n"
+    "                     [--camera-mode hd720|hd1080] [--fps F]) [--side short|long] [--expect-mm "
+    "X,Y,Z] [--truck-from-camera FILE]\n"
     "                     [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
     "  finds the EUR pallet in one stereo frame and prints its pose and pockets\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
@@ -43,6 +48,14 @@ const char kUsage[] =
     "               video of side-by-side frames: one JSON line per frame, to --json or stdout,\n"
     "               with `filtered`: the poses of the frames so far fused (a truck standing\n"
     "               still; restarted when the pose jumps or a frame shows no pallet)\n"
+    "  --video      a recorded side-by-side video through the camera's path: frames captured on\n"
+    "               their own thread into a queue; with --realtime released at the video's frame\n"
+    "               rate as a camera would (the newest frame wins, dropped frames are counted)\n"
+    "  --camera     a live side-by-side stereo camera (a ZED) through V4L2, in --camera-mode\n"
+    "               hd720 (2560x720, default 60 Hz) or hd1080 (3840x1080, 30 Hz); Ctrl-C stops\n"
+    "               it. --video and --camera lines carry `capture` (frame index, arrival time,\n"
+    "               latency from arrival to the line, dropped so far); the last line is\n"
+    "               {\"summary\": ...} (frames, statuses, dropped, latency median, p99, max)\n"
     "  --side       the pallet side expected (default short)\n"
     "  --expect-mm  the expected centre of the face in the camera frame, millimetres\n"
     "               (default 0,0,<nominal distance of the side>)\n"
@@ -54,14 +67,18 @@ const char kUsage[] =
     "exit status: 0 found, 3 a frame without a usable pallet (no_pallet, pocket_blocked,\n"
     "  outside_envelope, low_confidence), 1 bad input, 2 usage; a sequence exits 0 once it has\n"
     "  been read to the end, whatever its frames gave (1 when a video ends before the frames\n"
-    "  its header announced)\n";
+    "  its header announced, or a camera stops giving frames)\n";
 
 constexpr int kExitNotFound = 3;
 
 struct LocateArgs {
   StereoInputPaths input;
-  std::string sequence;
-  FrameExpectation frame;  // --side, --expect-mm
+  std::string sequence;       // a folder (a video file goes to `video`)
+  std::string video;          // --video, or --sequence FILE
+  bool realtime = false;      // --video at its frame rate
+  std::string camera;         // --camera
+  CameraOptions camera_mode;  // --camera-mode, --fps
+  FrameExpectation frame;     // --side, --expect-mm
   std::string truck_path;
   std::string config_path;
   std::string json_path;
@@ -69,18 +86,26 @@ struct LocateArgs {
 };
 
 LocateArgs ParseArgs(const Args& args) {
-  const ArgParser parser(args, {"rig", "left", "right", "sbs", "sequence", "side", "expect-mm",
-                                "truck-from-camera", "config", "json", "overlay"});
+  const ArgParser parser(
+      args,
+      {"rig", "left", "right", "sbs", "sequence", "video", "camera", "camera-mode", "fps", "side",
+       "expect-mm", "truck-from-camera", "config", "json", "overlay"},
+      {"realtime"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
   LocateArgs parsed;
   parsed.input.rig_path = parser.Get("rig");
   const bool pair = parser.Has("left") || parser.Has("right");
-  const int sources =
-      (pair ? 1 : 0) + (parser.Has("sbs") ? 1 : 0) + (parser.Has("sequence") ? 1 : 0);
-  if (sources == 0) throw UsageError("give --left and --right, --sbs or --sequence");
-  if (sources > 1) throw UsageError("give one of --left/--right, --sbs and --sequence");
+  const int sources = (pair ? 1 : 0) + (parser.Has("sbs") ? 1 : 0) +
+                      (parser.Has("sequence") ? 1 : 0) + (parser.Has("video") ? 1 : 0) +
+                      (parser.Has("camera") ? 1 : 0);
+  if (sources == 0) {
+    throw UsageError("give --left and --right, --sbs, --sequence, --video or --camera");
+  }
+  if (sources > 1) {
+    throw UsageError("give one of --left/--right, --sbs, --sequence, --video and --camera");
+  }
   if (pair) {
     if (!parser.Has("left") || !parser.Has("right")) {
       throw UsageError("--left and --right go together");
@@ -90,13 +115,41 @@ LocateArgs ParseArgs(const Args& args) {
   }
   parsed.input.sbs_path = parser.Get("sbs", "");
   parsed.sequence = parser.Get("sequence", "");
+  std::error_code error;
+  if (!parsed.sequence.empty() && fs::is_regular_file(parsed.sequence, error)) {
+    parsed.video = parsed.sequence;  // a video file as a sequence: read as fast as it goes
+    parsed.sequence.clear();
+  }
+  parsed.video = parser.Get("video", parsed.video);
+  parsed.realtime = parser.Has("realtime");
+  if (parsed.realtime && !parser.Has("video")) throw UsageError("--realtime goes with --video");
+  parsed.camera = parser.Get("camera", "");
+  const std::string mode = parser.Get("camera-mode", "hd720");
+  if (mode == "hd720") {
+    parsed.camera_mode.frame_size_px = {2560, 720};
+    parsed.camera_mode.rate_hz = 60;
+  } else if (mode == "hd1080") {
+    parsed.camera_mode.frame_size_px = {3840, 1080};
+    parsed.camera_mode.rate_hz = 30;
+  } else {
+    throw UsageError("--camera-mode must be hd720 or hd1080, got '" + mode + "'");
+  }
+  if (parser.Has("fps")) {
+    const int fps = parser.GetInt("fps", 0);
+    if (fps < 1 || fps > 120) throw UsageError("--fps must be between 1 and 120");
+    parsed.camera_mode.rate_hz = fps;
+  }
+  if (parsed.camera.empty() && (parser.Has("camera-mode") || parser.Has("fps"))) {
+    throw UsageError("--camera-mode and --fps go with --camera");
+  }
   parsed.frame = ParseFrameExpectation(parser);
   parsed.truck_path = parser.Get("truck-from-camera", "");
   parsed.config_path = parser.Get("config", "");
   parsed.json_path = parser.Get("json", "");
   parsed.overlay_path = parser.Get("overlay", "");
-  if (!parsed.sequence.empty() && !parsed.overlay_path.empty()) {
-    throw UsageError("--overlay is for one frame, not a --sequence");
+  if ((!parsed.sequence.empty() || !parsed.video.empty() || !parsed.camera.empty()) &&
+      !parsed.overlay_path.empty()) {
+    throw UsageError("--overlay is for one frame, not a sequence, video or camera");
   }
   return parsed;
 }
@@ -242,102 +295,216 @@ std::vector<SequenceFrame> ListFolder(const std::string& folder) {
   return frames;
 }
 
+// The JSON lines of a sequence, a video or a camera: each frame's result with its source, the
+// filtered pose and the configuration; the statuses counted.
+class LineWriter {
+ public:
+  LineWriter(const LocateArgs& args, const LocateConfig& config, const Pose* truck)
+      : truck_(truck),
+        filter_(config.pose_filter),
+        config_json_(ConfigJson(config, args.config_path)) {
+    if (!args.json_path.empty()) {
+      file_.open(args.json_path);
+      if (!file_) throw InputError(args.json_path + ": cannot write");
+    }
+    out_ = args.json_path.empty() ? &std::cout : &file_;
+  }
+
+  // The frame's line without its closing brace, for `extra` keys to follow.
+  std::string Line(const LocalizeResult& r, const std::string& source) {
+    std::string json = WithSource(LocalizeJson(r, truck_), index_++, source);
+    json = WithKey(json, "filtered", FilteredPoseJson(filter_.Add(r)));
+    ++counts_[ToString(r.status)];
+    return WithKey(json, "config", config_json_);
+  }
+  void Write(const std::string& line) {
+    *out_ << line << "\n";
+    out_->flush();
+  }
+  void Emit(const LocalizeResult& r, const std::string& source) { Write(Line(r, source)); }
+
+  int frames() const { return index_; }
+  const std::map<std::string, int>& counts() const { return counts_; }
+  void PrintCounts() const {
+    std::cerr << "pallet locate: " << index_ << " frames:";
+    for (const auto& [status, n] : counts_) std::cerr << " " << status << " " << n;
+    std::cerr << "\n";
+  }
+
+ private:
+  const Pose* truck_;
+  PoseFilter filter_;
+  std::string config_json_;
+  std::ofstream file_;
+  std::ostream* out_ = nullptr;
+  std::map<std::string, int> counts_;
+  int index_ = 0;
+};
+
 int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
                 const LocateConfig& config, const Eigen::Vector3d& expected, const Pose* truck) {
-  std::ofstream file;
-  if (!args.json_path.empty()) {
-    file.open(args.json_path);
-    if (!file) throw InputError(args.json_path + ": cannot write");
-  }
-  std::ostream& out = args.json_path.empty() ? std::cout : file;
-  std::map<std::string, int> counts;
-  int index = 0;
-  bool ended_early = false;
-  // A truck standing still: the frames' poses fused (reset by a frame without a pallet, restarted
-  // when the pose jumps).
-  PoseFilter filter(config.pose_filter);
-  const std::string config_json = ConfigJson(config, args.config_path);
-  auto emit = [&](const LocalizeResult& r, const std::string& source) {
-    std::string json = WithSource(LocalizeJson(r, truck), index++, source);
-    json = WithKey(json, "filtered", FilteredPoseJson(filter.Add(r)));
-    out << WithKey(json, "config", config_json) << "\n";
-    out.flush();
-    ++counts[ToString(r.status)];
-  };
-  auto localize = [&](const cv::Mat& left, const cv::Mat& right) {
-    return localizer.Localize(left, right, args.frame.side, expected);
-  };
-  const fs::path path(args.sequence);
   std::error_code error;
-  if (fs::is_directory(path, error)) {
-    const std::vector<SequenceFrame> frames = ListFolder(args.sequence);
-    if (frames.empty()) throw InputError(args.sequence + ": no image files in the folder");
-    for (const SequenceFrame& f : frames) {
-      if (!f.orphan.empty()) {
-        emit(BadFrame(args, expected, f.orphan), f.name);
-        continue;
-      }
-      cv::Mat left, right;
-      try {
-        ReadStereoInput({f.left, f.right, f.sbs, args.input.rig_path}, rig, &left, &right);
-      } catch (const InputError& e) {
-        emit(BadFrame(args, expected, e.what()), f.name);
-        continue;
-      }
-      emit(localize(left, right), f.name);
-    }
-  } else if (fs::is_regular_file(path, error)) {
-    cv::VideoCapture video;
-    try {
-      video.open(args.sequence);
-    } catch (const cv::Exception&) {
-    }
-    if (!video.isOpened()) throw InputError(args.sequence + ": cannot be opened as a video");
-    const double announced = video.get(cv::CAP_PROP_FRAME_COUNT);
-    for (;;) {
-      cv::Mat frame;
-      bool ok = false;
-      try {
-        ok = video.read(frame);
-      } catch (const cv::Exception&) {
-        ok = false;
-      }
-      if (!ok || frame.empty()) break;
-      const std::string name = args.sequence + "#" + std::to_string(index);
-      cv::Mat left, right;
-      try {
-        SplitSideBySide(frame, &left, &right);
-        if (left.size() != rig.image_size) {
-          throw InputError("the frame is " + SizeText(frame.size()) + ", two views of " +
-                           SizeText(left.size()) + ", but the rig is calibrated for " +
-                           SizeText(rig.image_size) + " images");
-        }
-      } catch (const InputError& e) {
-        emit(BadFrame(args, expected, e.what()), name);
-        continue;
-      }
-      emit(localize(left, right), name);
-    }
-    if (index == 0) throw InputError(args.sequence + ": the video has no frame that can be read");
-    if (announced > 0 && index < static_cast<int>(announced)) {
-      // A truncated file: its header announced more frames than could be read.
-      const int read = index;
-      emit(BadFrame(args, expected,
-                    "the video ended early: " + std::to_string(read) + " of " +
-                        std::to_string(static_cast<int>(announced)) +
-                        " frames announced by its header could be read"),
-           args.sequence + "#end");
-      std::cerr << "pallet locate: " << args.sequence << ": the stream ended early after " << read
-                << " of " << static_cast<int>(announced) << " frames\n";
-      ended_early = true;
-    }
-  } else {
+  if (!fs::is_directory(args.sequence, error)) {
     throw InputError(args.sequence + ": no such folder or video file");
   }
-  std::cerr << "pallet locate: " << index << " frames:";
-  for (const auto& [status, n] : counts) std::cerr << " " << status << " " << n;
-  std::cerr << "\n";
-  return ended_early ? 1 : 0;
+  LineWriter lines(args, config, truck);
+  const std::vector<SequenceFrame> frames = ListFolder(args.sequence);
+  if (frames.empty()) throw InputError(args.sequence + ": no image files in the folder");
+  for (const SequenceFrame& f : frames) {
+    if (!f.orphan.empty()) {
+      lines.Emit(BadFrame(args, expected, f.orphan), f.name);
+      continue;
+    }
+    cv::Mat left, right;
+    try {
+      ReadStereoInput({f.left, f.right, f.sbs, args.input.rig_path}, rig, &left, &right);
+    } catch (const InputError& e) {
+      lines.Emit(BadFrame(args, expected, e.what()), f.name);
+      continue;
+    }
+    lines.Emit(localizer.Localize(left, right, args.frame.side, expected), f.name);
+  }
+  lines.PrintCounts();
+  return 0;
+}
+
+volatile std::sig_atomic_t g_interrupted = 0;
+extern "C" void OnInterrupt(int) { g_interrupted = 1; }
+
+double Percentile(std::vector<double> values, double share) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const size_t at = std::min(values.size() - 1, static_cast<size_t>(share * values.size()));
+  return values[at];
+}
+
+std::string UtcText(std::chrono::system_clock::time_point t) {
+  const auto since = t.time_since_epoch();
+  const std::time_t seconds = std::chrono::duration_cast<std::chrono::seconds>(since).count();
+  const long micros = static_cast<long>(
+      std::chrono::duration_cast<std::chrono::microseconds>(since).count() % 1000000);
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char text[40];
+  std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%S", &utc);
+  char full[64];
+  std::snprintf(full, sizeof(full), "%s.%06ldZ", text, micros);
+  return full;
+}
+
+// A video or a camera: frames captured on their own thread into a bounded queue, localised as
+// they come; each line with its capture record, a summary line at the end.
+int RunLive(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
+            const LocateConfig& config, const Eigen::Vector3d& expected, const Pose* truck,
+            std::unique_ptr<FrameSource> source, FrameQueue::Policy policy) {
+  LineWriter lines(args, config, truck);
+  const std::string name = source->name();
+  // A live camera keeps at most two frames waiting (the newest wins); a recording read as fast
+  // as it is processed waits for the localizer.
+  auto queue = std::make_shared<FrameQueue>(policy == FrameQueue::Policy::kBlock ? 4 : 2, policy);
+  g_interrupted = 0;
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  CaptureThread capture(std::move(source), queue);
+  std::vector<double> latencies_ms;
+  std::string end = "end of input";
+  bool failed = false;
+  auto last_frame = SteadyClock::now();
+  for (;;) {
+    if (g_interrupted) {
+      end = "interrupted";
+      break;
+    }
+    CapturedFrame frame;
+    const FrameQueue::PopStatus popped = queue->Pop(&frame, std::chrono::milliseconds(100));
+    if (popped == FrameQueue::PopStatus::kTimeout) {
+      if (MsSince(last_frame) > args.camera_mode.stall_timeout_ms) {
+        char text[160];
+        std::snprintf(text, sizeof(text),
+                      "%s: no frame for %.1f s: the camera stopped giving "
+                      "frames (unplugged?)",
+                      name.c_str(), args.camera_mode.stall_timeout_ms / 1000.0);
+        end = text;
+        failed = true;
+        lines.Emit(BadFrame(args, expected, end), name + "#end");
+        break;
+      }
+      continue;
+    }
+    if (popped == FrameQueue::PopStatus::kClosed) {
+      const std::string reason = capture.end_reason();
+      if (!reason.empty()) {
+        if (lines.frames() == 0) throw InputError(reason);
+        end = reason;
+        failed = true;
+        lines.Emit(BadFrame(args, expected, reason), name + "#end");
+      }
+      break;
+    }
+    last_frame = SteadyClock::now();
+    const std::string frame_name = name + "#" + std::to_string(frame.index);
+    LocalizeResult result;
+    cv::Mat left, right;
+    try {
+      SplitSideBySide(frame.image, &left, &right);
+      if (left.size() != rig.image_size) {
+        throw InputError("the frame is " + SizeText(frame.image.size()) + ", two views of " +
+                         SizeText(left.size()) + ", but the rig is calibrated for " +
+                         SizeText(rig.image_size) + " images");
+      }
+      result = localizer.Localize(left, right, args.frame.side, expected);
+    } catch (const InputError& e) {
+      result = BadFrame(args, expected, e.what());
+    }
+    std::string line = lines.Line(result, frame_name);
+    const double latency_ms = MsSince(frame.arrival);
+    latencies_ms.push_back(latency_ms);
+    JsonWriter record;
+    record.BeginObject()
+        .Key("index")
+        .Value(frame.index)
+        .Key("arrival_utc")
+        .Value(UtcText(frame.arrival_utc))
+        .Key("latency_ms")
+        .Value(latency_ms)
+        .Key("dropped")
+        .Value(queue->dropped())
+        .Key("queue_depth")
+        .Value(static_cast<int>(queue->depth()))
+        .EndObject();
+    lines.Write(WithKey(line, "capture", record.str()));
+  }
+  capture.Stop();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+
+  JsonWriter summary;
+  summary.BeginObject().Key("summary").BeginObject();
+  summary.Key("source").Value(name);
+  summary.Key("frames").Value(lines.frames());
+  summary.Key("frames_read").Value(capture.frames_read());
+  summary.Key("statuses").BeginObject();
+  for (const auto& [status, n] : lines.counts()) summary.Key(status).Value(n);
+  summary.EndObject();
+  summary.Key("dropped").Value(queue->dropped());
+  summary.Key("max_queue_depth").Value(static_cast<int>(queue->max_depth()));
+  summary.Key("latency_ms").BeginObject();
+  summary.Key("median").Value(Percentile(latencies_ms, 0.5));
+  summary.Key("p99").Value(Percentile(latencies_ms, 0.99));
+  summary.Key("max").Value(Percentile(latencies_ms, 1.0));
+  summary.EndObject();
+  summary.Key("end").Value(end);
+  summary.EndObject().EndObject();
+  lines.Write(summary.str());
+  lines.PrintCounts();
+  char text[200];
+  std::snprintf(text, sizeof(text),
+                "pallet locate: %s: %d frames read, %d dropped, latency median %.1f ms, p99 %.1f "
+                "ms; %s\n",
+                name.c_str(), capture.frames_read(), queue->dropped(),
+                Percentile(latencies_ms, 0.5), Percentile(latencies_ms, 0.99), end.c_str());
+  std::cerr << text;
+  return failed ? 1 : 0;
 }
 
 int RunOnce(const LocateArgs& args);
@@ -350,7 +517,8 @@ int Run(const LocateArgs& args) {
   try {
     return RunOnce(args);
   } catch (const std::exception& e) {
-    if (!args.json_path.empty() && args.sequence.empty()) {
+    if (!args.json_path.empty() && args.sequence.empty() && args.video.empty() &&
+        args.camera.empty()) {
       const Eigen::Vector3d expected =
           args.frame.has_expected ? args.frame.expected_m
                                   : DefaultExpectedFaceCenter(EnvelopeOptions(), args.frame.side);
@@ -376,8 +544,18 @@ int RunOnce(const LocateArgs& args) {
           ? args.frame.expected_m
           : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.frame.side);
   const Localizer localizer(rig, options);
-  if (!args.sequence.empty())
+  if (!args.sequence.empty()) {
     return RunSequence(args, rig, localizer, config, expected, truck.get());
+  }
+  if (!args.video.empty()) {
+    return RunLive(args, rig, localizer, config, expected, truck.get(),
+                   OpenVideoFile(args.video, args.realtime),
+                   args.realtime ? FrameQueue::Policy::kDropOldest : FrameQueue::Policy::kBlock);
+  }
+  if (!args.camera.empty()) {
+    return RunLive(args, rig, localizer, config, expected, truck.get(),
+                   OpenCamera(args.camera, args.camera_mode), FrameQueue::Policy::kDropOldest);
+  }
 
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);

@@ -322,6 +322,73 @@ TEST_F(LocateCliTest, ConfigFileSetsOptionsByName) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
 }
 
+// A recording as the camera gives it (raw, distorted, colour, side by side, with its SN.conf):
+// `pallet render --video`, then `pallet locate --video` through the capture thread, against the
+// recording's truth; each line has its capture record and the last line the summary.
+TEST_F(LocateCliTest, RawColourVideoThroughTheCameraPath) {
+  const std::string dir = Path("recording");
+  auto r = RunPallet("render " + kSource + "/scenes/short_raw_distorted.yaml --video " + dir +
+                     " --frames 3 --seed 4");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(dir + "/SN10001234.conf")) << r.output;
+  r = RunPallet("rig import-zed " + dir + "/SN10001234.conf --width 1280 --height 720 --out " +
+                dir + "/zed.yaml");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  cv::VideoCapture probe(dir + "/video.avi");
+  cv::Mat first;
+  ASSERT_TRUE(probe.read(first));
+  EXPECT_EQ(first.size(), cv::Size(2560, 720));
+  EXPECT_EQ(first.channels(), 3);
+
+  std::vector<std::string> truth;
+  {
+    std::istringstream lines(ReadText(dir + "/truth.jsonl"));
+    for (std::string line; std::getline(lines, line);) truth.push_back(line);
+  }
+  ASSERT_EQ(truth.size(), 3u);
+  for (const char* mode : {"", " --realtime"}) {
+    r = RunPallet("locate --rig " + dir + "/zed.yaml --video " + dir + "/video.avi" + mode +
+                  " --json " + Path("video.jsonl"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    std::istringstream lines(ReadText(Path("video.jsonl")));
+    std::vector<std::string> out;
+    for (std::string line; std::getline(lines, line);) out.push_back(line);
+    ASSERT_EQ(out.size(), 4u) << mode;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(JsonString(out[i], "status"), "found") << out[i];
+      const std::vector<double> position = JsonNumbers(out[i], "position_mm");
+      const std::vector<double> expected = JsonNumbers(truth[i], "position_mm");
+      ASSERT_EQ(position.size(), 3u) << out[i];
+      ASSERT_EQ(expected.size(), 3u) << truth[i];
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(position[k], expected[k], 1.0) << mode << out[i];
+      EXPECT_NE(out[i].find("\"capture\": {\"index\": " + std::to_string(i)), std::string::npos)
+          << out[i];
+      EXPECT_NE(out[i].find("\"latency_ms\": "), std::string::npos);
+    }
+    EXPECT_NE(out[3].find("\"summary\": {"), std::string::npos) << out[3];
+    EXPECT_NE(out[3].find("\"frames_read\": 3"), std::string::npos) << out[3];
+    EXPECT_NE(out[3].find("\"end\": \"end of input\""), std::string::npos) << out[3];
+    if (std::string(mode).empty()) {
+      EXPECT_NE(out[3].find("\"dropped\": 0"), std::string::npos) << out[3];
+    }
+  }
+}
+
+TEST_F(LocateCliTest, CameraThatIsNotThereAndLiveUsageErrors) {
+  auto r = RunPallet("locate --rig " + Path("rig.yaml") + " --camera /dev/video_not_here");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("/dev/video_not_here: no camera"), std::string::npos) << r.output;
+  r = RunPallet("locate --rig " + Path("rig.yaml") + " --camera 0 --camera-mode hd4k");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate " + PairArgs() + " --realtime");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate " + PairArgs() + " --fps 30");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  r = RunPallet("locate --rig " + Path("rig.yaml") + " --video " + Path("rig.yaml"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot be opened as a video"), std::string::npos) << r.output;
+}
+
 TEST_F(LocateCliTest, NegativeSceneExitsWithNotFound) {
   const pallet::Scene scene = pallet::ParseScene(
       "base: " + kSource + "/scenes/short_empty_slot.yaml\n", "locate_cli_test", kSource);

@@ -14,6 +14,6 @@ file(GLOB PALLET_TABLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_t
 foreach(table_source ${PALLET_TABLE_SOURCES})
   get_filename_component(table_name ${table_source} NAME_WE)
   add_executable(${table_name} ${table_source})
-  target_link_libraries(${table_name} PRIVATE pallet opencv_imgproc opencv_imgcodecs)
+  target_link_libraries(${table_name} PRIVATE pallet opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_videoio)
   target_compile_definitions(${table_name} PRIVATE PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
