@@ -1,5 +1,5 @@
 // pallet render SCENE.yaml --out DIR [--seed N] [--frames N]
-// pallet render SCENE.yaml --video DIR [--seed N] [--frames N] [--fps F] [--codec ffv1|mjpg]
+// pallet render SCENE.yaml --video DIR [--seed N] [--frames N] [--fps F] [--codec ffv1|yuv|mjpg]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -43,11 +43,13 @@ std::string PalletSummary(const RenderedFrame& frame) {
 const char kUsage[] =
     "usage: pallet render SCENE.yaml --out DIR [--seed N] [--frames N]\n"
     "       pallet render SCENE.yaml --video DIR [--seed N] [--frames N] [--fps F]\n"
-    "                                [--codec ffv1|mjpg]\n"
+    "                                [--codec ffv1|yuv|mjpg]\n"
     "  --out    one folder per frame (left.png, right.png, rig.yaml and the truth)\n"
     "  --video  a recording of the still scene as a camera gives it: DIR/video.avi (the two\n"
     "           views side by side, in colour, raw when the scene is raw_distorted; FFV1\n"
-    "           lossless or MJPG), DIR/rig.yaml, DIR/SN<serial>.conf when the rig has a ZED\n"
+    "           lossless (slow to decode), yuv: uncompressed YUV 4:2:0 frames as a UVC camera\n"
+    "           gives them (cheap to decode; chroma subsampled), or MJPG), DIR/rig.yaml,\n"
+    "           DIR/SN<serial>.conf when the rig has a ZED\n"
     "           resolution, DIR/truth.jsonl (one truth line per frame)\n";
 
 // A grey render as a colour frame: tinted with a warm wood colour whose BT.601 luma is 1, so
@@ -69,8 +71,9 @@ int RenderVideo(const Scene& scene, const std::string& directory, int seed, int 
                 const std::string& codec) {
   std::filesystem::create_directories(directory);
   const std::string video_path = directory + "/video.avi";
-  const int fourcc = codec == "mjpg" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
-                                     : cv::VideoWriter::fourcc('F', 'F', 'V', '1');
+  const int fourcc = codec == "mjpg"  ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+                     : codec == "yuv" ? cv::VideoWriter::fourcc('I', '4', '2', '0')
+                                      : cv::VideoWriter::fourcc('F', 'F', 'V', '1');
   const cv::Size size(scene.rig.image_size.width * 2, scene.rig.image_size.height);
   cv::VideoWriter writer(video_path, fourcc, fps, size, true);
   if (!writer.isOpened()) {
@@ -130,8 +133,8 @@ int RunRender(const Args& args) {
     fps = parser.GetInt("fps", 30);
     codec = parser.Get("codec", "ffv1");
     if (fps < 1 || fps > 120) throw std::invalid_argument("--fps must be between 1 and 120");
-    if (codec != "ffv1" && codec != "mjpg") {
-      throw std::invalid_argument("--codec must be ffv1 or mjpg, got '" + codec + "'");
+    if (codec != "ffv1" && codec != "mjpg" && codec != "yuv") {
+      throw std::invalid_argument("--codec must be ffv1, yuv or mjpg, got '" + codec + "'");
     }
     if (video.empty() && (parser.Has("fps") || parser.Has("codec"))) {
       throw std::invalid_argument("--fps and --codec go with --video");
