@@ -139,18 +139,21 @@ TEST(PoseFilterTest, LoneOutlierIsLeftOut) {
   EXPECT_LT((next.camera_from_pallet.translation() - kTruth.translation()).norm(), 0.001);
 }
 
-// The window keeps the newest max_frames; the shared part keeps the 1-sigma from falling below
-// it however many frames are fused.
-TEST(PoseFilterTest, WindowAndCorrelatedFloor) {
+// The window keeps the newest max_frames; with fewer than 10 frames the 1-sigma is a single
+// frame's; frames that repeat each other exactly (no scatter) average nothing out.
+TEST(PoseFilterTest, WindowAndRepeatedFrames) {
+  const double single_x = std::sqrt(kCorrelated(0, 0) + kOwn(0, 0));
   PoseFilterOptions options;
   options.max_frames = 4;
   PoseFilter filter(options);
   for (int frame = 0; frame < 10; ++frame) filter.Add(Estimate(kTruth, kOwn, kCorrelated));
   EXPECT_EQ(filter.current().frames_used, 4);
-  const double floor_x = std::sqrt(kCorrelated(0, 0));
-  const double own_x = std::sqrt(kOwn(0, 0));
-  EXPECT_NEAR(filter.current().sigma_position_m.x(),
-              std::sqrt(floor_x * floor_x + own_x * own_x / 4), 1e-7);
+  EXPECT_NEAR(filter.current().sigma_position_m.x(), single_x, 1e-7);
+
+  PoseFilter repeated;
+  for (int frame = 0; frame < 30; ++frame) repeated.Add(Estimate(kTruth, kOwn, kCorrelated));
+  EXPECT_EQ(repeated.current().frames_used, 30);
+  EXPECT_GE(repeated.current().sigma_position_m.x(), single_x * (1 - 1e-9));
 }
 
 // no_pallet empties the filter; bad_input and low_confidence frames leave it standing.
@@ -196,24 +199,23 @@ TEST(PoseFilterTest, OptionsAreChecked) {
   EXPECT_THROW(PoseFilter{o}, std::invalid_argument);
 }
 
-// A rendered still scene (the same pallet, new sensor noise each frame) through the localizer:
-// every frame fused, the filtered pose within the worst single frame's error of the truth, and
-// its 1-sigma below a single frame's but not below the shared floor.
+// A rendered still scene (12 frames differing only in their sensor noise) through the
+// localizer: every frame fused, the filtered pose within its 3 sigma of the truth and not worse
+// than the worst frame, and its 1-sigma not shrunk below half a frame's: these frames share
+// most of their error (the same texture seen the same way), which no averaging removes.
 TEST(PoseFilterTest, RenderedStillScene) {
   const Scene scene =
       ParseScene("base: short_nominal.yaml\npallet: {position_mm: [8, -6, 958]}\n",
                  "pose_filter_test.yaml", std::string(PALLET_SOURCE_DIR) + "/scenes");
+  const std::vector<RenderedFrame> frames =
+      RenderStillFrames(scene, std::vector<uint64_t>(12, 100));
+  const Localizer localizer(frames[0].rig);
   PoseFilter filter;
-  double worst_mm = 0.0;
+  double worst_mm = 0.0, single_sigma_x = 0.0;
   FilteredPose f;
-  double single_sigma_x = 0.0;
-  std::unique_ptr<Localizer> localizer;
-  Pose truth;
-  for (int frame = 0; frame < 4; ++frame) {
-    const RenderedFrame rendered = RenderStereoFrame(scene, 100 + frame);
-    if (!localizer) localizer = std::make_unique<Localizer>(rendered.rig);
-    truth = rendered.camera_from_pallet;
-    const LocalizeResult r = localizer->Localize(rendered.left, rendered.right, PalletSide::kShort);
+  const Pose truth = frames[0].camera_from_pallet;
+  for (const RenderedFrame& rendered : frames) {
+    const LocalizeResult r = localizer.Localize(rendered.left, rendered.right, PalletSide::kShort);
     ASSERT_EQ(r.status, Status::kFound) << r.message;
     worst_mm =
         std::max(worst_mm, (r.pallets[0].camera_from_pallet.translation() - truth.translation())
@@ -223,12 +225,11 @@ TEST(PoseFilterTest, RenderedStillScene) {
     single_sigma_x = r.pallets[0].sigma_position_m.x();
     f = filter.Add(r);
   }
-  EXPECT_EQ(f.frames_used, 4);
-  const double error_mm =
-      (f.camera_from_pallet.translation() - truth.translation()).cwiseAbs().maxCoeff() * 1e3;
-  EXPECT_LE(error_mm, std::max(worst_mm, 0.05));
-  EXPECT_LT(f.sigma_position_m.x(), single_sigma_x);
-  EXPECT_GT(f.sigma_position_m.x(), 0.0);
+  EXPECT_EQ(f.frames_used, 12);
+  const Eigen::Vector3d error = f.camera_from_pallet.translation() - truth.translation();
+  EXPECT_LE(error.cwiseAbs().maxCoeff() * 1e3, std::max(worst_mm, 0.05));
+  for (int i = 0; i < 3; ++i) EXPECT_LE(std::abs(error(i)), 3 * f.sigma_position_m(i)) << i;
+  EXPECT_GE(f.sigma_position_m.x(), 0.5 * single_sigma_x);
 }
 
 }  // namespace

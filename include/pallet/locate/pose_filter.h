@@ -14,10 +14,14 @@ namespace pallet {
 // frames fused by their covariances, each frame's outliers left out, and a restart when the pose
 // jumps (the truck moved) or a frame shows no pallet.
 //
-// Each estimate's covariance is split in two (PalletEstimate::frame_correlated_covariance): the
-// part that frames of a still scene share (the sigma floors: the face's texture, the model's
-// tolerances) does not average out over frames and is added back to the fused covariance whole;
-// the rest is the frame's own noise, which the fusion divides.
+// The fused covariance keeps what does not average out. Each estimate declares a part of its
+// covariance shared by the frames of a still scene (PalletEstimate::frame_correlated_covariance:
+// the sigma floors), kept whole; the rest is fused. From 10 frames on the declared split is
+// checked against the frames' scatter about the fused pose, axis by axis: where they scatter
+// much less than their declared own noise they repeat their error (the face's texture, the
+// light and the view do not change while the truck stands: a bias every frame has), and the
+// noise that does not show stays whole; where they scatter more, the scatter counts. With fewer
+// than 10 frames the filtered covariance is a single frame's.
 struct PoseFilterOptions {
   // The newest estimates fused (a window, so a slow drift is followed).
   int max_frames = 30;
