@@ -1,5 +1,6 @@
 #include "pallet/locate/pose_filter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -17,13 +18,9 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 // refinement did not see is not infinitely certain.
 constexpr double kMinOwnVariance = 1e-12;
 
-// The fewest fused frames whose scatter is compared with their declared noise; with fewer the
-// filtered covariance is a single frame's (nothing is claimed to average out yet).
+// The fewest fused frames whose scatter is taken as a measure of their own noise; with fewer
+// the filtered covariance is a single frame's (nothing is claimed to average out yet).
 constexpr int kMinFramesForScatter = 10;
-// An axis whose frames scatter less than their declared own variance by more than this many
-// standard errors of a sample variance (sqrt(2 / (n - 1)) relative) repeats its error from frame
-// to frame: the declared noise that does not show is shared by the frames and stays whole.
-constexpr double kScatterStandardErrors = 2.0;
 
 // b relative to a in the covariance's coordinates: the position's difference in the camera
 // frame, and the rotation vector of the small rotation from a to b in a's pallet frame.
@@ -161,31 +158,32 @@ double PoseFilter::Distance(const Pose& a, const Matrix6d& a_own, const Pose& b,
 
 void PoseFilter::Publish(bool frame_used, const std::string& event) {
   Fuse(entries_, &fused_, &fused_own_);
-  // How much of a frame's covariance averages out is checked against the frames themselves:
-  // along an axis where they scatter about the fused pose much less than their declared own
-  // noise, they repeat their error (the face's texture, the light and the view do not change
-  // while the truck stands), and that part stays whole; where they scatter more, the scatter is
-  // their noise.
+  // How much of a frame's covariance averages out is measured on the frames themselves, axis by
+  // axis. A frame's error is a part every frame of the still scene repeats (the face's texture,
+  // the light and the view do not change while the truck stands) plus its own noise; the frames'
+  // scatter about the fused pose estimates the noise's variance N, so of a frame's variance V
+  // the fused pose keeps V - N (1 - 1/n). Never less than the declared split gives (the shared
+  // part whole, the rest fused), nor than the scatter divided by the frames (frames noisier than
+  // they declare).
   const int n = static_cast<int>(entries_.size());
   Matrix6d single = Matrix6d::Zero();
-  Matrix6d own = Matrix6d::Zero();
   Vector6d scatter = Vector6d::Zero();
   for (const Entry& e : entries_) {
     single += e.own + e.correlated;
-    own += e.own;
     scatter += Delta(fused_, e.pose).cwiseAbs2();
   }
   single /= n;
-  own /= n;
   Matrix6d covariance = single;
   if (n >= kMinFramesForScatter) {
     scatter /= (n - 1);
-    covariance = fused_own_ + entries_.back().correlated;
-    const double repeated_below = 1.0 - kScatterStandardErrors * std::sqrt(2.0 / (n - 1));
+    const Matrix6d declared = fused_own_ + entries_.back().correlated;
     for (int i = 0; i < 6; ++i) {
-      const double ratio = scatter(i) / own(i, i);
-      if (ratio < repeated_below) covariance(i, i) += (1.0 - ratio) * own(i, i);
-      if (ratio > 1.0) covariance(i, i) += (scatter(i) - own(i, i)) / n;
+      const double kept = single(i, i) - scatter(i) * (1.0 - 1.0 / n);
+      const double variance = std::max({kept, declared(i, i), scatter(i) / n});
+      // The axis's correlations with the others scaled with its variance.
+      const double scale = std::sqrt(variance / single(i, i));
+      covariance.row(i) *= scale;
+      covariance.col(i) *= scale;
     }
   }
   current_.valid = true;

@@ -97,6 +97,7 @@ int main(int argc, char** argv) {
       "yaw_err_deg  restart_at  after_restart_err_mm\n");
   Sums single, filtered;
   int within = 0, axes = 0, scenes_filtered = 0;
+  int single_within = 0, single_axes = 0;  // each found frame's own errors against its 1-sigma
   int restart_hist[4] = {0, 0, 0, 0};  // restarted at moved frame 1, 2, not at all, not measured
   std::unique_ptr<Localizer> localizer;
   for (int k = 0; k < scenes; ++k) {
@@ -131,6 +132,12 @@ int main(int argc, char** argv) {
         const Eigen::Vector4d e = Error(r.pallets[0].camera_from_pallet, frame.camera_from_pallet);
         scene_single.Add(e);
         single.Add(e);
+        const PalletEstimate& p = r.pallets[0];
+        for (int i = 0; i < 3; ++i) {
+          single_within += std::abs(e(i)) <= 2 * p.sigma_position_m(i) * 1000.0 ? 1 : 0;
+        }
+        single_within += std::abs(e(3)) <= 2 * p.sigma_yaw_deg ? 1 : 0;
+        single_axes += 4;
       }
       f = filter.Add(r);
     }
@@ -182,6 +189,8 @@ int main(int argc, char** argv) {
               fr(0) / s(0), fr(1) / s(1), fr(2) / s(2), fr(3) / s(3));
   std::printf("filtered errors within 2 sigma: %d of %d (%.1f%%; x y z yaw of every scene)\n",
               within, axes, axes > 0 ? 100.0 * within / axes : 0.0);
+  std::printf("single-frame errors within their own 2 sigma: %d of %d (%.1f%%)\n", single_within,
+              single_axes, single_axes > 0 ? 100.0 * single_within / single_axes : 0.0);
   std::printf(
       "%.0f mm jump restarts: at the 1st moved frame %d, at the 2nd %d, none %d, moved "
       "frames not both found %d\n",

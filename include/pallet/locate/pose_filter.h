@@ -14,14 +14,13 @@ namespace pallet {
 // frames fused by their covariances, each frame's outliers left out, and a restart when the pose
 // jumps (the truck moved) or a frame shows no pallet.
 //
-// The fused covariance keeps what does not average out. Each estimate declares a part of its
-// covariance shared by the frames of a still scene (PalletEstimate::frame_correlated_covariance:
-// the sigma floors), kept whole; the rest is fused. From 10 frames on the declared split is
-// checked against the frames' scatter about the fused pose, axis by axis: where they scatter
-// much less than their declared own noise they repeat their error (the face's texture, the
-// light and the view do not change while the truck stands: a bias every frame has), and the
-// noise that does not show stays whole; where they scatter more, the scatter counts. With fewer
-// than 10 frames the filtered covariance is a single frame's.
+// The fused covariance keeps what does not average out. A frame's error is a part that every
+// frame of a still scene repeats (the face's texture, the light and the view do not change while
+// the truck stands) plus the frame's own noise. From 10 frames on, the frames' scatter about the
+// fused pose measures that noise axis by axis, and of a frame's variance the fused pose keeps
+// all but the noise that averaged out; never less than the estimates' declared split gives
+// (PalletEstimate::frame_correlated_covariance whole, the rest fused). With fewer than 10 frames
+// the filtered covariance is a single frame's.
 struct PoseFilterOptions {
   // The newest estimates fused (a window, so a slow drift is followed).
   int max_frames = 30;
