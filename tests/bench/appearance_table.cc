@@ -32,6 +32,8 @@
 #include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
 
+#include "bench_args.h"
+
 namespace {
 
 using namespace pallet;
@@ -492,13 +494,7 @@ int main(int argc, char** argv) {
   std::string frame_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::FlagValue(argc, argv, &i); };
     if (a == "--side") {
       side_text = next();
     } else if (a == "--frames") {

@@ -22,6 +22,8 @@
 #include "pallet/locate/localizer.h"
 #include "pallet/synth/renderer.h"
 
+#include "bench_args.h"
+
 namespace {
 
 using namespace pallet;
@@ -46,13 +48,7 @@ int main(int argc, char** argv) {
   std::string write_dir;  // --write DIR: each faulty frame as `pallet render` writes one
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::FlagValue(argc, argv, &i); };
     if (a == "--frames") {
       frames = std::atoi(next().c_str());
     } else if (a == "--seed") {

@@ -21,6 +21,8 @@
 #include "pallet/synth/renderer.h"
 #include "pallet/synth/scene.h"
 
+#include "bench_args.h"
+
 namespace {
 
 using namespace pallet;
@@ -55,13 +57,7 @@ int main(int argc, char** argv) {
   bool fixed_appearance = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::FlagValue(argc, argv, &i); };
     if (a == "--side") {
       side_text = next();
     } else if (a == "--scenes") {
