@@ -185,7 +185,8 @@ std::unique_ptr<FrameSource> OpenCamera(const std::string& device, const CameraO
 std::unique_ptr<FrameSource> OpenVideoFile(const std::string& path, bool paced) {
   cv::VideoCapture capture;
   try {
-    capture.open(path);
+    // FFmpeg only: trying every backend would probe cameras (and USB buses) for a file name.
+    capture.open(path, cv::CAP_FFMPEG);
   } catch (const cv::Exception&) {
   }
   if (!capture.isOpened()) throw InputError(path + ": cannot be opened as a video");
