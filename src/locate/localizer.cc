@@ -183,8 +183,8 @@ void PoseRefinementOptions::Check() const {
           "refinement: edge_half_length_px must be in [0, 20]");
   Require(std::isfinite(edge_corner_px) && edge_corner_px >= 0,
           "refinement: edge_corner_px must not be negative");
-  Require(std::isfinite(min_edge_step) && min_edge_step >= 0,
-          "refinement: min_edge_step must not be negative");
+  Require(std::isfinite(min_edge_step_grey) && min_edge_step_grey >= 0,
+          "refinement: min_edge_step_grey must not be negative");
   Require(std::isfinite(min_edge_step_sigmas) && min_edge_step_sigmas >= 0,
           "refinement: min_edge_step_sigmas must not be negative");
   Require(Positive(plane_loss_sigmas) && Positive(edge_loss_sigmas) && Positive(plane_sigma_px) &&

@@ -211,8 +211,8 @@ OPTION(localizer.refinement.edge_half_length_px,
        "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
 OPTION(localizer.refinement.edge_corner_px,
        "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
-OPTION(localizer.refinement.min_edge_step,
-       "The edge's step (grey levels, 8-bit scale) must be at least this.")
+OPTION(localizer.refinement.min_edge_step_grey,
+       "The edge's step (the difference of the profile's averages on its two sides, 8-bit grey levels) must be at least this.")
 OPTION(localizer.refinement.min_edge_step_sigmas,
        "From the edge-aligned pose (EdgeAlignmentOptions), where the images' noise is known: a step of this many sigmas of the profile's noise is enough (a dim frame's edges).")
 OPTION(localizer.refinement.plane_loss_sigmas,

@@ -248,7 +248,7 @@ class Refiner {
     const double reach = search_px + o_.edge_half_length_px + 3.0;
     // The step an edge needs; with the images' noise (photo_), down to min_edge_step_sigmas of
     // the profile derivative's noise (the difference of two averages along the edge).
-    double min_step = 0.5 * o_.min_edge_step;
+    double min_step = o_.min_edge_step_grey;
     if (photo_ != nullptr) {
       const float mean_grey = static_cast<float>(cv::mean(left_(cloud_.roi_px))[0] * scale_);
       const double profile_sigma =

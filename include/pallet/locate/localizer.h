@@ -149,8 +149,9 @@ struct PoseRefinementOptions {
   double edge_search_px = 4.0;
   int edge_half_length_px = 3;
   double edge_corner_px = 4.0;
-  // The edge's step (grey levels, 8-bit scale) must be at least this.
-  double min_edge_step = 6.0;
+  // The edge's step (the difference of the profile's averages on its two sides, 8-bit grey
+  // levels) must be at least this.
+  double min_edge_step_grey = 3.0;
   // From the edge-aligned pose (EdgeAlignmentOptions), where the images' noise is known: a step
   // of this many sigmas of the profile's noise is enough (a dim frame's edges).
   double min_edge_step_sigmas = 4.0;
