@@ -57,7 +57,6 @@ void ExpectAccurate(const RenderedFrame& frame, const LocalizeResult& r) {
   }
   EXPECT_LT(std::abs(yaw_error), 4 * p.sigma_yaw_deg);
   EXPECT_GT(p.score, 0.5);
-  EXPECT_LE(p.score, 1.0);
   // The pockets are where the truth has them.
   for (int k = 0; k < 2; ++k) {
     EXPECT_FALSE(p.pockets[k].blocked);

@@ -114,17 +114,40 @@ TEST(EurPalletFace, EdgesSeparateSolidFromVoid) {
       EXPECT_TRUE(face.IsSolidAt(solid.x(), solid.y())) << ToString(side);
       EXPECT_FALSE(face.IsSolidAt(empty.x(), empty.y())) << ToString(side);
     }
-    // Each pocket's four sides lie on edges: the solid surrounds it on three sides at least.
+    // The solid surrounds each pocket on three sides at least (the blocks left and right, the
+    // top deck; the bottom deck too on the long side), and an edge lies along each such side.
     for (const FaceRect& pocket : face.pockets) {
-      int touching = 0;
-      for (const FaceEdge& edge : face.edges) {
-        const bool vertical = edge.a.x() == edge.b.x();
-        if (vertical && (std::abs(edge.a.x() - pocket.x_min) < kTol ||
-                         std::abs(edge.a.x() - pocket.x_max) < kTol)) {
-          ++touching;
+      const double mid_x = (pocket.x_min + pocket.x_max) / 2;
+      const double mid_y = (pocket.y_min + pocket.y_max) / 2;
+      struct Side {
+        Eigen::Vector2d outside;
+        bool vertical;
+        double at;
+      };
+      const Side sides[4] = {{{pocket.x_min - 1e-3, mid_y}, true, pocket.x_min},
+                             {{pocket.x_max + 1e-3, mid_y}, true, pocket.x_max},
+                             {{mid_x, pocket.y_min - 1e-3}, false, pocket.y_min},
+                             {{mid_x, pocket.y_max + 1e-3}, false, pocket.y_max}};
+      int solid_sides = 0;
+      for (int k = 0; k < 4; ++k) {
+        const Side& side_k = sides[k];
+        if (!face.IsSolidAt(side_k.outside.x(), side_k.outside.y())) {
+          EXPECT_GE(k, 2) << "a pocket's left and right are blocks";
+          continue;
         }
+        ++solid_sides;
+        bool on_edge = false;
+        for (const FaceEdge& edge : face.edges) {
+          const bool vertical = std::abs(edge.a.x() - edge.b.x()) < kTol;
+          const double at = vertical ? edge.a.x() : edge.a.y();
+          const Eigen::Vector2d mid = (edge.a + edge.b) / 2;
+          const bool spans = vertical ? std::abs(mid.y() - mid_y) < pocket.Height()
+                                      : std::abs(mid.x() - mid_x) < pocket.Width();
+          on_edge |= vertical == side_k.vertical && std::abs(at - side_k.at) < kTol && spans;
+        }
+        EXPECT_TRUE(on_edge) << ToString(side) << " pocket side " << k;
       }
-      EXPECT_GE(touching, 2);
+      EXPECT_GE(solid_sides, 3) << ToString(side);
     }
   }
 }
