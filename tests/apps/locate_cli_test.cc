@@ -9,7 +9,9 @@
 #include <string>
 #include <vector>
 
+#include <sys/wait.h>
 #include <unistd.h>
+#include <csignal>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -372,6 +374,40 @@ TEST_F(LocateCliTest, RawColourVideoThroughTheCameraPath) {
       EXPECT_NE(out[3].find("\"dropped\": 0"), std::string::npos) << out[3];
     }
   }
+}
+
+// Ctrl-C (SIGINT) stops a live run cleanly: exit 0, the lines so far, and the summary saying so.
+TEST_F(LocateCliTest, InterruptEndsALiveRunWithItsSummary) {
+  const std::string dir = Path("slow_recording");
+  auto r = RunPallet("render " + kSource + "/scenes/short_raw_distorted.yaml --video " + dir +
+                     " --frames 40 --fps 5 --codec mjpg --seed 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunPallet("rig import-zed " + dir + "/SN10001234.conf --width 1280 --height 720 --out " +
+                dir + "/zed.yaml");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string program = std::string(PALLET_BINARY_DIR) + "/bin/pallet";
+  const std::string rig = dir + "/zed.yaml", video = dir + "/video.avi", json = Path("int.jsonl");
+  const pid_t pid = fork();
+  if (pid == 0) {
+    freopen("/dev/null", "w", stderr);
+    execl(program.c_str(), program.c_str(), "locate", "--rig", rig.c_str(), "--video",
+          video.c_str(), "--realtime", "--json", json.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  usleep(3000 * 1000);  // 40 frames at 5 Hz take 8 s
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::istringstream lines(ReadText(json));
+  std::vector<std::string> out;
+  for (std::string line; std::getline(lines, line);) out.push_back(line);
+  ASSERT_GE(out.size(), 2u);
+  EXPECT_LT(out.size(), 40u);
+  EXPECT_NE(out.back().find("\"summary\": {"), std::string::npos) << out.back();
+  EXPECT_NE(out.back().find("\"end\": \"interrupted\""), std::string::npos) << out.back();
 }
 
 TEST_F(LocateCliTest, CameraThatIsNotThereAndLiveUsageErrors) {
