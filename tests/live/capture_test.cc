@@ -140,7 +140,8 @@ TEST(CaptureThread, EndReasonIsKept) {
 // instead of hanging, and stopping the capture does not wait for the device either.
 TEST(CaptureThread, DeviceThatStopsAnsweringTimesOutAndDoesNotHang) {
   auto release = std::make_shared<std::atomic<bool>>(false);
-  auto queue = std::make_shared<FrameQueue>(2, FrameQueue::Policy::kDropOldest);
+  // Room for the three frames, however soon the consumer comes.
+  auto queue = std::make_shared<FrameQueue>(4, FrameQueue::Policy::kDropOldest);
   const auto start = SteadyClock::now();
   {
     CaptureThread capture(std::make_unique<FakeSource>(3, 0ms, "", release), queue);
