@@ -66,8 +66,10 @@ add_library(pallet ${PALLET_SOURCES} ${PALLET_HEADERS})
 # The depth stage's kernels choose between values computed for every pixel (so their loops
 # vectorise): floating-point operations there may run where their result is not used, which
 # -fno-trapping-math allows (no operation's value changes; nothing here uses FP traps).
-set_source_files_properties(${PROJECT_SOURCE_DIR}/src/stereo/disparity.cc PROPERTIES
-                            COMPILE_OPTIONS -fno-trapping-math)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/stereo/disparity_sad.cc
+                            ${PROJECT_SOURCE_DIR}/src/stereo/disparity_refine.cc
+                            ${PROJECT_SOURCE_DIR}/src/stereo/disparity_validate.cc
+                            PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 add_library(PalletLocalizer::pallet ALIAS pallet)
 target_include_directories(pallet PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
