@@ -116,6 +116,176 @@ cv::Mat CoarseDisparity(const DisparityOptions& o, const cv::Mat& left, const cv
   return out;
 }
 
+// StereoBM or SGBM (o.matcher) on the 8-bit strip (`scale` to the 8-bit scale), into the work
+// area `work_in_strip` of the strip: disparities in px (NaN where invalid) and the valid mask.
+void MatchWithOpenCv(const DisparityOptions& o, const cv::Mat& left_strip,
+                     const cv::Mat& right_strip, double scale, int min_d, int num_d,
+                     const cv::Rect& work_in_strip, cv::Mat* disparity_out, cv::Mat* valid_out) {
+  const int r = o.block_size_px / 2;
+  const cv::Size work = work_in_strip.size();
+  cv::Mat& disparity = *disparity_out;
+  cv::Mat& valid = *valid_out;
+  cv::Mat full_left8, full_right8;
+  left_strip.convertTo(full_left8, CV_8U, scale);
+  right_strip.convertTo(full_right8, CV_8U, scale);
+  // Every match_row_step-th row only (views with a longer row step): rectified rows stay
+  // epipolar lines, and the refinement after this works on every row.
+  const int row_step = o.match_row_step;
+  const cv::Mat left8(full_left8.rows / row_step, full_left8.cols, CV_8U, full_left8.data,
+                      full_left8.step * row_step);
+  const cv::Mat right8(full_right8.rows / row_step, full_right8.cols, CV_8U, full_right8.data,
+                       full_right8.step * row_step);
+  // OpenCV's matchers run one thread on a window this small: match the top and the bottom
+  // half of the strip side by side (each with the block's reach of rows beyond its half).
+  cv::Mat disparity16(left8.size(), CV_16S);
+  const int halves = left8.rows >= 64 ? 2 : 1;
+  cv::parallel_for_(cv::Range(0, halves), [&](const cv::Range& range) {
+    for (int half = range.start; half < range.end; ++half) {
+      const int y0 = left8.rows * half / halves, y1 = left8.rows * (half + 1) / halves;
+      const cv::Rect rows = cv::Rect(0, y0 - r - 1, left8.cols, y1 - y0 + 2 * r + 2) &
+                            cv::Rect(0, 0, left8.cols, left8.rows);
+      cv::Mat part;
+      if (o.matcher == DisparityOptions::Matcher::kBlockMatching) {
+        cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(num_d, o.block_size_px);
+        bm->setMinDisparity(min_d);
+        bm->setUniquenessRatio(o.uniqueness_ratio_percent);
+        bm->setTextureThreshold(static_cast<int>(o.min_texture));
+        bm->setSpeckleWindowSize(o.speckle_window_px);
+        bm->setSpeckleRange(static_cast<int>(std::lround(16.0 * o.speckle_range_px)));
+        bm->setDisp12MaxDiff(o.left_right_max_diff_px);
+        bm->compute(left8(rows), right8(rows), part);
+      } else {
+        const int p1 = 8 * o.block_size_px * o.block_size_px, p2 = 4 * p1;
+        cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+            min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px, 63,
+            o.uniqueness_ratio_percent, o.speckle_window_px,
+            // SGBM takes whole pixels (it multiplies by 16 itself), StereoBM 1/16 px.
+            static_cast<int>(std::ceil(o.speckle_range_px)), cv::StereoSGBM::MODE_SGBM_3WAY);
+        sgbm->compute(left8(rows), right8(rows), part);
+      }
+      part(cv::Rect(0, y0 - rows.y, part.cols, y1 - y0))
+          .copyTo(disparity16(cv::Rect(0, y0, part.cols, y1 - y0)));
+    }
+  });
+  disparity.create(work, CV_32F);
+  valid.create(work, CV_8U);
+  const int last_row = disparity16.rows - 1;
+  for (int y = 0; y < work.height; ++y) {
+    // A row between two matched rows takes their mean where both agree within a pixel.
+    const int strip_y = y + work_in_strip.y;
+    const int y0 = std::min(strip_y / row_step, last_row);
+    const int y1 = strip_y % row_step == 0 ? y0 : std::min(y0 + 1, last_row);
+    const int16_t* in0 = disparity16.ptr<int16_t>(y0) + work_in_strip.x;
+    const int16_t* in1 = disparity16.ptr<int16_t>(y1) + work_in_strip.x;
+    float* d = disparity.ptr<float>(y);
+    uint8_t* v = valid.ptr<uint8_t>(y);
+    for (int x = 0; x < work.width; ++x) {
+      const bool ok =
+          in0[x] >= min_d * 16 && in1[x] >= min_d * 16 && std::abs(in0[x] - in1[x]) <= 16;
+      d[x] = ok ? (in0[x] + in1[x]) / 32.0f : std::numeric_limits<float>::quiet_NaN();
+      v[x] = ok ? 255 : 0;
+    }
+  }
+}
+
+// Why the images and the window cannot be matched; empty when they can.
+std::string InputProblem(const cv::Mat& left, const cv::Mat& right, const SearchWindow& window) {
+  std::ostringstream message;
+  if (left.empty() || right.empty() || left.type() != CV_32F || right.type() != CV_32F) {
+    return "the stereo images must be single-channel float images";
+  }
+  if (left.size() != right.size()) {
+    message << "the left image is " << left.cols << "x" << left.rows << " but the right one is "
+            << right.cols << "x" << right.rows;
+    return message.str();
+  }
+  const cv::Rect roi = window.roi_px;
+  if ((roi & cv::Rect(0, 0, left.cols, left.rows)) != roi || roi.area() == 0) {
+    return "the search window lies outside the image";
+  }
+  if (!(window.max_disparity_px > window.min_disparity_px) || !(window.min_disparity_px >= 0)) {
+    return "the disparity range is empty or negative";
+  }
+  return "";
+}
+
+// Coarse to fine: the pixels of the work area `work` (image coordinates) left invalid take the
+// coarse level's disparity, if it has one, where this level found little around them. Returns
+// the coarse level's seeds (NaN elsewhere; empty without a coarse level).
+cv::Mat SeedFromCoarseLevel(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
+                            const SearchWindow& window, const cv::Rect& work, cv::Mat* disparity,
+                            cv::Mat* valid) {
+  if (o.coarse_levels <= 0) return cv::Mat();
+  cv::Mat coarse = CoarseDisparity(o, left, right, window, work);
+  // Only where this level found little around the pixel: a surface it matched keeps its own
+  // disparities up to its edges (where a coarse block mixes the two sides).
+  cv::Mat density;
+  cv::boxFilter(*valid, density, CV_32F, cv::Size(kCoarseDensityPx, kCoarseDensityPx),
+                cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  const float most = static_cast<float>(255.0 * o.coarse_max_fine_share);
+  // `coarse` keeps the seeds only: the validation's coarse agreement is for them alone.
+  for (int y = 0; y < work.height; ++y) {
+    float* c = coarse.ptr<float>(y);
+    const float* share = density.ptr<float>(y);
+    float* d = disparity->ptr<float>(y);
+    uint8_t* v = valid->ptr<uint8_t>(y);
+    for (int x = 0; x < work.width; ++x) {
+      if (!v[x] && std::isfinite(c[x]) && share[x] < most) {
+        d[x] = c[x];
+        v[x] = 255;
+      } else {
+        c[x] = std::numeric_limits<float>::quiet_NaN();
+      }
+    }
+  }
+  return coarse;
+}
+
+// The sub-pixel refinement by tile planes; the coarse level's seeds (`coarse`) get planes of their
+// own. Returns the tile planes of the pixels matched at this size (empty without refinement).
+TileGrid RefineWithSeeds(const DisparityOptions& o, const WorkArea& area, const cv::Mat& coarse,
+                         cv::Mat* disparity, cv::Mat* valid) {
+  TileGrid grid;
+  if (!o.subpixel_refinement || o.refine_iterations <= 0) return grid;
+  // The coarse level's seeds get planes of their own, so they do not pull the planes of the
+  // surfaces matched at this size (which the growing step uses) at the edges where both meet.
+  cv::Mat seeds_d, seeds_valid;
+  // (The seeds that the edge check kept.)
+  if (!coarse.empty()) seeds_valid = *valid & (coarse == coarse);
+  const bool seeded = !seeds_valid.empty() && cv::countNonZero(seeds_valid) > 0;
+  if (seeded) {
+    valid->setTo(0, seeds_valid);
+    seeds_d = disparity->clone();
+  }
+  grid = RefineByTilePlanes(o, area, disparity, valid);
+  if (seeded) {
+    RefineByTilePlanes(o, area, &seeds_d, &seeds_valid);
+    seeds_d.copyTo(*disparity, seeds_valid);
+    valid->setTo(255, seeds_valid);
+  }
+  return grid;
+}
+
+// Face pixels lost at depth edges: the valid region grown into pixels whose cross matches at
+// their tile's plane nearest to their neighbours' mean (or that mean without planes).
+void GrowOnTilePlanes(const DisparityOptions& o, const WorkArea& area, const TileGrid& grid,
+                      const NoiseModel* noise, cv::Mat* disparity, cv::Mat* valid) {
+  auto hypothesis = [&grid, &o](int x, int y, float neighbours) {
+    if (grid.planes.empty()) return neighbours;
+    float best = std::numeric_limits<float>::quiet_NaN();
+    for (const TilePlane& plane : grid.At(x, y)) {
+      if (!plane.ok) continue;
+      const float d = static_cast<float>(plane.At(x, y));
+      if (std::abs(d - neighbours) < o.plane_inlier_px &&
+          !(std::abs(best - neighbours) <= std::abs(d - neighbours))) {
+        best = d;
+      }
+    }
+    return std::isfinite(best) ? best : neighbours;
+  };
+  GrowValid(o, area, noise, hypothesis, disparity, valid);
+}
+
 }  // namespace
 
 cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_rows) {
@@ -169,27 +339,11 @@ void DisparityOptions::Check() const {
 bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::Mat& right,
                       const SearchWindow& window, DisparityMap* map, std::string* error) {
   o.Check();
+  *error = InputProblem(left, right, window);
+  if (!error->empty()) return false;
   std::ostringstream message;
-  if (left.empty() || right.empty() || left.type() != CV_32F || right.type() != CV_32F) {
-    *error = "the stereo images must be single-channel float images";
-    return false;
-  }
-  if (left.size() != right.size()) {
-    message << "the left image is " << left.cols << "x" << left.rows << " but the right one is "
-            << right.cols << "x" << right.rows;
-    *error = message.str();
-    return false;
-  }
   const cv::Rect image(0, 0, left.cols, left.rows);
   const cv::Rect roi = window.roi_px;
-  if ((roi & image) != roi || roi.area() == 0) {
-    *error = "the search window lies outside the image";
-    return false;
-  }
-  if (!(window.max_disparity_px > window.min_disparity_px) || !(window.min_disparity_px >= 0)) {
-    *error = "the disparity range is empty or negative";
-    return false;
-  }
   auto start = SteadyClock::now();
   map->roi_px = roi;
   map->timings = StageTimings();
@@ -238,67 +392,8 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
     MatchGradientSad(o, left(strip), right(strip), scale, min_d, sad_num_d, work_in_strip,
                      &disparity, &valid);
   } else {
-    cv::Mat full_left8, full_right8;
-    left(strip).convertTo(full_left8, CV_8U, scale);
-    right(strip).convertTo(full_right8, CV_8U, scale);
-    // Every match_row_step-th row only (views with a longer row step): rectified rows stay
-    // epipolar lines, and the refinement after this works on every row.
-    const int row_step = o.match_row_step;
-    const cv::Mat left8(full_left8.rows / row_step, full_left8.cols, CV_8U, full_left8.data,
-                        full_left8.step * row_step);
-    const cv::Mat right8(full_right8.rows / row_step, full_right8.cols, CV_8U, full_right8.data,
-                         full_right8.step * row_step);
-    // OpenCV's matchers run one thread on a window this small: match the top and the bottom
-    // half of the strip side by side (each with the block's reach of rows beyond its half).
-    cv::Mat disparity16(left8.size(), CV_16S);
-    const int halves = left8.rows >= 64 ? 2 : 1;
-    cv::parallel_for_(cv::Range(0, halves), [&](const cv::Range& range) {
-      for (int half = range.start; half < range.end; ++half) {
-        const int y0 = left8.rows * half / halves, y1 = left8.rows * (half + 1) / halves;
-        const cv::Rect rows = cv::Rect(0, y0 - r - 1, left8.cols, y1 - y0 + 2 * r + 2) &
-                              cv::Rect(0, 0, left8.cols, left8.rows);
-        cv::Mat part;
-        if (o.matcher == DisparityOptions::Matcher::kBlockMatching) {
-          cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(num_d, o.block_size_px);
-          bm->setMinDisparity(min_d);
-          bm->setUniquenessRatio(o.uniqueness_ratio_percent);
-          bm->setTextureThreshold(static_cast<int>(o.min_texture));
-          bm->setSpeckleWindowSize(o.speckle_window_px);
-          bm->setSpeckleRange(static_cast<int>(std::lround(16.0 * o.speckle_range_px)));
-          bm->setDisp12MaxDiff(o.left_right_max_diff_px);
-          bm->compute(left8(rows), right8(rows), part);
-        } else {
-          const int p1 = 8 * o.block_size_px * o.block_size_px, p2 = 4 * p1;
-          cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
-              min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px, 63,
-              o.uniqueness_ratio_percent, o.speckle_window_px,
-              // SGBM takes whole pixels (it multiplies by 16 itself), StereoBM 1/16 px.
-              static_cast<int>(std::ceil(o.speckle_range_px)), cv::StereoSGBM::MODE_SGBM_3WAY);
-          sgbm->compute(left8(rows), right8(rows), part);
-        }
-        part(cv::Rect(0, y0 - rows.y, part.cols, y1 - y0))
-            .copyTo(disparity16(cv::Rect(0, y0, part.cols, y1 - y0)));
-      }
-    });
-    disparity.create(work.size(), CV_32F);
-    valid.create(work.size(), CV_8U);
-    const int last_row = disparity16.rows - 1;
-    for (int y = 0; y < work.height; ++y) {
-      // A row between two matched rows takes their mean where both agree within a pixel.
-      const int strip_y = y + work_in_strip.y;
-      const int y0 = std::min(strip_y / row_step, last_row);
-      const int y1 = strip_y % row_step == 0 ? y0 : std::min(y0 + 1, last_row);
-      const int16_t* in0 = disparity16.ptr<int16_t>(y0) + work_in_strip.x;
-      const int16_t* in1 = disparity16.ptr<int16_t>(y1) + work_in_strip.x;
-      float* d = disparity.ptr<float>(y);
-      uint8_t* v = valid.ptr<uint8_t>(y);
-      for (int x = 0; x < work.width; ++x) {
-        const bool ok =
-            in0[x] >= min_d * 16 && in1[x] >= min_d * 16 && std::abs(in0[x] - in1[x]) <= 16;
-        d[x] = ok ? (in0[x] + in1[x]) / 32.0f : std::numeric_limits<float>::quiet_NaN();
-        v[x] = ok ? 255 : 0;
-      }
-    }
+    MatchWithOpenCv(o, left(strip), right(strip), scale, min_d, num_d, work_in_strip, &disparity,
+                    &valid);
   }
   // The speckle filter (OpenCV's matchers have done their own), and outside the search range
   // (with a pixel's slack) is invalid.
@@ -310,31 +405,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   // Coarse to fine: the pixels left invalid take the coarse level's disparity, if it has one
   // (checked for fattening at this size with the rest below).
   start = SteadyClock::now();
-  cv::Mat coarse;
-  if (o.coarse_levels > 0) {
-    coarse = CoarseDisparity(o, left, right, window, work);
-    // Only where this level found little around the pixel: a surface it matched keeps its own
-    // disparities up to its edges (where a coarse block mixes the two sides).
-    cv::Mat density;
-    cv::boxFilter(valid, density, CV_32F, cv::Size(kCoarseDensityPx, kCoarseDensityPx),
-                  cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-    const float most = static_cast<float>(255.0 * o.coarse_max_fine_share);
-    // `coarse` keeps the seeds only: the validation's coarse agreement is for them alone.
-    for (int y = 0; y < work.height; ++y) {
-      float* c = coarse.ptr<float>(y);
-      const float* share = density.ptr<float>(y);
-      float* d = disparity.ptr<float>(y);
-      uint8_t* v = valid.ptr<uint8_t>(y);
-      for (int x = 0; x < work.width; ++x) {
-        if (!v[x] && std::isfinite(c[x]) && share[x] < most) {
-          d[x] = c[x];
-          v[x] = 255;
-        } else {
-          c[x] = std::numeric_limits<float>::quiet_NaN();
-        }
-      }
-    }
-  }
+  const cv::Mat coarse = SeedFromCoarseLevel(o, left, right, window, work, &disparity, &valid);
   map->timings.Add("coarse", MsSince(start));
 
   start = SteadyClock::now();
@@ -352,25 +423,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   map->timings.Add("edges", MsSince(start));
 
   start = SteadyClock::now();
-  TileGrid grid;
-  if (o.subpixel_refinement && o.refine_iterations > 0) {
-    // The coarse level's seeds get planes of their own, so they do not pull the planes of the
-    // surfaces matched at this size (which the growing step uses) at the edges where both meet.
-    cv::Mat seeds_d, seeds_valid;
-    // (The seeds that the edge check kept.)
-    if (!coarse.empty()) seeds_valid = valid & (coarse == coarse);
-    const bool seeded = !seeds_valid.empty() && cv::countNonZero(seeds_valid) > 0;
-    if (seeded) {
-      valid.setTo(0, seeds_valid);
-      seeds_d = disparity.clone();
-    }
-    grid = RefineByTilePlanes(o, area, &disparity, &valid);
-    if (seeded) {
-      RefineByTilePlanes(o, area, &seeds_d, &seeds_valid);
-      seeds_d.copyTo(disparity, seeds_valid);
-      valid.setTo(255, seeds_valid);
-    }
-  }
+  const TileGrid grid = RefineWithSeeds(o, area, coarse, &disparity, &valid);
   map->timings.Add("refine", MsSince(start));
 
   // Face pixels lost at depth edges: tried at their tile's plane nearest to their neighbours.
@@ -380,20 +433,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
       o.noise_consistent_validation || o.grow_noise_consistent || o.completion.enabled
           ? EstimateNoise(area.left)
           : NoiseModel();
-  auto hypothesis = [&grid, &o](int x, int y, float neighbours) {
-    if (grid.planes.empty()) return neighbours;
-    float best = std::numeric_limits<float>::quiet_NaN();
-    for (const TilePlane& plane : grid.At(x, y)) {
-      if (!plane.ok) continue;
-      const float d = static_cast<float>(plane.At(x, y));
-      if (std::abs(d - neighbours) < o.plane_inlier_px &&
-          !(std::abs(best - neighbours) <= std::abs(d - neighbours))) {
-        best = d;
-      }
-    }
-    return std::isfinite(best) ? best : neighbours;
-  };
-  GrowValid(o, area, o.grow_noise_consistent ? &noise : nullptr, hypothesis, &disparity, &valid);
+  GrowOnTilePlanes(o, area, grid, o.grow_noise_consistent ? &noise : nullptr, &disparity, &valid);
   map->timings.Add("grow", MsSince(start));
 
   // Keep the pixels whose window matches: ZNCC over the valid pixels of the window.
