@@ -9,9 +9,14 @@
 #include <string>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <atomic>
+#include <chrono>
 #include <csignal>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -408,6 +413,54 @@ TEST_F(LocateCliTest, InterruptEndsALiveRunWithItsSummary) {
   EXPECT_LT(out.size(), 40u);
   EXPECT_NE(out.back().find("\"summary\": {"), std::string::npos) << out.back();
   EXPECT_NE(out.back().find("\"end\": \"interrupted\""), std::string::npos) << out.back();
+}
+
+// A stream that stops mid-way (a camera unplugged: the source stays open and gives nothing): the
+// frames so far, then 2 s later a bad_input line and the summary saying why, exit 1, no hang.
+// The stream is a recording written into a FIFO whose writer stops writing and keeps it open.
+TEST_F(LocateCliTest, StreamThatStopsEndsWithALineAndFails) {
+  const std::string dir = Path("stalled_recording");
+  auto r = RunPallet("render " + kSource + "/scenes/short_raw_distorted.yaml --video " + dir +
+                     " --frames 3 --codec yuv --seed 5");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunPallet("rig import-zed " + dir + "/SN10001234.conf --width 1280 --height 720 --out " +
+                dir + "/zed.yaml");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string bytes = ReadText(dir + "/video.avi");
+  ASSERT_GT(bytes.size(), 1000u);
+  const std::string fifo = Path("stalled.avi");
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::atomic<bool> done{false};
+  // The header and about two of the three frames, then nothing until the program has ended.
+  std::thread writer([&] {
+    const int fd = open(fifo.c_str(), O_WRONLY);
+    if (fd < 0) return;
+    const size_t part = bytes.size() * 4 / 5;
+    for (size_t at = 0; at < part;) {
+      const ssize_t n = write(fd, bytes.data() + at, part - at);
+      if (n <= 0) break;
+      at += static_cast<size_t>(n);
+    }
+    while (!done) usleep(20 * 1000);
+    close(fd);
+  });
+  const auto start = std::chrono::steady_clock::now();
+  r = RunPallet("locate --rig " + dir + "/zed.yaml --video " + fifo + " --json " +
+                Path("stalled.jsonl"));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  done = true;
+  writer.join();
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_LT(seconds, 20.0);
+  EXPECT_NE(r.output.find("no frame for 2.0 s"), std::string::npos) << r.output;
+  std::istringstream lines(ReadText(Path("stalled.jsonl")));
+  std::vector<std::string> out;
+  for (std::string line; std::getline(lines, line);) out.push_back(line);
+  ASSERT_GE(out.size(), 3u);
+  EXPECT_EQ(JsonString(out[0], "status"), "found") << out[0];
+  EXPECT_EQ(JsonString(out[out.size() - 2], "status"), "bad_input");
+  EXPECT_NE(out.back().find("stopped giving frames"), std::string::npos) << out.back();
 }
 
 TEST_F(LocateCliTest, CameraThatIsNotThereAndLiveUsageErrors) {
