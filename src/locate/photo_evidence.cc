@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include "../core/window_agreement.h"
 #include "locate_internal.h"
 
 namespace pallet::locate {
@@ -17,7 +18,7 @@ namespace {
 // reaches beyond the images or the rows read.
 struct WindowPair {
   float var_l = 0, var_r = 0, cov = 0, mean_l = 0;
-  float Zncc() const { return cov / std::sqrt(var_l * var_r); }
+  float Zncc() const { return internal::Zncc(var_l, var_r, cov); }
 };
 
 bool CompareWindows(const PhotoEvidence& photo, int u, int v, double d, WindowPair* out) {
@@ -72,7 +73,8 @@ PhotoVerdict JudgePhoto(const PhotoEvidence& photo, int u, int v, double d,
   if (pair.Zncc() >= static_cast<float>(photo.min_zncc)) return PhotoVerdict::kAgrees;
   // The residual of a correct match holds both images' noise: twice the variance.
   const float max_residual = static_cast<float>(2.0 * photo.max_residual_ratio) * s2;
-  return pair.cov > 0.0f && pair.var_l - pair.cov * pair.cov / pair.var_r <= max_residual
+  return pair.cov > 0.0f &&
+                 internal::UnexplainedVariance(pair.var_l, pair.var_r, pair.cov) <= max_residual
              ? PhotoVerdict::kAgrees
              : PhotoVerdict::kDisagrees;
 }

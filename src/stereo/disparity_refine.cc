@@ -17,6 +17,7 @@
 
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
+#include "../core/window_agreement.h"
 
 namespace pallet::disparity_stages {
 
@@ -110,14 +111,14 @@ bool CrossMatches(const DisparityOptions& o, const WorkArea& a, const NoiseModel
   const float min_var = static_cast<float>(o.min_window_stddev * o.min_window_stddev);
   if (var_l < min_var || var_r < min_var) return false;  // nothing to verify the match with
   const float cov = sum_lr / n - (sum_l / n) * (sum_r / n);
-  if (cov / std::sqrt(var_l * var_r) >= static_cast<float>(o.min_zncc)) return true;
+  if (internal::Zncc(var_l, var_r, cov) >= static_cast<float>(o.min_zncc)) return true;
   if (noise == nullptr || count < o.grow_noise_min_samples) return false;
   const float s2 = noise->At(sum_l / n);
   const float min_signal = static_cast<float>(o.min_noise_signal_ratio) * s2;
   // The residual of a correct match holds both images' noise: twice the variance.
   const float max_residual = static_cast<float>(2.0 * o.max_noise_residual_ratio) * s2;
   return cov > 0.0f && var_l >= min_signal && var_r >= min_signal &&
-         var_l - cov * cov / var_r <= max_residual;
+         internal::UnexplainedVariance(var_l, var_r, cov) <= max_residual;
 }
 
 // Removes valid pixels near the border of the valid region whose cross does not match at their

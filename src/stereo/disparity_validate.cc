@@ -17,6 +17,7 @@
 
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
+#include "../core/window_agreement.h"
 #include "speckle_filter.h"
 
 namespace pallet::disparity_stages {
@@ -204,11 +205,12 @@ void Validate(const DisparityOptions& o, const WorkArea& area, const cv::Mat& di
           const float cov = box[5 * keep.width + x] * inverse - mean_l * mean_w;
           const bool enough = n >= o.arm_min_samples;
           const bool textured = var_l > min_var && var_w > min_var && enough;
-          if (textured && cov / std::sqrt(var_l * var_w) >= min_zncc) continue;
+          if (textured && internal::Zncc(var_l, var_w, cov) >= min_zncc) continue;
           // Without the noise model, "not flat" is the texture check alone.
           const float s2 = has_noise ? noise.At(mean_l) : 0.0f;
           const bool signal_l = has_noise ? var_l >= min_signal * s2 : textured;
-          const float unexplained = var_l - cov * cov / std::max(var_w, 1e-6f);
+          const float unexplained =
+              internal::UnexplainedVariance(var_l, std::max(var_w, 1e-6f), cov);
           const bool consistent = has_noise && enough && cov > 0.0f && signal_l &&
                                   var_w >= min_signal * s2 && unexplained <= max_residual * s2;
           // The coarse level validated its own disparity on windows four times as large.
