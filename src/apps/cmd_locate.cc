@@ -17,6 +17,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "../core/statistics.h"
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
@@ -38,8 +39,8 @@ namespace fs = std::filesystem;
 const char kUsage[] =
     "usage: pallet locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH |\n"
     "                     --video FILE [--realtime] | --camera N|/dev/videoN\n"
-    "                     [--camera-mode hd720|hd1080] [--fps F]) [--side short|long] [--expect-mm "
-    "X,Y,Z] [--truck-from-camera FILE]\n"
+    "                     [--camera-mode hd720|hd1080] [--fps F])\n"
+    "                     [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
     "                     [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
     "  finds the EUR pallet in one stereo frame and prints its pose and pockets\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
@@ -310,7 +311,7 @@ class LineWriter {
     out_ = args.json_path.empty() ? &std::cout : &file_;
   }
 
-  // The frame's line without its closing brace, for `extra` keys to follow.
+  // The frame's line: its result, source, filtered pose and configuration (one JSON object).
   std::string Line(const LocalizeResult& r, const std::string& source) {
     std::string json = WithSource(LocalizeJson(r, truck_), index_++, source);
     json = WithKey(json, "filtered", FilteredPoseJson(filter_.Add(r)));
@@ -370,13 +371,6 @@ int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& l
 
 volatile std::sig_atomic_t g_interrupted = 0;
 extern "C" void OnInterrupt(int) { g_interrupted = 1; }
-
-double Percentile(std::vector<double> values, double share) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const size_t at = std::min(values.size() - 1, static_cast<size_t>(share * values.size()));
-  return values[at];
-}
 
 std::string UtcText(std::chrono::system_clock::time_point t) {
   const auto since = t.time_since_epoch();

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../core/statistics.h"
 #include "pallet/synth/renderer.h"
 
 namespace pallet {
@@ -146,15 +147,6 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double at = p * (v.size() - 1);
-  const size_t i = static_cast<size_t>(std::floor(at));
-  const size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (at - i) * (v[j] - v[i]);
 }
 
 void FillEstimate(const FrameRecord& base, const LocalizeResult& result, FrameRecord* record) {

@@ -26,18 +26,11 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../../src/core/statistics.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
 
 namespace {
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double at = q * (v.size() - 1);
-  const size_t i = static_cast<size_t>(at);
-  return i + 1 < v.size() ? v[i] + (at - i) * (v[i + 1] - v[i]) : v[i];
-}
 
 double Number(const std::string& line, const std::string& key) {
   const size_t at = line.find("\"" + key + "\": ");
@@ -162,15 +155,17 @@ int main(int argc, char** argv) {
   std::printf(
       "  latency arrival -> JSON line: median %.1f ms, p10 %.1f, p90 %.1f, p99 %.1f, max "
       "%.1f (n %zu)\n",
-      Quantile(latency, 0.5), Quantile(latency, 0.1), Quantile(latency, 0.9),
-      Quantile(latency, 0.99), Quantile(latency, 1.0), latency.size());
-  std::printf("  localizer timing_ms.total: median %.1f ms, p90 %.1f\n", Quantile(total, 0.5),
-              Quantile(total, 0.9));
+      pallet::Percentile(latency, 0.5), pallet::Percentile(latency, 0.1),
+      pallet::Percentile(latency, 0.9), pallet::Percentile(latency, 0.99),
+      pallet::Percentile(latency, 1.0), latency.size());
+  std::printf("  localizer timing_ms.total: median %.1f ms, p90 %.1f\n",
+              pallet::Percentile(total, 0.5), pallet::Percentile(total, 0.9));
   std::printf("  peak memory of the program %.0f MB; wall %.1f s\n", child.peak_rss_mb,
               child.wall_s);
   std::printf(
       "  reference, OpenCV SGBM (3-way, 128 disparities) on the full rectified frame with "
       "its grey conversion and remap: median %.1f ms, p10 %.1f, p90 %.1f (n %zu)\n",
-      Quantile(sgbm_ms, 0.5), Quantile(sgbm_ms, 0.1), Quantile(sgbm_ms, 0.9), sgbm_ms.size());
+      pallet::Percentile(sgbm_ms, 0.5), pallet::Percentile(sgbm_ms, 0.1),
+      pallet::Percentile(sgbm_ms, 0.9), sgbm_ms.size());
   return child.exit_code == 0 ? 0 : 1;
 }
