@@ -23,6 +23,41 @@ std::vector<double> Mm(const Eigen::Vector3d& metres) {
   return {metres.x() * 1e3, metres.y() * 1e3, metres.z() * 1e3};
 }
 
+// camera_from_pallet (4x4), position_mm, offset_from_expected_mm (when given) and the angles.
+void WritePose(JsonWriter* json, const Pose& pose, const Eigen::Vector3d* offset_m,
+               const YawPitchRoll& angles) {
+  json->Key("camera_from_pallet").BeginArray();
+  const Eigen::Matrix4d m = pose.matrix();
+  for (int r = 0; r < 4; ++r) json->Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+  json->EndArray();
+  json->Key("position_mm").Numbers(Mm(pose.translation()));
+  if (offset_m) json->Key("offset_from_expected_mm").Numbers(Mm(*offset_m));
+  json->Key("yaw_deg").Value(angles.yaw_deg);
+  json->Key("pitch_deg").Value(angles.pitch_deg);
+  json->Key("roll_deg").Value(angles.roll_deg);
+}
+
+// The 1-sigma of each axis (from the covariance's diagonal) and the covariance: x y z [m], the
+// rotation vector in the pallet frame [rad] (about x: pitch, y: yaw, z: roll).
+void WriteUncertainty(JsonWriter* json, const Eigen::Matrix<double, 6, 6>& covariance) {
+  const Eigen::Matrix<double, 6, 1> variances = covariance.diagonal();
+  json->Key("sigma").BeginObject();
+  json->Key("x_mm").Value(std::sqrt(variances(0)) * 1e3);
+  json->Key("y_mm").Value(std::sqrt(variances(1)) * 1e3);
+  json->Key("z_mm").Value(std::sqrt(variances(2)) * 1e3);
+  json->Key("yaw_deg").Value(std::sqrt(variances(4)) * 180.0 / M_PI);
+  json->Key("pitch_deg").Value(std::sqrt(variances(3)) * 180.0 / M_PI);
+  json->Key("roll_deg").Value(std::sqrt(variances(5)) * 180.0 / M_PI);
+  json->EndObject();
+  json->Key("covariance").BeginArray();
+  for (int r = 0; r < 6; ++r) {
+    std::vector<double> row(6);
+    for (int c = 0; c < 6; ++c) row[c] = covariance(r, c);
+    json->Numbers(row);
+  }
+  json->EndArray();
+}
+
 }  // namespace
 
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet) {
@@ -121,30 +156,8 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
   json.Key("pallets").BeginArray();
   for (const PalletEstimate& p : result.pallets) {
     json.BeginObject();
-    json.Key("camera_from_pallet").BeginArray();
-    const Eigen::Matrix4d m = p.camera_from_pallet.matrix();
-    for (int r = 0; r < 4; ++r) json.Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-    json.EndArray();
-    json.Key("position_mm").Numbers(Mm(p.camera_from_pallet.translation()));
-    json.Key("offset_from_expected_mm").Numbers(Mm(p.offset_from_expected_m));
-    json.Key("yaw_deg").Value(p.angles.yaw_deg);
-    json.Key("pitch_deg").Value(p.angles.pitch_deg);
-    json.Key("roll_deg").Value(p.angles.roll_deg);
-    json.Key("sigma").BeginObject();
-    json.Key("x_mm").Value(p.sigma_position_m.x() * 1e3);
-    json.Key("y_mm").Value(p.sigma_position_m.y() * 1e3);
-    json.Key("z_mm").Value(p.sigma_position_m.z() * 1e3);
-    json.Key("yaw_deg").Value(p.sigma_yaw_deg);
-    json.Key("pitch_deg").Value(p.sigma_pitch_deg);
-    json.Key("roll_deg").Value(p.sigma_roll_deg);
-    json.EndObject();
-    json.Key("covariance").BeginArray();  // x y z [m], rotation vector in the pallet frame [rad]
-    for (int r = 0; r < 6; ++r) {
-      std::vector<double> row(6);
-      for (int c = 0; c < 6; ++c) row[c] = p.covariance(r, c);
-      json.Numbers(row);
-    }
-    json.EndArray();
+    WritePose(&json, p.camera_from_pallet, &p.offset_from_expected_m, p.angles);
+    WriteUncertainty(&json, p.covariance);
     json.Key("score").Value(p.score);
     json.Key("coarse_only").Value(p.coarse_only);
     json.Key("pockets").BeginArray();
@@ -182,29 +195,8 @@ std::string FilteredPoseJson(const FilteredPose& f) {
   json.BeginObject();
   json.Key("valid").Value(f.valid);
   if (f.valid) {
-    json.Key("camera_from_pallet").BeginArray();
-    const Eigen::Matrix4d m = f.camera_from_pallet.matrix();
-    for (int r = 0; r < 4; ++r) json.Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-    json.EndArray();
-    json.Key("position_mm").Numbers(Mm(f.camera_from_pallet.translation()));
-    json.Key("yaw_deg").Value(f.angles.yaw_deg);
-    json.Key("pitch_deg").Value(f.angles.pitch_deg);
-    json.Key("roll_deg").Value(f.angles.roll_deg);
-    json.Key("sigma").BeginObject();
-    json.Key("x_mm").Value(f.sigma_position_m.x() * 1e3);
-    json.Key("y_mm").Value(f.sigma_position_m.y() * 1e3);
-    json.Key("z_mm").Value(f.sigma_position_m.z() * 1e3);
-    json.Key("yaw_deg").Value(f.sigma_yaw_deg);
-    json.Key("pitch_deg").Value(std::sqrt(f.covariance(3, 3)) * 180.0 / M_PI);
-    json.Key("roll_deg").Value(std::sqrt(f.covariance(5, 5)) * 180.0 / M_PI);
-    json.EndObject();
-    json.Key("covariance").BeginArray();
-    for (int r = 0; r < 6; ++r) {
-      std::vector<double> row(6);
-      for (int c = 0; c < 6; ++c) row[c] = f.covariance(r, c);
-      json.Numbers(row);
-    }
-    json.EndArray();
+    WritePose(&json, f.camera_from_pallet, nullptr, f.angles);
+    WriteUncertainty(&json, f.covariance);
   }
   json.Key("frames_used").Value(f.frames_used);
   json.Key("frame_used").Value(f.frame_used);
