@@ -84,8 +84,8 @@ bool ReadCapture(cv::VideoCapture* capture, cv::Mat* frame) {
 
 class CameraSource : public FrameSource {
  public:
-  CameraSource(std::string device, cv::VideoCapture capture, cv::Size size)
-      : device_(std::move(device)), capture_(std::move(capture)), size_(size) {}
+  CameraSource(std::string device, cv::VideoCapture capture)
+      : device_(std::move(device)), capture_(std::move(capture)) {}
 
   bool Read(cv::Mat* frame, std::string* end_reason) override {
     if (!ReadCapture(&capture_, frame)) {
@@ -101,7 +101,6 @@ class CameraSource : public FrameSource {
  private:
   std::string device_;
   cv::VideoCapture capture_;
-  cv::Size size_;
   int frames_ = 0;
 };
 
@@ -179,7 +178,7 @@ std::unique_ptr<FrameSource> OpenCamera(const std::string& device, const CameraO
                      " frames, the mode needs " + SizeText(options.frame_size_px) +
                      " (two views side by side)");
   }
-  return std::make_unique<CameraSource>(path, std::move(capture), options.frame_size_px);
+  return std::make_unique<CameraSource>(path, std::move(capture));
 }
 
 std::unique_ptr<FrameSource> OpenVideoFile(const std::string& path, bool paced) {
