@@ -18,6 +18,8 @@ const char* ToString(Status status) {
       return "bad_input";
     case Status::kOk:
       return "ok";
+    case Status::kNoRack:
+      return "no_rack";
   }
   return "unknown";
 }

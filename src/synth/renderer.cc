@@ -115,6 +115,11 @@ void FillPoseTruth(const Scene& scene, RenderedFrame* frame) {
     const auto& blocked = scene.pallet.blocked_pockets;
     pocket.blocked = std::find(blocked.begin(), blocked.end(), p) != blocked.end();
   }
+  // The beam's top front edge: the pallet's underside in the rack frame, the beam's setback.
+  frame->rack_present = scene.rack.present;
+  frame->camera_from_beam = scene.rack.camera_from_rack *
+                            Eigen::Translation3d(0.0, face.bounds.y_max, scene.rack.beam_setback_m);
+  frame->bay_width_m = scene.rack.bay_width_m;
 }
 
 }  // namespace
@@ -182,6 +187,23 @@ RenderedFrame RenderStereoFrame(const Scene& scene, uint64_t seed, int frame_ind
   return std::move(RenderStillFrames(scene, {seed}, frame_index).front());
 }
 
+namespace {
+
+// A 4 x 4 matrix written as 4 rows of 4 numbers.
+Eigen::Matrix4d ReadMatrix4(const internal::YamlReader& r, const YAML::Node& m,
+                            const std::string& key) {
+  if (!m || !m.IsSequence() || m.size() != 4) r.Fail(m, key, "expected 4 rows of 4 numbers");
+  Eigen::Matrix4d matrix;
+  for (int row = 0; row < 4; ++row) {
+    const std::vector<double> values = r.Numbers(m[row], key + "[" + std::to_string(row) + "]");
+    if (values.size() != 4) r.Fail(m[row], key, "expected 4 rows of 4 numbers");
+    for (int col = 0; col < 4; ++col) matrix(row, col) = values[col];
+  }
+  return matrix;
+}
+
+}  // namespace
+
 RenderedFrame ReadRenderedFrame(const std::string& directory) {
   RenderedFrame frame;
   frame.left = ReadImage(directory + "/left.png");
@@ -195,7 +217,7 @@ RenderedFrame ReadRenderedFrame(const std::string& directory) {
   r.CheckKeys(truth, "",
               {"scene", "seed", "frame", "appearance", "pallet_present", "side",
                "camera_from_pallet", "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "rectified",
-               "face_corners_px", "face_corners_camera_m", "pockets"});
+               "face_corners_px", "face_corners_camera_m", "pockets", "rack"});
   if (const YAML::Node n = truth["scene"]) frame.scene_name = r.String(n, "scene");
   if (const YAML::Node n = truth["seed"]) frame.seed = static_cast<uint64_t>(r.Number(n, "seed"));
   if (const YAML::Node n = truth["frame"]) frame.frame_index = r.Integer(n, "frame");
@@ -207,23 +229,27 @@ RenderedFrame ReadRenderedFrame(const std::string& directory) {
     r.Fail(truth["side"], "side", "expected short or long");
   }
   if (frame.pallet_present) {
-    const YAML::Node m = truth["camera_from_pallet"];
-    if (!m || !m.IsSequence() || m.size() != 4) {
-      r.Fail(m, "camera_from_pallet", "expected 4 rows of 4 numbers");
-    }
-    Eigen::Matrix4d matrix;
-    for (int row = 0; row < 4; ++row) {
-      const std::vector<double> values =
-          r.Numbers(m[row], "camera_from_pallet[" + std::to_string(row) + "]");
-      if (values.size() != 4) r.Fail(m[row], "camera_from_pallet", "expected 4 rows of 4 numbers");
-      for (int col = 0; col < 4; ++col) matrix(row, col) = values[col];
-    }
-    frame.camera_from_pallet.matrix() = matrix;
+    frame.camera_from_pallet.matrix() =
+        ReadMatrix4(r, truth["camera_from_pallet"], "camera_from_pallet");
+  }
+  if (const YAML::Node rack = truth["rack"]) {
+    r.CheckKeys(rack, "rack", {"camera_from_beam", "edge_mm", "yaw_deg", "bay_width_mm"});
+    frame.rack_present = true;
+    frame.camera_from_beam.matrix() =
+        ReadMatrix4(r, rack["camera_from_beam"], "rack.camera_from_beam");
+    if (const YAML::Node n = rack["bay_width_mm"])
+      frame.bay_width_m = r.Number(n, "rack.bay_width_mm") / 1000.0;
   }
   return frame;
 }
 
 std::string TruthJson(const RenderedFrame& frame) {
+  auto matrix = [](JsonWriter* json, const Pose& pose) {
+    json->BeginArray();
+    const Eigen::Matrix4d m = pose.matrix();
+    for (int r = 0; r < 4; ++r) json->Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+    json->EndArray();
+  };
   JsonWriter json;
   auto point = [&json](const Eigen::Vector3d& p) { json.Numbers({p.x(), p.y(), p.z()}); };
   json.BeginObject();
@@ -233,6 +259,16 @@ std::string TruthJson(const RenderedFrame& frame) {
   if (!frame.appearance.empty()) json.Key("appearance").Value(frame.appearance);
   json.Key("pallet_present").Value(frame.pallet_present);
   json.Key("side").Value(ToString(frame.side));
+  if (frame.rack_present) {
+    json.Key("rack").BeginObject();
+    json.Key("camera_from_beam");
+    matrix(&json, frame.camera_from_beam);
+    json.Key("edge_mm");
+    point(frame.camera_from_beam.translation() * 1000.0);
+    json.Key("yaw_deg").Value(YawPitchRollFromRotation(frame.camera_from_beam.linear()).yaw_deg);
+    json.Key("bay_width_mm").Value(frame.bay_width_m * 1000.0);
+    json.EndObject();
+  }
   if (!frame.pallet_present) {
     // No pallet: no pose, no face, no pockets.
     json.Key("camera_from_pallet").Null();
@@ -240,10 +276,8 @@ std::string TruthJson(const RenderedFrame& frame) {
     json.EndObject();
     return json.str() + "\n";
   }
-  json.Key("camera_from_pallet").BeginArray();
-  const Eigen::Matrix4d m = frame.camera_from_pallet.matrix();
-  for (int r = 0; r < 4; ++r) json.Numbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  json.EndArray();
+  json.Key("camera_from_pallet");
+  matrix(&json, frame.camera_from_pallet);
   const YawPitchRoll angles = YawPitchRollFromRotation(frame.camera_from_pallet.linear());
   json.Key("position_mm");
   point(frame.camera_from_pallet.translation() * 1000.0);

@@ -55,6 +55,12 @@ struct RenderedFrame {
   std::array<Eigen::Vector3d, 4> face_corners_in_camera;  // TL, TR, BR, BL of the bounding rect
   std::array<cv::Point2d, 4> face_corners_px;
   std::array<PocketTruth, 2> pockets;  // left, right
+  // The rack's front beam: its frame has its origin on the top front edge at the middle of the
+  // bay, x along the edge (the rack's x), y down, z into the rack; the bay's free width is
+  // between the uprights.
+  bool rack_present = false;
+  Pose camera_from_beam = Pose::Identity();
+  double bay_width_m = 0.0;
   std::string scene_name;
   std::string appearance;  // what the scene's random appearance drew (empty: none drawn)
   uint64_t seed = 0;
