@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "../core/rectified_camera.h"
 #include "../stereo/image_noise.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/stereo_rig.h"
@@ -55,19 +56,7 @@ bool FitFacePlane(const FacePlaneOptions& options, const OrganizedCloud& cloud,
                   std::string* why);
 
 // Rays of the rectified left camera.
-struct Camera {
-  double f = 0, fy = 0, cx = 0, cy = 0, fb = 0;  // pixels; fb = f * baseline in px * m
-  explicit Camera(const Rectification& r)
-      : f(r.FocalPx()),
-        fy(r.P1(1, 1)),
-        cx(r.CxPx()),
-        cy(r.CyPx()),
-        fb(r.FocalPx() * r.BaselineM()) {}
-  Eigen::Vector3d Ray(double u, double v) const { return {(u - cx) / f, (v - cy) / fy, 1.0}; }
-  Eigen::Vector2d Project(const Eigen::Vector3d& p) const {
-    return {cx + f * p.x() / p.z(), cy + fy * p.y() / p.z()};
-  }
-};
+using Camera = RectifiedCamera;
 
 // What the template match found: the coarse pose and the checks behind it.
 struct FaceMatch {
