@@ -1,0 +1,171 @@
+#pragma once
+
+// The rack's front beam, for a truck that puts a pallet down (issue 18): where the beam's top
+// front edge is, from one stereo frame, on the same depth stage as the localizer.
+//
+// The beam frame: its origin on the top front edge where the edge crosses the camera's
+// x = expected_edge_m.x() plane, x along the edge (to the camera's right), z the normal of the
+// beam's face into the rack, y = z x x (down). camera_from_beam maps beam points to the camera
+// frame (the rectified left camera), metres.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pallet/core/pose.h"
+#include "pallet/core/status.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/stereo/search_window.h"
+#include "pallet/stereo/stereo_matcher.h"
+
+namespace pallet {
+
+struct BeamOptions {
+  // Where the top front edge is expected, camera frame: at the nominal slot a pallet's face
+  // stands 950 mm ahead with its underside 72 mm below the camera, on a beam whose face is 50 mm
+  // behind the pallet's.
+  Eigen::Vector3d expected_edge_m{0.0, 0.072, 1.0};
+  // How far the edge may be from there, +/- (the rack's and the truck's errors and a margin).
+  double search_vertical_mm = 40.0;
+  double search_depth_mm = 60.0;
+  // The stretch of the beam looked at: this far either side of the expected edge's x.
+  double half_width_mm = 450.0;
+  // The band of the beam's face below its top edge that the face plane is fitted to; at most the
+  // face's height (rack beams are 80 to 160 mm high).
+  double face_band_mm = 70.0;
+  // The depth stage (its search window is the beam's, not a pallet face's).
+  StereoOptions stereo;
+
+  // The beam's outline (its top edge as the image shows it): lines across the window whose
+  // slope is at most max_outline_slope_deg, scored by the mean step in grey across them (8-bit,
+  // over two rows, three columns averaged); a line is a candidate where that step is at least
+  // min_edge_step_grey and at least outline_min_step_share of the strongest line's. The
+  // candidates are tried from the bottom: the outline is the first with the beam's face below it
+  // and something else above it.
+  double max_outline_slope_deg = 2.0;
+  double min_edge_step_grey = 3.0;
+  double outline_min_step_share = 0.1;
+  int max_outline_candidates = 6;
+  // Per column, the outline's step is looked for within edge_search_px of the candidate line;
+  // a point further than edge_outlier_px from the line fitted to them is left out, and the
+  // edge must show in at least min_edge_column_share of the window's columns.
+  int edge_search_px = 2;
+  double edge_outlier_px = 1.0;
+  double min_edge_column_share = 0.3;
+
+  // The face plane (a plane is affine in disparity: d = a u + b v + c) is fitted to the grey
+  // levels of the face band below the outline, the right image warped through it onto the left
+  // (with a gain and an offset between the cameras), by Gauss-Newton from the depth stage's
+  // plane where it measured one (RANSAC over its disparities: within plane_inlier_px, at least
+  // min_seed_pixels, plane_ransac_iterations samples from a fixed seed) or else from a sweep of
+  // the window's disparities and of yaws up to max_face_tilt_deg. The fit's agreement is the
+  // normalised cross-correlation of the horizontal grey-level steps through the plane (what runs
+  // along the rows matches at any disparity). The face is there when the band's agreement is at
+  // least min_band_zncc and falls to at most peak_share of it with the plane moved by
+  // peak_offset_px either way (a unique match, not shading), the rows just below the outline
+  // agree at least below_share as well as the band, and the rows just above it (behind the
+  // beam) at most above_share as well as those below.
+  double plane_inlier_px = 0.5;
+  int plane_ransac_iterations = 100;
+  int min_seed_pixels = 200;
+  double max_face_tilt_deg = 3.5;
+  double min_band_zncc = 0.1;
+  double peak_offset_px = 3.0;
+  double peak_share = 0.6;
+  double below_share = 0.5;
+  double above_share = 0.5;
+  int outline_strip_px = 8;
+  // The face's pitch (about the camera's x axis; a vertical face seen by a level camera: 0) and
+  // its 1-sigma, a prior of the fit: a band of the face a few centimetres high shows its pitch
+  // poorly, and the edge's depth is the plane's at the band's top.
+  // The fit runs on both images smoothed by a Gaussian of this sigma.
+  double smoothing_sigma_px = 1.0;
+  double face_pitch_deg = 0.0;
+  double face_pitch_sigma_deg = 1.0;
+  int max_align_iterations = 10;
+  // Without a face, the frame is no_rack only when the depth stage measured at least this share
+  // of the window (something else is there); less is "cannot tell" (a face without texture
+  // cannot be measured, which does not show that there is no beam).
+  double min_measured_share_for_no_rack = 0.3;
+  // The beam's depth, front to back (the width of its top). Where the camera looks down on the
+  // beam, the outline seen is the top's rear edge: the front edge lies this far nearer.
+  double beam_depth_mm = 50.0;
+  // How far the beams met may differ from beam_depth_mm (1-sigma): it moves the front edge's
+  // height by its height x this / its distance, which the height's 1-sigma includes.
+  double beam_depth_sigma_mm = 6.0;
+  // Where the top is lit unlike the face, its front edge shows as a line too: a line above the
+  // outline by the top's height in the image (from beam_depth_mm) within top_gap_tolerance_px
+  // is the rear edge, and the outline found the front edge.
+  double top_gap_tolerance_px = 1.5;
+
+  // The 1-sigma: the face plane's residuals pooled over square tiles of tile_px (neighbouring
+  // pixels share the lens blur and the warp's interpolation), the edge's over runs of
+  // edge_run_px columns.
+  int tile_px = 16;
+  int edge_run_px = 8;
+  // How far the step found may lie from the true edge, the same along the edge (1-sigma): the
+  // lens blur, the top's two edges a few pixels apart, the step's kernel.
+  double edge_position_sigma_px = 0.5;
+  // Beyond these the frame is low_confidence.
+  double max_height_sigma_mm = 2.0;
+  double max_depth_sigma_mm = 3.0;
+  double max_yaw_sigma_deg = 0.5;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct BeamResult {
+  // found, no_rack (a measured band without a beam face), low_confidence (cannot tell: too little
+  // measured, the edge hidden or too uncertain), bad_input.
+  Status status = Status::kBadInput;
+  std::string message;
+  Pose camera_from_beam = Pose::Identity();
+  // The edge point (the frame's origin) in the camera frame, and the angles of the beam frame.
+  Eigen::Vector3d edge_m = Eigen::Vector3d::Zero();
+  YawPitchRoll angles;
+  // 1-sigma of the edge point's height (camera y) and depth (camera z), and of the yaw and the
+  // roll (the edge's slope across the image).
+  double height_sigma_mm = 0.0;
+  double depth_sigma_mm = 0.0;
+  double yaw_sigma_deg = 0.0;
+  double roll_sigma_deg = 0.0;
+  // What was measured: the face band's share that the depth stage measured on the plane, the
+  // band's normalised cross-correlation through the plane, the columns that showed the edge.
+  double face_share = 0.0;
+  double band_zncc = 0.0;
+  int edge_columns = 0;
+  int window_columns = 0;
+  // The top's front edge was seen (the line above it its rear edge): beam_depth_mm not used.
+  bool front_edge_seen = false;
+  // The depth stage's window and the edge's points in the rectified left image (for pictures).
+  SearchWindow window;
+  std::vector<cv::Point2f> edge_px;
+  // The rectified left image's window (CV_32F, the input's grey units).
+  cv::Mat left_rectified_roi;
+  StageTimings timings;
+};
+
+// Built once per rig; Locate may be called from several threads at once.
+class BeamLocator {
+ public:
+  explicit BeamLocator(const StereoRig& rig, const BeamOptions& options = BeamOptions());
+
+  const BeamOptions& options() const { return options_; }
+  const Rectification& rectification() const { return stereo_.rectification(); }
+
+  // `left` and `right` are the rig's images (raw for a raw rig), grey or colour, 8 or 16 bit.
+  BeamResult Locate(const cv::Mat& left, const cv::Mat& right) const;
+  // The same with the edge expected elsewhere (camera frame, metres).
+  BeamResult Locate(const cv::Mat& left, const cv::Mat& right,
+                    const Eigen::Vector3d& expected_edge_m) const;
+
+ private:
+  // The depth stage's window for an edge expected there.
+  SearchWindowOptions Window(const Eigen::Vector3d& expected_edge_m) const;
+
+  BeamOptions options_;
+  StereoMatcher stereo_;
+};
+
+}  // namespace pallet

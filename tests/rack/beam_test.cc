@@ -1,0 +1,140 @@
+// The rack's front beam against the renderer's ground truth (issue 18): a painted beam with
+// some texture is found within millimetres, a beam the depth stage cannot measure or whose edge
+// a pallet hides "cannot tell", bad input is bad_input.
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "pallet/rack/beam.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+namespace pallet {
+namespace {
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+RenderedFrame Render(const std::string& text) {
+  return RenderStereoFrame(ParseScene(text, "beam_test.yaml", kScenes), 21);
+}
+
+// An empty slot before a beam painted with some texture, turned and set off from the nominal.
+const RenderedFrame& EmptySlot() {
+  static const RenderedFrame frame = Render(
+      "base: short_nominal.yaml\n"
+      "pallet: {present: false}\n"
+      "rack: {position_mm: [12, 9, 965], yaw_deg: 1.2, roll_deg: 0.3, beam_depth_mm: 45,\n"
+      "       beam_material: {type: rack_paint, albedo: 0.4, texture_contrast: 0.1,\n"
+      "                       feature_size_mm: 3}}\n");
+  return frame;
+}
+
+// The true edge's point at camera x = 0.
+Eigen::Vector3d TrueEdge(const RenderedFrame& f) {
+  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
+  const Eigen::Vector3d origin = f.camera_from_beam.translation();
+  return origin + axis * (-origin.x() / axis.x());
+}
+
+BeamOptions OptionsFor(const RenderedFrame&) {
+  BeamOptions options;
+  options.expected_edge_m = Eigen::Vector3d(0.0, 0.072, 1.0);
+  return options;
+}
+
+TEST(Beam, PaintedBeamOfAnEmptySlotIsFoundWithinMillimetres) {
+  const RenderedFrame& f = EmptySlot();
+  ASSERT_TRUE(f.rack_present);
+  const BeamLocator locator(f.rig, OptionsFor(f));
+  const BeamResult r = locator.Locate(f.left, f.right);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  const Eigen::Vector3d truth = TrueEdge(f);
+  EXPECT_NEAR(r.edge_m.y(), truth.y(), 1.5e-3);
+  EXPECT_NEAR(r.edge_m.z(), truth.z(), 2.0e-3);
+  const double truth_yaw = YawPitchRollFromRotation(f.camera_from_beam.linear()).yaw_deg;
+  EXPECT_NEAR(r.angles.yaw_deg, truth_yaw, 0.3);
+  // The 1-sigma is there and small; the edge was seen across most of the window.
+  EXPECT_GT(r.height_sigma_mm, 0.0);
+  EXPECT_LT(r.height_sigma_mm, 2.0);
+  EXPECT_GT(r.depth_sigma_mm, 0.0);
+  EXPECT_GT(r.edge_columns, r.window_columns / 2);
+  // The frame's axes: x along the beam, z into the rack, y down.
+  EXPECT_GT(r.camera_from_beam.linear()(0, 0), 0.99);
+  EXPECT_GT(r.camera_from_beam.linear()(2, 2), 0.99);
+  EXPECT_GT(r.camera_from_beam.linear()(1, 1), 0.99);
+}
+
+TEST(Beam, TheBeamsDepthIsWhatMovesTheHeightWhereTheCameraLooksDown) {
+  // Assuming the top 20 mm deeper than it is moves the edge down by about y * 20 mm / z (the
+  // outline seen is the top's rear edge, at the same height as the front one).
+  const RenderedFrame& f = EmptySlot();
+  BeamOptions options = OptionsFor(f);
+  const BeamResult nominal = BeamLocator(f.rig, options).Locate(f.left, f.right);
+  options.beam_depth_mm += 20.0;
+  const BeamResult deeper = BeamLocator(f.rig, options).Locate(f.left, f.right);
+  ASSERT_EQ(nominal.status, Status::kFound) << nominal.message;
+  ASSERT_EQ(deeper.status, Status::kFound) << deeper.message;
+  const double expected_shift = nominal.edge_m.y() * 0.020 / nominal.edge_m.z();
+  EXPECT_NEAR(deeper.edge_m.y() - nominal.edge_m.y(), expected_shift, 0.3 * expected_shift);
+  EXPECT_NEAR(nominal.edge_m.z(), deeper.edge_m.z(), 1e-4);
+}
+
+TEST(Beam, BeamWithoutTextureCannotTellRatherThanNoRack) {
+  const RenderedFrame f = Render(
+      "base: short_nominal.yaml\n"
+      "pallet: {present: false}\n"
+      "rack: {beam_material: {type: rack_paint, albedo: 0.4, texture_contrast: 0.0}}\n");
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+  EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
+}
+
+TEST(Beam, EdgeHiddenByAPalletOnTheBeamCannotTell) {
+  const RenderedFrame f = Render("base: short_nominal.yaml\n");
+  ASSERT_TRUE(f.pallet_present);
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+  EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
+}
+
+TEST(Beam, BadInputIsBadInput) {
+  const RenderedFrame& f = EmptySlot();
+  const BeamLocator locator(f.rig, OptionsFor(f));
+  cv::Mat small;
+  cv::resize(f.left, small, cv::Size(f.left.cols / 2, f.left.rows / 2));
+  EXPECT_EQ(locator.Locate(small, f.right).status, Status::kBadInput);
+  EXPECT_EQ(locator.Locate(cv::Mat(), cv::Mat()).status, Status::kBadInput);
+  // An edge expected behind the camera, or so far aside that the window leaves the image.
+  EXPECT_EQ(locator.Locate(f.left, f.right, Eigen::Vector3d(0, 0.07, -1.0)).status,
+            Status::kBadInput);
+  EXPECT_EQ(locator.Locate(f.left, f.right, Eigen::Vector3d(5.0, 0.07, 1.0)).status,
+            Status::kBadInput);
+  const double nan = std::nan("");
+  EXPECT_EQ(locator.Locate(f.left, f.right, Eigen::Vector3d(nan, 0.07, 1.0)).status,
+            Status::kBadInput);
+}
+
+TEST(Beam, OptionsCheckRejectsWhatCannotWork) {
+  auto rejects = [](auto change) {
+    BeamOptions o;
+    change(&o);
+    EXPECT_THROW(o.Check(), std::invalid_argument);
+  };
+  rejects([](BeamOptions* o) { o->expected_edge_m.z() = 0.05; });
+  rejects([](BeamOptions* o) { o->search_depth_mm = 0; });
+  rejects([](BeamOptions* o) { o->face_band_mm = -1; });
+  rejects([](BeamOptions* o) { o->plane_inlier_px = 0; });
+  rejects([](BeamOptions* o) { o->min_band_zncc = 1.5; });
+  rejects([](BeamOptions* o) { o->edge_search_px = 0; });
+  rejects([](BeamOptions* o) { o->beam_depth_mm = -5; });
+  rejects([](BeamOptions* o) { o->max_face_tilt_deg = 90; });
+  rejects([](BeamOptions* o) { o->tile_px = 0; });
+  BeamOptions fine;
+  EXPECT_NO_THROW(fine.Check());
+}
+
+}  // namespace
+}  // namespace pallet
