@@ -17,5 +17,6 @@ int RunLocate(const Args& args);
 int RunEval(const Args& args);
 int RunModel(const Args& args);
 int RunConfig(const Args& args);
+int RunRack(const Args& args);
 
 }  // namespace pallet::apps

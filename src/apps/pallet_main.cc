@@ -14,6 +14,9 @@ void PrintUsage() {
                "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
                "         [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
                "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
+               "  rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]\n"
+               "       [--json OUT] [--overlay OUT.png]\n"
+               "      find the rack's front beam: its top front edge, height, depth, yaw, 1-sigma\n"
                "  render SCENE.yaml (--out DIR | --video DIR) [--seed N] [--frames N]\n"
                "      render a synthetic stereo scene with its ground truth\n"
                "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
@@ -53,6 +56,7 @@ int main(int argc, char** argv) {
   if (command == "eval") return pallet::apps::RunEval(args);
   if (command == "model") return pallet::apps::RunModel(args);
   if (command == "config") return pallet::apps::RunConfig(args);
+  if (command == "rack") return pallet::apps::RunRack(args);
   std::cerr << "pallet: unknown command '" << command << "'\n";
   PrintUsage();
   return 2;
