@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "error_stats.h"
 #include "pallet/locate/localizer.h"
 #include "pallet/synth/renderer.h"
 
@@ -32,31 +33,11 @@ struct Errors {
   std::vector<std::string> failures;
 };
 
-double Rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double e : v) s += e * e;
-  return v.empty() ? 0.0 : std::sqrt(s / v.size());
-}
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double e : v) s += e;
-  return v.empty() ? 0.0 : s / v.size();
-}
-double MaxAbs(const std::vector<double>& v) {
-  double m = 0;
-  for (double e : v) m = std::max(m, std::abs(e));
-  return m;
-}
-double Within2Sigma(const std::vector<double>& e, const std::vector<double>& s) {
-  int n = 0;
-  for (size_t i = 0; i < e.size(); ++i) n += std::abs(e[i]) <= 2 * s[i];
-  return e.empty() ? 0.0 : 100.0 * n / e.size();
-}
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using bench::MaxAbs;
+using bench::Mean;
+using bench::Median;
+using bench::Rms;
+using bench::Within2Sigma;
 
 void Run(const Scene& scene, uint64_t seed, const LocalizerOptions& options, bool verbose,
          Errors* errors) {

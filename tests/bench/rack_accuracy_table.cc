@@ -1,0 +1,167 @@
+// Accuracy of the rack's front beam (BeamLocator) against ground truth on rendered empty slots
+// spread over the envelope: the rack lateral +-30 mm, vertical +-20 mm, depth +-30 mm around
+// the nominal slot, yaw +-2 deg, roll +-0.5 deg, the beam's depth 40-60 mm (the locator assumes
+// 50) and its paint drawn per frame (albedo 0.12-0.6, texture contrast 0.03-0.15, feature size
+// 1.5-6 mm), half the frames on the short
+// side's HD720 scene and half on the long side's HD1080 one. Prints the share found, the error
+// RMS, mean and worst of the edge's height and depth and of the yaw, the share within 2 sigma,
+// and the median time of Locate.
+// Usage: rack_accuracy_table [--frames N] [--seed S] [--verbose]
+//        rack_accuracy_table --scene FILE [--verbose]   (one scene, its own expected edge)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "error_stats.h"
+#include "pallet/rack/beam.h"
+#include "pallet/synth/renderer.h"
+
+namespace {
+
+using namespace pallet;
+
+struct Errors {
+  std::vector<double> y, z, yaw;     // mm, deg
+  std::vector<double> sy, sz, syaw;  // 1 sigma
+  std::vector<double> ms;
+  int frames = 0, found = 0;
+  std::vector<std::string> failures;
+};
+
+using bench::MaxAbs;
+using bench::Mean;
+using bench::Median;
+using bench::Rms;
+using bench::Within2Sigma;
+
+// The expected edge of a slot whose pallet face would stand at the side's nominal distance.
+Eigen::Vector3d ExpectedEdge(PalletSide side) {
+  const EnvelopeOptions envelope;
+  return {0.0, StandardEurPallet().Face(side).bounds.y_max,
+          envelope.NominalDistanceMm(side) / 1000.0 + 0.05};
+}
+
+void Run(const Scene& scene, uint64_t seed, bool verbose, Errors* errors) {
+  const RenderedFrame frame = RenderStereoFrame(scene, seed);
+  BeamOptions options;
+  options.expected_edge_m = ExpectedEdge(frame.side);
+  const BeamLocator locator(frame.rig, options);
+  locator.Locate(frame.left, frame.right);  // warm
+  const auto start = std::chrono::steady_clock::now();
+  const BeamResult r = locator.Locate(frame.left, frame.right);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  ++errors->frames;
+  errors->ms.push_back(ms);
+  // The truth at the found edge's x: the true edge's point with the same camera x.
+  const Pose& beam = frame.camera_from_beam;
+  const Eigen::Vector3d axis = beam.linear().col(0);
+  const Eigen::Vector3d truth =
+      beam.translation() +
+      axis * ((options.expected_edge_m.x() - beam.translation().x()) / axis.x());
+  const double truth_yaw = YawPitchRollFromRotation(beam.linear()).yaw_deg;
+  if (r.status != Status::kFound) {
+    char text[768];
+    std::snprintf(text, sizeof(text), "%s seed %llu edge at (%.1f, %.1f, %.1f) yaw %.2f: %s: %s",
+                  scene.name.c_str(), static_cast<unsigned long long>(seed), truth.x() * 1e3,
+                  truth.y() * 1e3, truth.z() * 1e3, truth_yaw, ToString(r.status),
+                  r.message.c_str());
+    errors->failures.push_back(text);
+    if (verbose) std::printf("  %s\n", text);
+    return;
+  }
+  ++errors->found;
+  const Eigen::Vector3d e = (r.edge_m - truth) * 1000.0;
+  const double e_yaw = r.angles.yaw_deg - truth_yaw;
+  errors->y.push_back(e.y());
+  errors->z.push_back(e.z());
+  errors->yaw.push_back(e_yaw);
+  errors->sy.push_back(r.height_sigma_mm);
+  errors->sz.push_back(r.depth_sigma_mm);
+  errors->syaw.push_back(r.yaw_sigma_deg);
+  if (verbose) {
+    std::printf(
+        "  %s: truth (%7.2f %6.2f %7.2f) yaw %+5.2f  err y %+6.2f z %+6.2f mm yaw %+6.3f  "
+        "sigma %.3f %.3f %.4f  face %.2f zncc %.3f edge %d/%d  %.1f ms\n",
+        scene.name.c_str(), truth.x() * 1e3, truth.y() * 1e3, truth.z() * 1e3, truth_yaw, e.y(),
+        e.z(), e_yaw, r.height_sigma_mm, r.depth_sigma_mm, r.yaw_sigma_deg, r.face_share,
+        r.band_zncc, r.edge_columns, r.window_columns, ms);
+  }
+}
+
+void Report(const char* title, const Errors& e) {
+  std::printf("%s: %d frames, found %d (%.2f%%), median Locate %.1f ms\n", title, e.frames, e.found,
+              100.0 * e.found / std::max(1, e.frames), Median(e.ms));
+  std::printf("  axis          rms      mean     worst    within 2 sigma\n");
+  std::printf("  height (mm)  %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.y), Mean(e.y), MaxAbs(e.y),
+              Within2Sigma(e.y, e.sy));
+  std::printf("  depth (mm)   %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.z), Mean(e.z), MaxAbs(e.z),
+              Within2Sigma(e.z, e.sz));
+  std::printf("  yaw (deg)    %6.4f  %+7.4f   %7.4f   %6.1f%%\n", Rms(e.yaw), Mean(e.yaw),
+              MaxAbs(e.yaw), Within2Sigma(e.yaw, e.syaw));
+  for (const std::string& f : e.failures) std::printf("  not found: %s\n", f.c_str());
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 100;
+  uint64_t seed = 1;
+  bool verbose = false;
+  std::string scene_path;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
+      frames = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
+      seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
+    } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
+      scene_path = argv[++i];
+    } else {
+      std::fprintf(stderr,
+                   "usage: rack_accuracy_table [--frames N] [--seed S] [--verbose] "
+                   "| --scene FILE [--verbose]\n");
+      return 2;
+    }
+  }
+  if (!scene_path.empty()) {
+    Errors errors;
+    Run(LoadScene(scene_path), seed, verbose, &errors);
+    Report(scene_path.c_str(), errors);
+    return 0;
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), share(0.0, 1.0);
+  Errors sides[2];
+  for (int i = 0; i < frames; ++i) {
+    const PalletSide side = i % 2 == 0 ? PalletSide::kShort : PalletSide::kLong;
+    const char* base = side == PalletSide::kShort ? "short_nominal.yaml" : "long_nominal.yaml";
+    const double z0 = EnvelopeOptions().NominalDistanceMm(side);
+    const double x = 30 * unit(rng), y = 20 * unit(rng), z = z0 + 30 * unit(rng);
+    const double yaw = 2 * unit(rng), roll = 0.5 * unit(rng);
+    const double albedo = 0.12 + 0.48 * share(rng), contrast = 0.03 + 0.12 * share(rng),
+                 feature = 1.5 + 4.5 * share(rng), beam_depth = 40 + 20 * share(rng);
+    char text[768];
+    std::snprintf(text, sizeof(text),
+                  "base: %s\nname: rack_%d\ntexture_seed: %d\n"
+                  "pallet: {present: false}\n"
+                  "rack: {position_mm: [%.3f, %.3f, %.3f], yaw_deg: %.4f, roll_deg: %.4f, "
+                  "beam_depth_mm: %.1f, beam_material: {type: rack_paint, albedo: %.3f, "
+                  "texture_contrast: %.3f, "
+                  "feature_size_mm: %.2f}}\n",
+                  base, i, 5000 + i, x, y, z, yaw, roll, beam_depth, albedo, contrast, feature);
+    const Scene scene = ParseScene(text, "rack.yaml", std::string(PALLET_SOURCE_DIR) + "/scenes");
+    if (verbose) std::printf("%s", text);
+    Run(scene, seed * 1000 + i, verbose, &sides[side == PalletSide::kShort ? 0 : 1]);
+  }
+  Report("short side's slot, HD720", sides[0]);
+  Report("long side's slot, HD1080", sides[1]);
+  return 0;
+}
