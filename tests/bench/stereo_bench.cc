@@ -1,6 +1,7 @@
 // Speed of the depth stage (rectification + matching + refinement + cloud) on the search window
 // and of the whole Localize call (depth stage, face plane, pockets, Ceres refinement), against
 // OpenCV's SGBM (3-way) on the full frame with 128 disparities, measured in the same run.
+// The rack's beam (BeamLocator::Locate, depth stage included) on the empty slots of both sides.
 // Scenes are rendered once at start-up. Run with --benchmark_repetitions=N for median and spread;
 // peak_rss_mb is the process's peak resident memory.
 #include <sys/resource.h>
@@ -12,6 +13,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "pallet/locate/localizer.h"
+#include "pallet/rack/beam.h"
 #include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
 
@@ -67,6 +69,25 @@ void Localize(benchmark::State& state, const std::string& scene_file, pallet::Pa
   for (auto _ : state) {
     result = localizer.Localize(frame.left, frame.right, side);
     benchmark::DoNotOptimize(result.pallets.data());
+    for (const auto& [stage, ms] : result.timings.stages_ms) stage_ms[stage] += ms;
+  }
+  if (result.status != pallet::Status::kFound) state.SkipWithError(result.message.c_str());
+  for (const auto& [stage, ms] : stage_ms) {
+    state.counters[stage + "_ms"] = ms / static_cast<double>(state.iterations());
+  }
+  state.counters["peak_rss_mb"] = PeakRssMb();
+}
+
+void Beam(benchmark::State& state, const std::string& scene_file, double edge_depth_m) {
+  const pallet::RenderedFrame& frame = Frame(scene_file);
+  pallet::BeamOptions options;
+  options.expected_edge_m = Eigen::Vector3d(0.0, 0.072, edge_depth_m);
+  const pallet::BeamLocator locator(frame.rig, options);
+  pallet::BeamResult result;
+  std::map<std::string, double> stage_ms;
+  for (auto _ : state) {
+    result = locator.Locate(frame.left, frame.right);
+    benchmark::DoNotOptimize(result.edge_m.data());
     for (const auto& [stage, ms] : result.timings.stages_ms) stage_ms[stage] += ms;
   }
   if (result.status != pallet::Status::kFound) state.SkipWithError(result.message.c_str());
@@ -136,6 +157,8 @@ void BM_LocalizeShortHD720(benchmark::State& s) {
 void BM_LocalizeLongHD1080(benchmark::State& s) {
   Localize(s, "long_nominal.yaml", pallet::PalletSide::kLong);
 }
+void BM_BeamShortHD720(benchmark::State& s) { Beam(s, "short_empty_slot.yaml", 1.0); }
+void BM_BeamLongHD1080(benchmark::State& s) { Beam(s, "long_empty_slot.yaml", 1.4); }
 void BM_SgbmFullFrame128HD720(benchmark::State& s) { FullFrameSgbm(s, "short_nominal.yaml"); }
 void BM_SgbmFullFrame128HD1080(benchmark::State& s) { FullFrameSgbm(s, "long_nominal.yaml"); }
 
@@ -169,6 +192,8 @@ BENCHMARK(BM_DepthStageLongHD1080NoSpeckle)
 BENCHMARK(BM_LocalizeShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_LocalizeLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_SgbmFullFrame128HD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_BeamShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_BeamLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 
 }  // namespace
 
