@@ -61,6 +61,7 @@ void BeamOptions::Check() const {
   Require(beam_depth_mm >= 0 && beam_depth_sigma_mm >= 0, kBeam,
           "beam_depth_mm and beam_depth_sigma_mm must be >= 0");
   Require(tile_px >= 1 && edge_run_px >= 1, kBeam, "tile_px and edge_run_px must be >= 1");
+  Require(saturated_grey > 0 && saturated_grey <= 255, kBeam, "saturated_grey must be in (0, 255]");
   Require(top_gap_tolerance_px > 0 && edge_position_sigma_px >= 0, kBeam,
           "top_gap_tolerance_px must be > 0 and edge_position_sigma_px >= 0");
   Require(smoothing_sigma_px > 0 && smoothing_sigma_px <= 5, kBeam,
@@ -306,7 +307,8 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
                     stereo.disparity.disparity_px,
                     stereo.disparity.valid,
                     photo_left,
-                    photo_right};
+                    photo_right,
+                    o.saturated_grey};
   result.window_columns = roi.width;
 
   // The depth stage's plane, where it measured one.

@@ -50,6 +50,7 @@ struct BeamFrame {
   // texture and not the sensor's noise (whose steps would pass for information).
   const cv::Mat& photo_left;
   const cv::Mat& photo_right;
+  double saturated_grey = 250.0;  // 8-bit scale (BeamOptions::saturated_grey)
 };
 
 // The cluster-robust covariance of a least-squares fit (errors correlated within a cluster,

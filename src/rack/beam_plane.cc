@@ -52,6 +52,8 @@ Eigen::Vector3d RefitPlane(const std::vector<Sample>& samples, const Eigen::Vect
 bool SampleRight(const BeamFrame& f, double x, int v, double* value, double* slope) {
   const int x0 = static_cast<int>(std::floor(x));
   if (x0 < 2 || x0 + 3 >= f.photo_right.cols) return false;
+  const float* raw = f.right.ptr<float>(v);
+  if (std::max(raw[x0], raw[x0 + 1]) * f.scale >= f.saturated_grey) return false;
   const double t = x - x0;
   const float* row = f.photo_right.ptr<float>(v);
   *value = SampleRowLanczos3(f.photo_right, static_cast<float>(x), v) * f.scale;
@@ -123,7 +125,12 @@ std::vector<cv::Point> BandPixels(const BeamFrame& f, const Line& line, double f
     const double top = line.At(u);
     const int v0 = std::max(f.rows.start, static_cast<int>(std::ceil(top + from)));
     const int v1 = std::min(f.rows.end - 1, static_cast<int>(std::floor(top + to)));
-    for (int v = v0; v <= v1; ++v) pixels.emplace_back(u, v);
+    for (int v = v0; v <= v1; ++v) {
+      // Saturated pixels (and their neighbours in the row) carry no texture.
+      const float* row = f.left.ptr<float>(v);
+      const double brightest = std::max({row[u - 1], row[u], row[u + 1]}) * f.scale;
+      if (brightest < f.saturated_grey) pixels.emplace_back(u, v);
+    }
   }
   return pixels;
 }

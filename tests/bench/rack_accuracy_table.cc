@@ -6,7 +6,8 @@
 // side's HD720 scene and half on the long side's HD1080 one. Prints the share found, the error
 // RMS, mean and worst of the edge's height and depth and of the yaw, the share within 2 sigma,
 // and the median time of Locate.
-// Usage: rack_accuracy_table [--frames N] [--seed S] [--verbose]
+// With --lights the truck lamp and the ceiling light are drawn too (0.1-2 and 0.3-2 times).
+// Usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose]
 //        rack_accuracy_table --scene FILE [--verbose]   (one scene, its own expected edge)
 #include <algorithm>
 #include <chrono>
@@ -114,6 +115,7 @@ int main(int argc, char** argv) {
   int frames = 100;
   uint64_t seed = 1;
   bool verbose = false;
+  bool draw_lights = false;
   std::string scene_path;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
@@ -122,6 +124,8 @@ int main(int argc, char** argv) {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--lights")) {
+      draw_lights = true;
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       scene_path = argv[++i];
     } else {
@@ -148,7 +152,22 @@ int main(int argc, char** argv) {
     const double yaw = 2 * unit(rng), roll = 0.5 * unit(rng);
     const double albedo = 0.12 + 0.48 * share(rng), contrast = 0.03 + 0.12 * share(rng),
                  feature = 1.5 + 4.5 * share(rng), beam_depth = 40 + 20 * share(rng);
-    char text[768];
+    // With --lights, the truck lamp at 0.1-2 times its power and the ceiling light at 0.3-2
+    // times (log-uniform), drawn after the rest so that the other draws stay the same.
+    std::string lights;
+    if (draw_lights) {
+      const bool short_side = side == PalletSide::kShort;
+      const double lamp = std::exp(std::log(0.1) + (std::log(2.0) - std::log(0.1)) * share(rng));
+      const double ceiling = std::exp(std::log(0.3) + (std::log(2.0) - std::log(0.3)) * share(rng));
+      char buffer[256];
+      std::snprintf(buffer, sizeof(buffer),
+                    "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: %.1f}, "
+                    "{name: ceiling, position_mm: [0, -3000, %d], intensity: %.1f}]\n",
+                    (short_side ? 2500.0 : 5000.0) * lamp, short_side ? 500 : 900,
+                    20000.0 * ceiling);
+      lights = buffer;
+    }
+    char text[1024];
     std::snprintf(text, sizeof(text),
                   "base: %s\nname: rack_%d\ntexture_seed: %d\n"
                   "pallet: {present: false}\n"
@@ -157,8 +176,9 @@ int main(int argc, char** argv) {
                   "texture_contrast: %.3f, "
                   "feature_size_mm: %.2f}}\n",
                   base, i, 5000 + i, x, y, z, yaw, roll, beam_depth, albedo, contrast, feature);
-    const Scene scene = ParseScene(text, "rack.yaml", std::string(PALLET_SOURCE_DIR) + "/scenes");
-    if (verbose) std::printf("%s", text);
+    const Scene scene = ParseScene(std::string(text) + lights, "rack.yaml",
+                                   std::string(PALLET_SOURCE_DIR) + "/scenes");
+    if (verbose) std::printf("%s%s", text, lights.c_str());
     Run(scene, seed * 1000 + i, verbose, &sides[side == PalletSide::kShort ? 0 : 1]);
   }
   Report("short side's slot, HD720", sides[0]);
