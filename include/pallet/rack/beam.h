@@ -76,17 +76,17 @@ struct BeamOptions {
   double below_share = 0.5;
   double above_share = 0.5;
   int outline_strip_px = 8;
+  // The fit runs on both images smoothed by a Gaussian of this sigma, without the pixels at or
+  // above saturated_grey (8-bit scale; 16-bit input on its window's maximum) and their
+  // neighbours in the row, for at most max_align_iterations Gauss-Newton steps.
+  double smoothing_sigma_px = 1.0;
+  double saturated_grey = 250.0;
+  int max_align_iterations = 10;
   // The face's pitch (about the camera's x axis; a vertical face seen by a level camera: 0) and
   // its 1-sigma, a prior of the fit: a band of the face a few centimetres high shows its pitch
   // poorly, and the edge's depth is the plane's at the band's top.
-  // The fit runs on both images smoothed by a Gaussian of this sigma, without the pixels at or
-  // above saturated_grey (8-bit scale; 16-bit input on its window's maximum) and their
-  // neighbours in the row.
-  double smoothing_sigma_px = 1.0;
-  double saturated_grey = 250.0;
   double face_pitch_deg = 0.0;
   double face_pitch_sigma_deg = 1.0;
-  int max_align_iterations = 10;
   // Without a face, the frame is no_rack only when the depth stage measured at least this share
   // of the window (something else is there); less is "cannot tell" (a face without texture
   // cannot be measured, which does not show that there is no beam).
