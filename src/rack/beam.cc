@@ -289,8 +289,9 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   const cv::Rect roi = stereo.disparity.roi_px;
   double lo = 0, hi = 0;
   cv::minMaxLoc(stereo.left_rectified_roi, &lo, &hi);
-  cv::Mat photo_left(stereo.left_rectified.size(), CV_32F, cv::Scalar(0));
-  cv::Mat photo_right(stereo.right_rectified.size(), CV_32F, cv::Scalar(0));
+  // (Only the rows read are filled and read, as in the rectified images.)
+  cv::Mat photo_left(stereo.left_rectified.size(), CV_32F);
+  cv::Mat photo_right(stereo.right_rectified.size(), CV_32F);
   {
     const cv::Range rows = stereo.rows_read;
     cv::GaussianBlur(stereo.left_rectified.rowRange(rows), photo_left.rowRange(rows), cv::Size(),
@@ -314,8 +315,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   // The depth stage's plane, where it measured one.
   const std::vector<Sample> samples = ValidSamples(f);
   const double measured = static_cast<double>(samples.size()) / std::max(1, roi.area());
-  int seed_pixels = 0;
-  const std::optional<Eigen::Vector3d> seed = DepthStagePlane(o, f, samples, &seed_pixels);
+  const std::optional<Eigen::Vector3d> seed = DepthStagePlane(o, f, samples);
   result.timings.Add("beam_seed", MsSince(start));
   start = SteadyClock::now();
 
@@ -339,7 +339,9 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
                                  ? "no step across the window that could be its outline"
                                  : "no step across the window with a face below it (" +
                                        std::to_string(candidates.size()) + " tried)";
-    if (measured >= o.min_measured_share_for_no_rack) {
+    // No rack only where the depth stage measured the window and found no plane facing the
+    // camera at the beam's depths: a plane there is something a frame cannot call "no beam".
+    if (measured >= o.min_measured_share_for_no_rack && !seed) {
       result.status = Status::kNoRack;
       message << "no rack beam: " << what << " (the depth stage measured " << measured * 100.0
               << "% of the window)";

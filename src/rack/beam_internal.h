@@ -82,11 +82,10 @@ struct PhotometricPlane {
   double zncc = 0;
 };
 
-// The outline chosen: its candidate (index into the candidates), the face plane fitted below it,
-// the band it was fitted on, its edge's line and the points on it.
+// The outline chosen: its index into the candidates, the face plane fitted below it, the band it
+// was fitted on, its edge's line and the points on it.
 struct Outline {
   size_t index = 0;
-  Candidate candidate;
   PhotometricPlane plane;
   std::vector<cv::Point> band;
   Line line;
@@ -103,9 +102,9 @@ struct OutlineSearch {
 
 std::vector<Sample> ValidSamples(const BeamFrame& f);
 
-// RANSAC over the valid disparities for a plane facing the camera; its pixels in *count.
+// RANSAC over the valid disparities for a plane facing the camera.
 std::optional<Eigen::Vector3d> DepthStagePlane(const BeamOptions& o, const BeamFrame& f,
-                                               const std::vector<Sample>& samples, int* count);
+                                               const std::vector<Sample>& samples);
 
 // The pixels of a band below (or above) a line: rows from `from` to `to` px below it.
 std::vector<cv::Point> BandPixels(const BeamFrame& f, const Line& line, double from, double to,

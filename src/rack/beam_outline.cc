@@ -234,7 +234,6 @@ OutlineSearch FindOutline(const BeamOptions& o, const BeamFrame& f,
       continue;
     }
     outline.index = index;
-    outline.candidate = c;
     outline.plane = fitted;
     outline.band = std::move(band);
     search.outline = std::move(outline);

@@ -78,10 +78,9 @@ std::vector<Sample> ValidSamples(const BeamFrame& f) {
   return samples;
 }
 
-// RANSAC over the valid disparities for a plane facing the camera; its pixels in *count.
+// RANSAC over the valid disparities for a plane facing the camera.
 std::optional<Eigen::Vector3d> DepthStagePlane(const BeamOptions& o, const BeamFrame& f,
-                                               const std::vector<Sample>& samples, int* count) {
-  *count = 0;
+                                               const std::vector<Sample>& samples) {
   if (samples.size() < static_cast<size_t>(o.min_seed_pixels)) return std::nullopt;
   const double tan_tilt = std::tan(o.max_face_tilt_deg / kDegPerRad);
   std::mt19937 random(12345);
@@ -110,8 +109,6 @@ std::optional<Eigen::Vector3d> DepthStagePlane(const BeamOptions& o, const BeamF
   }
   if (best_count * stride < static_cast<size_t>(o.min_seed_pixels)) return std::nullopt;
   for (int round = 0; round < 3; ++round) best = RefitPlane(samples, best, o.plane_inlier_px);
-  for (const Sample& p : samples)
-    *count += std::abs(p.d - PlaneAt(best, p.u, p.v)) <= o.plane_inlier_px;
   return best;
 }
 

@@ -88,8 +88,9 @@ struct BeamOptions {
   double face_pitch_deg = 0.0;
   double face_pitch_sigma_deg = 1.0;
   // Without a face, the frame is no_rack only when the depth stage measured at least this share
-  // of the window (something else is there); less is "cannot tell" (a face without texture
-  // cannot be measured, which does not show that there is no beam).
+  // of the window and no plane facing the camera in it (something else is there); otherwise
+  // "cannot tell" (a face without texture cannot be measured, and a plane whose outline was not
+  // found may be the beam: neither shows that there is no beam).
   double min_measured_share_for_no_rack = 0.3;
   // The beam's depth, front to back (the width of its top). Where the camera looks down on the
   // beam, the outline seen is the top's rear edge: the front edge lies this far nearer.
