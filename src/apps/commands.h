@@ -18,5 +18,6 @@ int RunEval(const Args& args);
 int RunModel(const Args& args);
 int RunConfig(const Args& args);
 int RunRack(const Args& args);
+int RunCheckVolume(const Args& args);
 
 }  // namespace pallet::apps

@@ -13,8 +13,13 @@
 namespace pallet::apps {
 
 Eigen::Vector3d ParseExpectMm(const std::string& text) {
+  return ParseMillimetres3(text, "--expect-mm", "X,Y,Z");
+}
+
+Eigen::Vector3d ParseMillimetres3(const std::string& text, const std::string& option,
+                                  const std::string& names) {
   const std::string what =
-      "--expect-mm needs three finite numbers X,Y,Z in millimetres, got '" + text + "'";
+      option + " needs three finite numbers " + names + " in millimetres, got '" + text + "'";
   std::vector<double> values;
   std::stringstream stream(text);
   for (std::string item; std::getline(stream, item, ',');) {

@@ -16,6 +16,10 @@ namespace pallet::apps {
 
 // "X,Y,Z" in millimetres to metres; three finite numbers or a UsageError.
 Eigen::Vector3d ParseExpectMm(const std::string& text);
+// The same for another option: `option` ("--volume-mm") and the numbers' names ("W,H,D") for the
+// message.
+Eigen::Vector3d ParseMillimetres3(const std::string& text, const std::string& option,
+                                  const std::string& names);
 
 // --side (default short) and --expect-mm of a frame command; UsageError for bad values.
 struct FrameExpectation {

@@ -7,36 +7,41 @@
 namespace {
 
 void PrintUsage() {
-  std::cout << "usage: pallet <command> [options]\n"
-               "commands:\n"
-               "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH |\n"
-               "                        --video FILE [--realtime] | --camera N)\n"
-               "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
-               "         [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
-               "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
-               "  rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]\n"
-               "       [--json OUT] [--overlay OUT.png]\n"
-               "      find the rack's front beam: its top front edge, height, depth, yaw, 1-sigma\n"
-               "  render SCENE.yaml (--out DIR | --video DIR) [--seed N] [--frames N]\n"
-               "      render a synthetic stereo scene with its ground truth\n"
-               "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
-               "  rig show RIG.yaml\n"
-               "      import a ZED factory calibration, or print a rig and its rectification\n"
-               "  stereo --rig RIG.yaml (--left L --right R | --sbs FRAME) [--side short|long]\n"
-               "         [--expect-mm X,Y,Z] --out DIR\n"
-               "      disparity and point cloud of the search window of one stereo frame\n"
-               "  calibrate (--left 'L*.png' --right 'R*.png' | --sbs 'F*.png')\n"
-               "            --board 9x6 --square-mm 25 --out RIG.yaml\n"
-               "            [--report REPORT.json] [--pictures DIR]\n"
-               "  calibrate --check RIG.yaml (--left ... --right ... | --sbs ...)\n"
-               "            --board 9x6 --square-mm 25\n"
-               "      calibrate a stereo rig from chessboard views, or check one\n"
-               "  eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N] [--variants LIST]\n"
-               "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n"
-               "  model --json [--side short|long]\n"
-               "      the EPAL model's parts and faces as JSON, for tools outside the product\n"
-               "  config --defaults | --show FILE.yaml\n"
-               "      every option `locate --config` takes, with its default and unit\n";
+  std::cout
+      << "usage: pallet <command> [options]\n"
+         "commands:\n"
+         "  locate --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH |\n"
+         "                        --video FILE [--realtime] | --camera N)\n"
+         "         [--side short|long] [--expect-mm X,Y,Z] [--truck-from-camera FILE]\n"
+         "         [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
+         "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
+         "  rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]\n"
+         "       [--json OUT] [--overlay OUT.png]\n"
+         "      find the rack's front beam: its top front edge, height, depth, yaw, 1-sigma\n"
+         "  check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME) --volume-mm W,H,D\n"
+         "               (--above-beam [--expect-mm X,Y,Z] | --center-mm X,Y,Z)\n"
+         "               [--json OUT] [--overlay OUT.png]\n"
+         "      is a box of the slot free: free, occupied (by what) or cannot_tell (why)\n"
+         "  render SCENE.yaml (--out DIR | --video DIR) [--seed N] [--frames N]\n"
+         "      render a synthetic stereo scene with its ground truth\n"
+         "  rig import-zed SN.conf --width W --height H --out RIG.yaml\n"
+         "  rig show RIG.yaml\n"
+         "      import a ZED factory calibration, or print a rig and its rectification\n"
+         "  stereo --rig RIG.yaml (--left L --right R | --sbs FRAME) [--side short|long]\n"
+         "         [--expect-mm X,Y,Z] --out DIR\n"
+         "      disparity and point cloud of the search window of one stereo frame\n"
+         "  calibrate (--left 'L*.png' --right 'R*.png' | --sbs 'F*.png')\n"
+         "            --board 9x6 --square-mm 25 --out RIG.yaml\n"
+         "            [--report REPORT.json] [--pictures DIR]\n"
+         "  calibrate --check RIG.yaml (--left ... --right ... | --sbs ...)\n"
+         "            --board 9x6 --square-mm 25\n"
+         "      calibrate a stereo rig from chessboard views, or check one\n"
+         "  eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N] [--variants LIST]\n"
+         "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n"
+         "  model --json [--side short|long]\n"
+         "      the EPAL model's parts and faces as JSON, for tools outside the product\n"
+         "  config --defaults | --show FILE.yaml\n"
+         "      every option `locate --config` takes, with its default and unit\n";
 }
 
 }  // namespace
@@ -57,6 +62,7 @@ int main(int argc, char** argv) {
   if (command == "model") return pallet::apps::RunModel(args);
   if (command == "config") return pallet::apps::RunConfig(args);
   if (command == "rack") return pallet::apps::RunRack(args);
+  if (command == "check-volume") return pallet::apps::RunCheckVolume(args);
   std::cerr << "pallet: unknown command '" << command << "'\n";
   PrintUsage();
   return 2;

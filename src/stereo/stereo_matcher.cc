@@ -69,41 +69,35 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   return Run(left, right, side, expected, options_.window);
 }
 
-StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
-                                const Eigen::Vector3d& expected,
-                                const SearchWindowOptions& window_options) const {
-  StereoResult result;
-  auto fail = [&result](const std::string& message) {
-    result.status = Status::kBadInput;
-    result.message = message;
-    return result;
-  };
-  if (!unit_error_.empty()) return fail(unit_error_);
-  if (left.empty() || right.empty()) return fail("an image is empty");
+bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows,
+                            cv::Mat* left_grey, cv::Mat* right_grey, std::string* error) const {
+  if (!unit_error_.empty()) {
+    *error = unit_error_;
+    return false;
+  }
+  if (left.empty() || right.empty()) {
+    *error = "an image is empty";
+    return false;
+  }
   if (left.size() != right.size()) {
     std::ostringstream m;
     m << "the left image is " << left.cols << "x" << left.rows << " but the right one is "
       << right.cols << "x" << right.rows;
-    return fail(m.str());
+    *error = m.str();
+    return false;
   }
   if (left.size() != rig_.image_size) {
     std::ostringstream m;
     m << "the images are " << left.cols << "x" << left.rows << " but the rig is calibrated for "
       << rig_.image_size.width << "x" << rig_.image_size.height;
-    return fail(m.str());
+    *error = m.str();
+    return false;
   }
-  std::string error;
-  if (!ComputeSearchWindow(window_options, rectification_, rig_.image_size, side, expected,
-                           &result.window, &error)) {
-    return fail(error);
-  }
-
-  // Grey float images of the rows the search reads, rectified where the rig needs it; the
-  // other rows are left unset.
-  auto start = SteadyClock::now();
-  const cv::Range rows = RowsRead(options_.disparity, result.window.roi_px, rig_.image_size.height);
-  const cv::Rect band(0, rows.start, rig_.image_size.width, rows.size());
-  cv::Mat left_grey(rig_.image_size, CV_32F), right_grey(rig_.image_size, CV_32F);
+  rows = rows & cv::Range(0, rig_.image_size.height);
+  const cv::Rect band(0, rows.start, rig_.image_size.width, std::max(0, rows.size()));
+  left_grey->create(rig_.image_size, CV_32F);
+  right_grey->create(rig_.image_size, CV_32F);
+  if (band.empty()) return true;
   try {
     // The two images side by side.
     auto one = [&](const cv::Mat& image, const cv::Mat& map_x, const cv::Mat& map_y,
@@ -125,11 +119,38 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
         ToGreyFloat(image(band), &grey_band);
       }
     };
-    SideBySide([&] { one(left, map_left_x_, map_left_y_, source_left_, left_grey); },
-               [&] { one(right, map_right_x_, map_right_y_, source_right_, right_grey); });
+    SideBySide([&] { one(left, map_left_x_, map_left_y_, source_left_, *left_grey); },
+               [&] { one(right, map_right_x_, map_right_y_, source_right_, *right_grey); });
   } catch (const InputError& e) {
-    return fail(e.what());
+    *error = e.what();
+    return false;
   }
+  return true;
+}
+
+StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                                const Eigen::Vector3d& expected,
+                                const SearchWindowOptions& window_options) const {
+  StereoResult result;
+  auto fail = [&result](const std::string& message) {
+    result.status = Status::kBadInput;
+    result.message = message;
+    return result;
+  };
+  std::string error;
+  // (The frame's checks first: a frame of the wrong size gets that message, not the window's.)
+  cv::Mat left_grey, right_grey;
+  if (!Rectify(left, right, cv::Range(0, 0), &left_grey, &right_grey, &error)) return fail(error);
+  if (!ComputeSearchWindow(window_options, rectification_, rig_.image_size, side, expected,
+                           &result.window, &error)) {
+    return fail(error);
+  }
+
+  // Grey float images of the rows the search reads, rectified where the rig needs it; the
+  // other rows are left unset.
+  auto start = SteadyClock::now();
+  const cv::Range rows = RowsRead(options_.disparity, result.window.roi_px, rig_.image_size.height);
+  if (!Rectify(left, right, rows, &left_grey, &right_grey, &error)) return fail(error);
   result.timings.Add("rectify", MsSince(start));
   // (Kept when the depth stage fails too: the caller still judges the window's exposure.)
   result.left_rectified = left_grey;

@@ -55,6 +55,13 @@ class StereoMatcher {
                    const Eigen::Vector3d& expected_face_center_m,
                    const SearchWindowOptions& window_options) const;
 
+  // The grey float images (CV_32F, full size) of `rows` of the rectified frame, rectified where
+  // the rig needs it; the other rows are left unset. Returns false with a sentence in `*error`
+  // for frames it cannot use (empty, sizes other than the rig's, a rig in the wrong units, an
+  // unsupported pixel type).
+  bool Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows, cv::Mat* left_grey,
+               cv::Mat* right_grey, std::string* error) const;
+
  private:
   StereoRig rig_;
   StereoOptions options_;

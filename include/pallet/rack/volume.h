@@ -1,0 +1,163 @@
+#pragma once
+
+// The free-volume check, for a truck that puts a pallet down (issue 18): is a box of the slot
+// free of anything, from one stereo frame? The box stands on the rack's front beam (found by
+// BeamLocator) or is given in the camera frame.
+//
+// How: the depth stage measures the box's whole image (at a reduced scale) over the disparities
+// from the box's front to well behind it. Each pixel of the box's image is then one line of sight
+// through the box: it sees through it (its surface lies behind the box, or on the box's faces),
+// into it (the surface lies inside: something occupies the box), not into it (the surface lies in
+// front of the box and hides it) or nothing (unmeasured). Pixels that see into the box are grouped
+// into objects; the box is free only where no object is found AND the lines of sight cover it:
+// nearly all of it in view, nearly all its image measured, and no hidden or unmeasured patch large
+// enough to hide the smallest object that must be found.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pallet/core/pose.h"
+#include "pallet/core/status.h"
+#include "pallet/core/stereo_rig.h"
+#include "pallet/rack/beam.h"
+#include "pallet/stereo/disparity.h"
+
+namespace pallet {
+
+enum class VolumeStatus {
+  kFree,        // the box was seen and nothing is in it
+  kOccupied,    // something is in it (VolumeResult::objects)
+  kCannotTell,  // too little of the box was seen or measured (message says why); never "free"
+  kBadInput,    // the input cannot be used
+};
+// "free", "occupied", "cannot_tell", "bad_input".
+const char* ToString(VolumeStatus status);
+
+// The box: its centre and axes in the camera frame (camera_from_volume; for a box on the beam,
+// x along the beam, y down, z into the rack), and its size along those axes, metres.
+struct VolumeBox {
+  Pose camera_from_volume = Pose::Identity();
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
+};
+
+struct VolumeOptions {
+  // The beam, for a box standing on it.
+  BeamOptions beam;
+  // A box standing on the beam: its front face this far in front of the beam's top front edge
+  // (a pallet put down overhangs the beam's face: SPEC's slot has it 50 mm), its bottom this far
+  // above the beam's top, its centre this far along the beam from the beam frame's origin.
+  double front_overhang_mm = 50.0;
+  double floor_clearance_mm = 0.0;
+  double lateral_offset_mm = 0.0;
+
+  // The depth stage runs on the images reduced by this factor (1, 2 or 4). Reduced images match
+  // faster but lose the fine texture of far surfaces (a concrete wall 2.5 m away behind the slot
+  // measured 82% at 1 and 65% at 2: docs/RESULTS.md).
+  int matching_scale = 1;
+  DisparityOptions disparity;
+  // The disparities searched reach this far behind the box's far end (the surfaces a line of
+  // sight through the box lands on: a wall, the floor, the next pallet) and this far in front of
+  // its near end. A surface further away is not measured.
+  double background_reach_mm = 2000.0;
+  double foreground_reach_mm = 100.0;
+  // The most work a check may ask for: the matched window's pixels (at matching_scale) and the
+  // width of its disparity range (at full size).
+  int max_window_px = 1200000;
+  double max_disparity_range_px = 160.0;
+
+  // A measured point is in the box when it lies at least inside_margin_mm inside each of the
+  // box's faces, and along its line of sight at least inside_margin_mm plus depth_margin_px of
+  // disparity (the depth stage's error, at full size) from where the line enters and leaves the
+  // box. A point nearer than the entry by that much hides the box.
+  double inside_margin_mm = 10.0;
+  double depth_margin_px = 0.3;
+  // Pixels in the box (8-connected, at matching_scale) form an object when they are at least
+  // min_object_area_px (at full size) together; fewer are the depth stage's outliers.
+  double min_object_area_px = 60.0;
+  // An object whose every extent is below this is "something small" in the result.
+  double small_object_mm = 200.0;
+
+  // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
+  // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
+  // of it that was unmeasured or hidden is as large as the image of a cube of smallest_object_mm
+  // at the box's far end (such a patch could hide it).
+  double min_in_view_share = 0.95;
+  double min_measured_share = 0.9;
+  double smallest_object_mm = 50.0;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+// Something in the box: a group of pixels that see into it.
+struct VolumeObject {
+  // "something small" (every extent below small_object_mm) or "an object".
+  std::string kind;
+  // Its measured points' extent in the box frame (mm, from the box's centre), their size and
+  // their centroid in the camera frame (metres).
+  Eigen::Vector3d min_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d max_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d size_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
+  int pixels = 0;      // at full size
+  cv::Rect bounds_px;  // in the rectified left image
+};
+
+struct VolumeResult {
+  VolumeStatus status = VolumeStatus::kBadInput;
+  std::string message;
+  VolumeBox box;
+  // The beam the box stands on (when it does), as BeamLocator found it.
+  bool on_beam = false;
+  BeamResult beam;
+  // Largest first.
+  std::vector<VolumeObject> objects;
+  // The share of the box in the camera's view; of the box's image (in view): the shares whose
+  // lines of sight saw through it (or onto its faces), into it, were hidden by something in front
+  // of it, or were not measured; the largest hidden or unmeasured patch and
+  // the size of the smallest object's image at the box's far end it is compared with (the side
+  // of the largest square of the image that was not seen, full-size pixels).
+  double in_view_share = 0.0;
+  double seen_share = 0.0;
+  double occupied_share = 0.0;
+  double hidden_share = 0.0;
+  double unmeasured_share = 0.0;
+  int largest_unseen_square_px = 0;
+  int smallest_object_image_px = 0;
+  int image_pixels = 0;  // the box's image in view, full size
+  // Where the depth stage looked: its window (full size) and per pixel of it at matching_scale
+  // what its line of sight did (VolumeResult::Sight), for pictures.
+  enum Sight : uint8_t { kOutside = 0, kSeen = 1, kInside = 2, kHidden = 3, kUnmeasured = 4 };
+  cv::Rect window_px;
+  int scale = 1;
+  cv::Mat sight;  // CV_8U
+  StageTimings timings;
+};
+
+// Built once per rig; Check may be called from several threads at once.
+class VolumeChecker {
+ public:
+  explicit VolumeChecker(const StereoRig& rig, const VolumeOptions& options = VolumeOptions());
+
+  const VolumeOptions& options() const { return options_; }
+  const Rectification& rectification() const { return beam_.rectification(); }
+
+  // A box of `size_m` (width along the beam, height, depth into the rack) standing on the beam
+  // whose top front edge is expected at `expected_edge_m` (camera frame, metres): the beam is
+  // found first; without it the box cannot be placed (cannot_tell, or bad_input for bad input).
+  VolumeResult CheckOnBeam(const cv::Mat& left, const cv::Mat& right, const Eigen::Vector3d& size_m,
+                           const Eigen::Vector3d& expected_edge_m) const;
+  // A box given in the camera frame.
+  VolumeResult Check(const cv::Mat& left, const cv::Mat& right, const VolumeBox& box) const;
+
+  // The box standing on a beam found at `camera_from_beam`.
+  VolumeBox BoxOnBeam(const Pose& camera_from_beam, const Eigen::Vector3d& size_m) const;
+
+ private:
+  VolumeOptions options_;
+  BeamLocator beam_;
+  StereoMatcher stereo_;  // rectifies the frame
+};
+
+}  // namespace pallet

@@ -1,0 +1,495 @@
+// The free-volume check: the depth stage over the box's image at a reduced scale, each pixel's
+// line of sight followed through the box (volume.h says how it is judged).
+#include "pallet/rack/volume.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "../core/rectified_camera.h"
+#include "../core/require.h"
+
+namespace pallet {
+
+const char* ToString(VolumeStatus status) {
+  switch (status) {
+    case VolumeStatus::kFree:
+      return "free";
+    case VolumeStatus::kOccupied:
+      return "occupied";
+    case VolumeStatus::kCannotTell:
+      return "cannot_tell";
+    case VolumeStatus::kBadInput:
+      return "bad_input";
+  }
+  return "unknown";
+}
+
+void VolumeOptions::Check() const {
+  const char* kVolume = "volume: ";
+  beam.Check();
+  disparity.Check();
+  Require(std::isfinite(front_overhang_mm) && std::abs(front_overhang_mm) <= 1000 &&
+              std::isfinite(floor_clearance_mm) && std::abs(floor_clearance_mm) <= 1000 &&
+              std::isfinite(lateral_offset_mm) && std::abs(lateral_offset_mm) <= 5000,
+          kVolume,
+          "front_overhang_mm and floor_clearance_mm must be within +-1000, lateral_offset_mm "
+          "within +-5000");
+  Require(matching_scale == 1 || matching_scale == 2 || matching_scale == 4, kVolume,
+          "matching_scale must be 1, 2 or 4");
+  Require(background_reach_mm > 0 && background_reach_mm <= 50000 && foreground_reach_mm >= 0 &&
+              foreground_reach_mm <= 1000,
+          kVolume,
+          "background_reach_mm must be in (0, 50000] and foreground_reach_mm in [0, 1000]");
+  Require(max_window_px > 0 && max_disparity_range_px > 0 && max_disparity_range_px <= 1024,
+          kVolume, "max_window_px must be > 0 and max_disparity_range_px in (0, 1024]");
+  Require(inside_margin_mm >= 0 && inside_margin_mm <= 500 && depth_margin_px >= 0 &&
+              depth_margin_px <= 10,
+          kVolume, "inside_margin_mm must be in [0, 500] and depth_margin_px in [0, 10]");
+  Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
+          "min_object_area_px must be >= 1 and small_object_mm > 0");
+  Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
+              min_measured_share <= 1 && smallest_object_mm > 0,
+          kVolume,
+          "min_in_view_share and min_measured_share must be in (0, 1], smallest_object_mm > 0");
+}
+
+namespace {
+
+using Camera = RectifiedCamera;
+using Sight = VolumeResult::Sight;
+
+// The most a box may be: a side of 20 m, its nearest corner 0.1 m in front of the camera.
+constexpr double kMaxBoxSideM = 20.0;
+constexpr double kMinBoxDepthM = 0.1;
+
+// A line of sight through the box (in the box frame), its camera depth (the ray's z, as
+// disparity gives it) where it enters and leaves, and the axis and side it enters by.
+struct Passage {
+  bool hits = false;
+  double enter = 0, leave = 0;
+  int entry_axis = 0;
+  double entry_side = 0;  // -1 or +1: the face at -half or +half of entry_axis
+};
+
+Passage Through(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                const Eigen::Vector3d& half) {
+  Passage p;
+  double enter = 0, leave = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(direction[i]) < 1e-12) {
+      if (std::abs(origin[i]) > half[i]) return p;
+      continue;
+    }
+    double a = (-half[i] - origin[i]) / direction[i], b = (half[i] - origin[i]) / direction[i];
+    double side = -1;
+    if (a > b) {
+      std::swap(a, b);
+      side = 1;
+    }
+    if (a > enter) {
+      enter = a;
+      p.entry_axis = i;
+      p.entry_side = side;
+    }
+    leave = std::min(leave, b);
+  }
+  p.hits = leave > enter;
+  p.enter = enter;
+  p.leave = leave;
+  return p;
+}
+
+// The box's corners in the camera frame.
+std::array<Eigen::Vector3d, 8> Corners(const VolumeBox& box) {
+  std::array<Eigen::Vector3d, 8> corners;
+  const Eigen::Vector3d half = box.size_m / 2;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d c((i & 1 ? 1 : -1) * half.x(), (i & 2 ? 1 : -1) * half.y(),
+                            (i & 4 ? 1 : -1) * half.z());
+    corners[i] = box.camera_from_volume * c;
+  }
+  return corners;
+}
+
+// The share of the box in the camera's view: of points on a grid through it, those whose image
+// lies in the image.
+double InViewShare(const Camera& cam, const VolumeBox& box, cv::Size image) {
+  constexpr int kGrid = 16;
+  int in_view = 0;
+  for (int i = 0; i < kGrid; ++i) {
+    for (int j = 0; j < kGrid; ++j) {
+      for (int k = 0; k < kGrid; ++k) {
+        const Eigen::Vector3d unit((i + 0.5) / kGrid - 0.5, (j + 0.5) / kGrid - 0.5,
+                                   (k + 0.5) / kGrid - 0.5);
+        const Eigen::Vector3d p = box.camera_from_volume * unit.cwiseProduct(box.size_m);
+        const Eigen::Vector2d uv = cam.Project(p);
+        in_view += p.z() > 0 && uv.x() >= 0 && uv.y() >= 0 && uv.x() <= image.width - 1 &&
+                   uv.y() <= image.height - 1;
+      }
+    }
+  }
+  return static_cast<double>(in_view) / (kGrid * kGrid * kGrid);
+}
+
+std::string Fixed(double value, int digits) {
+  std::ostringstream text;
+  text.setf(std::ios::fixed);
+  text.precision(digits);
+  text << value;
+  return text.str();
+}
+
+// The frame at matching scale, and what its lines of sight did.
+struct SightMap {
+  cv::Mat sight;          // CV_8U, Sight per window pixel
+  cv::Mat points_box_mm;  // CV_32FC3, the measured point in the box frame where inside
+  int scale = 1;
+  cv::Rect roi;  // at matching scale
+};
+
+// Follows each pixel's line of sight through the box. `disparity` is at matching scale.
+SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+                const DisparityMap& disparity, int scale) {
+  SightMap map;
+  map.scale = scale;
+  map.roi = disparity.roi_px;
+  map.sight = cv::Mat(map.roi.size(), CV_8U, cv::Scalar(Sight::kOutside));
+  map.points_box_mm = cv::Mat(map.roi.size(), CV_32FC3, cv::Scalar::all(0));
+  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
+  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
+  const Eigen::Vector3d half = box.size_m / 2;
+  const double margin = o.inside_margin_mm / 1000.0;
+  for (int y = 0; y < map.roi.height; ++y) {
+    const float* d = disparity.disparity_px.ptr<float>(y);
+    const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
+    uint8_t* sight = map.sight.ptr<uint8_t>(y);
+    cv::Vec3f* point = map.points_box_mm.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < map.roi.width; ++x) {
+      // The pixel's centre at full size.
+      const double u = (map.roi.x + x + 0.5) * scale - 0.5, v = (map.roi.y + y + 0.5) * scale - 0.5;
+      const Eigen::Vector3d direction = box_from_camera * cam.Ray(u, v);
+      const Passage p = Through(origin, direction, half);
+      if (!p.hits) continue;
+      if (!valid[x] || !(d[x] > 0)) {
+        sight[x] = Sight::kUnmeasured;
+        continue;
+      }
+      const double z = cam.fb / (d[x] * scale);
+      // The depth stage's error along the line of sight at that depth, and the margin.
+      const double slack = margin + z * z / cam.fb * o.depth_margin_px;
+      if (z < p.enter - slack) {
+        sight[x] = Sight::kHidden;
+        continue;
+      }
+      if (z > p.leave - slack) {
+        sight[x] = Sight::kSeen;
+        continue;
+      }
+      // Inside along the line (from just before its entry: a surface on the entry face is in the
+      // box); inside the other faces by the margin.
+      const Eigen::Vector3d q = origin + direction * z;
+      bool inside = true;
+      for (int i = 0; i < 3 && inside; ++i) {
+        const bool entry = i == p.entry_axis;
+        if (!(entry && p.entry_side < 0) && q[i] < -half[i] + margin) inside = false;
+        if (!(entry && p.entry_side > 0) && q[i] > half[i] - margin) inside = false;
+      }
+      sight[x] = inside ? Sight::kInside : Sight::kSeen;
+      if (inside) {
+        point[x] = cv::Vec3f(static_cast<float>(q.x() * 1000), static_cast<float>(q.y() * 1000),
+                             static_cast<float>(q.z() * 1000));
+      }
+    }
+  }
+  return map;
+}
+
+// The groups of pixels that see into the box, largest first; the groups too small to be an
+// object become unmeasured (the depth stage's outliers).
+std::vector<VolumeObject> Objects(const VolumeOptions& o, const VolumeBox& box, SightMap* map) {
+  cv::Mat inside = map->sight == Sight::kInside;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(inside, labels, stats, centroids, 8, CV_32S);
+  const double area = static_cast<double>(map->scale) * map->scale;
+  std::vector<VolumeObject> objects(n);
+  std::vector<Eigen::Vector3d> sum(n, Eigen::Vector3d::Zero());
+  for (int i = 1; i < n; ++i) {
+    objects[i].pixels = static_cast<int>(stats.at<int>(i, cv::CC_STAT_AREA) * area);
+    objects[i].min_mm.setConstant(std::numeric_limits<double>::infinity());
+    objects[i].max_mm.setConstant(-std::numeric_limits<double>::infinity());
+  }
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* label = labels.ptr<int>(y);
+    const cv::Vec3f* point = map->points_box_mm.ptr<cv::Vec3f>(y);
+    uint8_t* sight = map->sight.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      const int l = label[x];
+      if (l == 0) continue;
+      if (objects[l].pixels < o.min_object_area_px) {
+        sight[x] = Sight::kUnmeasured;
+        continue;
+      }
+      const Eigen::Vector3d q(point[x][0], point[x][1], point[x][2]);
+      objects[l].min_mm = objects[l].min_mm.cwiseMin(q);
+      objects[l].max_mm = objects[l].max_mm.cwiseMax(q);
+      sum[l] += q;
+    }
+  }
+  std::vector<VolumeObject> kept;
+  for (int i = 1; i < n; ++i) {
+    VolumeObject& object = objects[i];
+    if (object.pixels < o.min_object_area_px) continue;
+    object.size_mm = object.max_mm - object.min_mm;
+    const double count = stats.at<int>(i, cv::CC_STAT_AREA);
+    object.center_m = box.camera_from_volume * (sum[i] / count / 1000.0);
+    object.kind = object.size_mm.maxCoeff() < o.small_object_mm ? "something small" : "an object";
+    const int s = map->scale;
+    object.bounds_px =
+        cv::Rect((map->roi.x + stats.at<int>(i, cv::CC_STAT_LEFT)) * s,
+                 (map->roi.y + stats.at<int>(i, cv::CC_STAT_TOP)) * s,
+                 stats.at<int>(i, cv::CC_STAT_WIDTH) * s, stats.at<int>(i, cv::CC_STAT_HEIGHT) * s);
+    kept.push_back(object);
+  }
+  std::sort(kept.begin(), kept.end(),
+            [](const VolumeObject& a, const VolumeObject& b) { return a.pixels > b.pixels; });
+  return kept;
+}
+
+// The side (full-size pixels) of the largest square that fits in the box's image where it was
+// not seen (hidden or unmeasured).
+int LargestUnseenSquare(const SightMap& map) {
+  cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+  if (cv::countNonZero(unseen) == 0) return 0;
+  // The chessboard distance to the nearest pixel that is not unseen (the window's border counts
+  // as such only where the box's image ends there: padded with "unseen" otherwise would claim
+  // a patch beyond the image, which in_view_share covers).
+  cv::Mat padded;
+  cv::copyMakeBorder(unseen, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat distance;
+  cv::distanceTransform(padded, distance, cv::DIST_C, 3);
+  double most = 0;
+  cv::minMaxLoc(distance, nullptr, &most);
+  return static_cast<int>(std::lround(2 * most - 1)) * map.scale;
+}
+
+}  // namespace
+
+VolumeChecker::VolumeChecker(const StereoRig& rig, const VolumeOptions& options)
+    : options_(options), beam_(rig, options.beam), stereo_(rig, options.beam.stereo) {
+  options_.Check();
+}
+
+VolumeBox VolumeChecker::BoxOnBeam(const Pose& camera_from_beam,
+                                   const Eigen::Vector3d& size_m) const {
+  const VolumeOptions& o = options_;
+  // Beam frame: x along the edge, y down, z into the rack; the edge at the origin.
+  const Eigen::Vector3d centre(o.lateral_offset_mm / 1000.0,
+                               -(o.floor_clearance_mm / 1000.0 + size_m.y() / 2),
+                               size_m.z() / 2 - o.front_overhang_mm / 1000.0);
+  VolumeBox box;
+  box.camera_from_volume = camera_from_beam * Eigen::Translation3d(centre);
+  box.size_m = size_m;
+  return box;
+}
+
+VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& right,
+                                        const Eigen::Vector3d& size_m,
+                                        const Eigen::Vector3d& expected_edge_m) const {
+  VolumeResult result;
+  result.on_beam = true;
+  if (!size_m.allFinite() || !(size_m.minCoeff() > 0) || !(size_m.maxCoeff() <= kMaxBoxSideM)) {
+    result.message = "the volume's width, height and depth must be > 0 and at most 20000 mm";
+    return result;
+  }
+  BeamResult beam = beam_.Locate(left, right, expected_edge_m);
+  if (beam.status == Status::kBadInput) {
+    result.message = beam.message;
+    result.beam = std::move(beam);
+    return result;
+  }
+  // Without the beam the box cannot be placed well enough to call it free; placed at the
+  // expected edge (camera axes) it can still show what stands there (a pallet or a load on the
+  // beam hides the beam's edge).
+  const bool found = beam.status == Status::kFound;
+  const Pose camera_from_beam =
+      found ? beam.camera_from_beam : Pose(Eigen::Translation3d(expected_edge_m));
+  result = Check(left, right, BoxOnBeam(camera_from_beam, size_m));
+  result.on_beam = true;
+  StageTimings timings = beam.timings;
+  for (const auto& stage : result.timings.stages_ms) timings.Add(stage.first, stage.second);
+  result.timings = timings;
+  if (!found && result.status == VolumeStatus::kOccupied) {
+    result.message +=
+        "; the volume was placed at the expected beam edge, the beam not being "
+        "found (" +
+        beam.message + ")";
+  } else if (!found && result.status != VolumeStatus::kBadInput) {
+    result.status = VolumeStatus::kCannotTell;
+    result.message = "the volume cannot be placed on the beam: " + beam.message;
+  }
+  result.beam = std::move(beam);
+  return result;
+}
+
+VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
+                                  const VolumeBox& box) const {
+  const VolumeOptions& o = options_;
+  VolumeResult result;
+  result.box = box;
+  const Camera cam(stereo_.rectification());
+  // The box itself.
+  const std::array<Eigen::Vector3d, 8> corners = Corners(box);
+  double z_near = std::numeric_limits<double>::infinity(), z_far = 0;
+  bool finite = box.size_m.allFinite() && box.camera_from_volume.matrix().allFinite();
+  for (const Eigen::Vector3d& c : corners) {
+    z_near = std::min(z_near, c.z());
+    z_far = std::max(z_far, c.z());
+  }
+  if (!finite || !(box.size_m.minCoeff() > 0) || !(box.size_m.maxCoeff() <= kMaxBoxSideM) ||
+      !(z_near >= kMinBoxDepthM)) {
+    result.message =
+        "the volume must be finite, its sides > 0 and at most 20000 mm, and all of it at least "
+        "100 mm in front of the camera";
+    return result;
+  }
+  // The frame (its checks first: a frame of the wrong size is bad input).
+  std::string error;
+  cv::Mat left_grey, right_grey;
+  if (!stereo_.Rectify(left, right, cv::Range(0, 0), &left_grey, &right_grey, &error)) {
+    result.message = error;
+    return result;
+  }
+  const cv::Size image = left.size();
+  auto start = SteadyClock::now();
+  result.in_view_share = InViewShare(cam, box, image);
+  // The box's image (the corners' bounding box, in the image) and its disparities.
+  const int s = o.matching_scale;
+  Eigen::Vector2d lo = cam.Project(corners[0]), hi = lo;
+  for (const Eigen::Vector3d& c : corners) {
+    lo = lo.cwiseMin(cam.Project(c));
+    hi = hi.cwiseMax(cam.Project(c));
+  }
+  const cv::Size coarse_size(image.width / s, image.height / s);
+  const cv::Rect coarse_roi =
+      cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(lo.x() / s, -1.0))),
+                         static_cast<int>(std::floor(std::max(lo.y() / s, -1.0)))),
+               cv::Point(static_cast<int>(std::ceil(std::min(hi.x() / s, 1e5))) + 1,
+                         static_cast<int>(std::ceil(std::min(hi.y() / s, 1e5))) + 1)) &
+      cv::Rect(0, 0, coarse_size.width, coarse_size.height);
+  result.scale = s;
+  result.window_px =
+      cv::Rect(coarse_roi.x * s, coarse_roi.y * s, coarse_roi.width * s, coarse_roi.height * s);
+  if (coarse_roi.area() == 0 || result.in_view_share == 0) {
+    result.status = VolumeStatus::kCannotTell;
+    result.message = "the volume is not in the camera's view";
+    return result;
+  }
+  SearchWindow window;
+  window.roi_px = coarse_roi;
+  window.min_depth_m = std::max(kMinBoxDepthM, z_near - o.foreground_reach_mm / 1000.0);
+  window.max_depth_m = z_far + o.background_reach_mm / 1000.0;
+  window.min_disparity_px = cam.fb / window.max_depth_m / s;
+  window.max_disparity_px = cam.fb / window.min_depth_m / s;
+  const double range_px = (window.max_disparity_px - window.min_disparity_px) * s;
+  if (coarse_roi.area() > o.max_window_px || range_px > o.max_disparity_range_px) {
+    result.message = "the volume asks too much of the depth stage: its image is " +
+                     std::to_string(coarse_roi.area()) + " pixels at matching scale (at most " +
+                     std::to_string(o.max_window_px) + ") over " + Fixed(range_px, 1) +
+                     " px of disparity (at most " + Fixed(o.max_disparity_range_px, 1) + ")";
+    return result;
+  }
+
+  // The rows the coarse matching reads, rectified at full size and reduced.
+  const cv::Range coarse_rows = RowsRead(o.disparity, coarse_roi, coarse_size.height);
+  if (!stereo_.Rectify(left, right, cv::Range(coarse_rows.start * s, coarse_rows.end * s),
+                       &left_grey, &right_grey, &error)) {
+    result.message = error;
+    return result;
+  }
+  cv::Mat left_small(coarse_size, CV_32F), right_small(coarse_size, CV_32F);
+  const cv::Rect fine(0, coarse_rows.start * s, coarse_size.width * s, coarse_rows.size() * s);
+  const cv::Rect coarse(0, coarse_rows.start, coarse_size.width, coarse_rows.size());
+  if (s == 1) {
+    left_small = left_grey;
+    right_small = right_grey;
+  } else {
+    cv::resize(left_grey(fine), left_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+    cv::resize(right_grey(fine), right_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  }
+  result.timings.Add("volume_rectify", MsSince(start));
+  start = SteadyClock::now();
+  DisparityMap disparity;
+  if (!ComputeDisparity(o.disparity, left_small, right_small, window, &disparity, &error)) {
+    result.status = VolumeStatus::kCannotTell;
+    result.message = "the depth stage could not measure the volume's image (" + error + ")";
+    return result;
+  }
+  result.timings.Add("volume_match", MsSince(start));
+  start = SteadyClock::now();
+
+  SightMap map = Follow(o, cam, box, disparity, s);
+  result.objects = Objects(o, box, &map);
+  const int in_image = cv::countNonZero(map.sight != Sight::kOutside);
+  const double area = static_cast<double>(s) * s;
+  result.image_pixels = static_cast<int>(in_image * area);
+  auto share = [&](Sight what) {
+    return in_image ? cv::countNonZero(map.sight == what) / static_cast<double>(in_image) : 0.0;
+  };
+  result.seen_share = share(Sight::kSeen);
+  result.occupied_share = share(Sight::kInside);
+  result.hidden_share = share(Sight::kHidden);
+  result.unmeasured_share = share(Sight::kUnmeasured);
+  result.largest_unseen_square_px = LargestUnseenSquare(map);
+  result.smallest_object_image_px =
+      static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
+  result.sight = map.sight;
+  result.timings.Add("volume_judge", MsSince(start));
+
+  // The verdict.
+  std::ostringstream m;
+  if (!result.objects.empty()) {
+    const VolumeObject& big = result.objects.front();
+    result.status = VolumeStatus::kOccupied;
+    m << big.kind << " of " << Fixed(big.size_mm.x(), 0) << " x " << Fixed(big.size_mm.y(), 0)
+      << " x " << Fixed(big.size_mm.z(), 0) << " mm (width x height x depth, as measured) at "
+      << Fixed(big.center_m.x() * 1000, 0) << ", " << Fixed(big.center_m.y() * 1000, 0) << ", "
+      << Fixed(big.center_m.z() * 1000, 0) << " mm (camera frame)";
+    if (result.objects.size() > 1) m << " and " << result.objects.size() - 1 << " more";
+    result.message = m.str();
+    return result;
+  }
+  const double measured = result.seen_share;
+  result.status = VolumeStatus::kCannotTell;
+  if (result.in_view_share < o.min_in_view_share) {
+    m << "only " << Fixed(result.in_view_share * 100, 1)
+      << "% of the volume is in the camera's view (at least " << Fixed(o.min_in_view_share * 100, 1)
+      << "%)";
+  } else if (measured < o.min_measured_share) {
+    m << "the depth stage measured only " << Fixed(measured * 100, 1)
+      << "% of the volume's image (at least " << Fixed(o.min_measured_share * 100, 1) << "%; "
+      << Fixed(result.hidden_share * 100, 1) << "% hidden by something in front of it, "
+      << Fixed(result.unmeasured_share * 100, 1) << "% without a match: a surface without "
+      << "texture, too dark, or further than " << Fixed(o.background_reach_mm, 0)
+      << " mm behind it)";
+  } else if (result.largest_unseen_square_px >= result.smallest_object_image_px) {
+    m << "a patch of the volume's image " << result.largest_unseen_square_px
+      << " px across was not seen (hidden or without a match); a " << Fixed(o.smallest_object_mm, 0)
+      << " mm object at its far end would be " << result.smallest_object_image_px << " px";
+  } else {
+    result.status = VolumeStatus::kFree;
+    m << "nothing in the volume; " << Fixed(measured * 100, 1) << "% of its image seen through, "
+      << Fixed(result.in_view_share * 100, 1) << "% of it in view";
+  }
+  result.message = m.str();
+  return result;
+}
+
+}  // namespace pallet

@@ -1,0 +1,103 @@
+// `pallet check-volume` end to end: a rendered slot with a box on the beams is occupied (exit 3)
+// with the box in the JSON and the overlay written; a volume before a textured wall is free
+// (exit 0); a flat back is cannot_tell (exit 4); bad input exits 1, usage errors 2.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+#include "run_pallet.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSource = PALLET_SOURCE_DIR;
+
+using pallet::testing::JsonNumbers;
+using pallet::testing::ReadText;
+using pallet::testing::RunPallet;
+
+class VolumeCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("pallet_volume_cli_test_" + std::to_string(getpid()) + "_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Renders the empty slot with `extra` scene lines into dir_/scene.
+  void Write(const std::string& extra) {
+    const pallet::Scene scene = pallet::ParseScene(
+        "base: " + kSource + "/scenes/short_empty_slot.yaml\n" + extra, "volume_cli_test", kSource);
+    pallet::WriteRenderedFrame(pallet::RenderStereoFrame(scene, 7), (dir_ / "scene").string());
+  }
+  std::string PairArgs() const {
+    const fs::path s = dir_ / "scene";
+    return "--rig " + (s / "rig.yaml").string() + " --left " + (s / "left.png").string() +
+           " --right " + (s / "right.png").string();
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(VolumeCliTest, BoxOnTheBeamsIsOccupiedWithItsPlace) {
+  Write(
+      "boxes: [{name: box, frame: rack, position_mm: [250, -128, 500], size_mm: [250, 400, "
+      "300], material: cardboard}]\n");
+  const std::string json = (dir_ / "volume.json").string();
+  const std::string overlay = (dir_ / "volume.png").string();
+  const auto r = RunPallet("check-volume " + PairArgs() +
+                           " --volume-mm 880,400,1200 --above-beam --expect-mm 0,72,1000 --json " +
+                           json + " --overlay " + overlay);
+  ASSERT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_EQ(r.output.rfind("occupied: ", 0), 0u) << r.output;
+  const std::string text = ReadText(json);
+  EXPECT_NE(text.find("\"status\": \"occupied\""), std::string::npos) << text;
+  const std::vector<double> centre = JsonNumbers(text, "center_mm");
+  ASSERT_EQ(centre.size(), 3u) << text;
+  EXPECT_NEAR(centre[0], 250.0, 40.0);  // the box's centre across the slot
+  EXPECT_GT(fs::file_size(overlay), 1000u);
+}
+
+TEST_F(VolumeCliTest, VolumeBeforeATexturedWallIsFreeAndAFlatOneCannotTell) {
+  Write("");
+  auto r =
+      RunPallet("check-volume " + PairArgs() + " --volume-mm 500,250,600 --center-mm 0,-150,1500");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.rfind("free: ", 0), 0u) << r.output;
+  Write("rack: {wall_material: {type: textureless, albedo: 0.5}}\n");
+  r = RunPallet("check-volume " + PairArgs() + " --volume-mm 500,250,600 --center-mm 0,-150,1500");
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_EQ(r.output.rfind("cannot_tell: ", 0), 0u) << r.output;
+}
+
+TEST_F(VolumeCliTest, BadInputExitsWithOneAndUsageWithTwo) {
+  Write("");
+  auto r =
+      RunPallet("check-volume " + PairArgs() + " --volume-mm 500,250,600 --center-mm 0,0,-900");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("bad input"), std::string::npos) << r.output;
+  r = RunPallet("check-volume --rig " + (dir_ / "missing.yaml").string() + " --sbs x.png " +
+                "--volume-mm 1,1,1 --above-beam");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const std::string sbs = "check-volume --rig r.yaml --sbs f.png ";
+  EXPECT_EQ(RunPallet("check-volume").exit_code, 2);
+  EXPECT_EQ(RunPallet(sbs + "--volume-mm 1,1,1").exit_code, 2);  // neither placement
+  EXPECT_EQ(RunPallet(sbs + "--volume-mm 1,1,1 --above-beam --center-mm 0,0,1").exit_code, 2);
+  EXPECT_EQ(RunPallet(sbs + "--volume-mm 1,1 --above-beam").exit_code, 2);
+  EXPECT_EQ(RunPallet(sbs + "--volume-mm 1,0,1 --above-beam").exit_code, 2);
+  EXPECT_EQ(RunPallet(sbs + "--volume-mm 1,1,1 --center-mm 0,0,1 --expect-mm 0,72,1000").exit_code,
+            2);
+  EXPECT_EQ(RunPallet("check-volume --help").exit_code, 0);
+}
+
+}  // namespace

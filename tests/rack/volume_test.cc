@@ -1,0 +1,122 @@
+// The free-volume check against the renderer's ground truth (issue 18): what stands in the slot
+// (a box, a pallet, a 50 mm cube on the beam) makes it occupied, found where it truly is; a
+// volume whose lines of sight reach a textured wall is free; a slot whose back cannot be measured
+// is cannot_tell, never free; bad input is bad_input.
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "pallet/rack/volume.h"
+#include "pallet/synth/renderer.h"
+#include "pallet/synth/scene.h"
+
+namespace pallet {
+namespace {
+
+const std::string kScenes = std::string(PALLET_SOURCE_DIR) + "/scenes";
+
+RenderedFrame Render(const std::string& text) {
+  return RenderStereoFrame(ParseScene(text, "volume_test.yaml", kScenes), 31);
+}
+
+// The short side's slot: the beam's edge 1 m ahead, a pallet's volume on it.
+const Eigen::Vector3d kExpectedEdge(0.0, 0.072, 1.0);
+const Eigen::Vector3d kPalletVolume(0.88, 0.4, 1.2);
+
+TEST(Volume, BoxInTheSlotIsOccupiedWhereItStands) {
+  // A 300 mm cardboard box on the beams, 200 mm left of the slot's centre, 400 mm in.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "boxes: [{name: box, frame: rack, position_mm: [-200, -78, 400], size_mm: [300, 300, 300],\n"
+      "         material: cardboard}]\n");
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kPalletVolume, kExpectedEdge);
+  ASSERT_EQ(r.status, VolumeStatus::kOccupied) << r.message;
+  ASSERT_FALSE(r.objects.empty());
+  const VolumeObject& box = r.objects.front();
+  // Its measured front face: 300 mm wide, centred 200 mm left, 250 mm behind the face plane.
+  const Eigen::Vector3d front = f.camera_from_beam * Eigen::Vector3d(-0.2, -0.15, 0.2);
+  EXPECT_NEAR(box.center_m.x(), front.x(), 0.03);
+  EXPECT_NEAR(box.center_m.z(), front.z(), 0.1);  // the side face seen too
+  // Its width as measured: not less, and the depth stage's matches at the box's vertical edges
+  // spill onto the wall beside it (measured 357 mm on this frame).
+  EXPECT_GT(box.size_mm.x(), 280.0);
+  EXPECT_LT(box.size_mm.x(), 400.0);
+  EXPECT_EQ(box.kind, "an object");
+}
+
+TEST(Volume, PalletInTheSlotIsOccupiedNeverFree) {
+  const RenderedFrame f = Render("base: short_nominal.yaml\n");
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kPalletVolume, kExpectedEdge);
+  ASSERT_EQ(r.status, VolumeStatus::kOccupied) << r.message;
+  // As wide as the pallet's face (800 mm, what the volume's 880 holds of it).
+  EXPECT_GT(r.objects.front().size_mm.x(), 700.0);
+}
+
+TEST(Volume, SmallCubeOnTheBeamIsNotFree) {
+  // A 50 mm cube on the front beam's top, the smallest object the check must not miss.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "boxes: [{name: cube, frame: rack, position_mm: [150, 47, 75], size_mm: [50, 50, 50],\n"
+      "         material: cardboard}]\n");
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kPalletVolume, kExpectedEdge);
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+  if (r.status == VolumeStatus::kOccupied) {
+    EXPECT_EQ(r.objects.front().kind, "something small");
+    EXPECT_NEAR(r.objects.front().center_m.x(), 0.15, 0.04);
+  }
+}
+
+TEST(Volume, VolumeBeforeATexturedWallIsFree) {
+  // A box of air in front of the empty slot's concrete wall: every line of sight reaches it.
+  const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
+  const VolumeChecker checker(f.rig);
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeResult r = checker.Check(f.left, f.right, box);
+  EXPECT_EQ(r.status, VolumeStatus::kFree) << r.message;
+  EXPECT_GT(r.seen_share, 0.95);
+  EXPECT_TRUE(r.objects.empty());
+  EXPECT_DOUBLE_EQ(r.in_view_share, 1.0);
+}
+
+TEST(Volume, SlotWithAFlatBackIsCannotTellWithTheReason) {
+  // The back wall without texture: the lines of sight through the slot measure nothing.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "rack: {wall_material: {type: textureless, albedo: 0.5}}\n");
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kPalletVolume, kExpectedEdge);
+  EXPECT_EQ(r.status, VolumeStatus::kCannotTell) << r.message;
+  EXPECT_NE(r.message.find("measured only"), std::string::npos) << r.message;
+  EXPECT_GT(r.unmeasured_share, 0.3);
+}
+
+TEST(Volume, BadInputIsBadInput) {
+  const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
+  const VolumeChecker checker(f.rig);
+  VolumeBox behind;
+  behind.camera_from_volume = Pose(Eigen::Translation3d(0.0, 0.0, -1.0));
+  behind.size_m = Eigen::Vector3d(0.5, 0.5, 0.5);
+  EXPECT_EQ(checker.Check(f.left, f.right, behind).status, VolumeStatus::kBadInput);
+  VolumeBox flat = behind;
+  flat.camera_from_volume = Pose(Eigen::Translation3d(0.0, 0.0, 1.5));
+  flat.size_m = Eigen::Vector3d(0.5, 0.0, 0.5);
+  EXPECT_EQ(checker.Check(f.left, f.right, flat).status, VolumeStatus::kBadInput);
+  const cv::Mat small(100, 100, CV_8U, cv::Scalar(128));
+  const VolumeResult wrong_size = checker.CheckOnBeam(small, small, kPalletVolume, kExpectedEdge);
+  EXPECT_EQ(wrong_size.status, VolumeStatus::kBadInput);
+  EXPECT_NE(wrong_size.message.find("calibrated for"), std::string::npos) << wrong_size.message;
+  const Eigen::Vector3d nan(std::nan(""), 0.4, 1.2);
+  EXPECT_EQ(checker.CheckOnBeam(f.left, f.right, nan, kExpectedEdge).status,
+            VolumeStatus::kBadInput);
+  VolumeOptions bad;
+  bad.matching_scale = 3;
+  EXPECT_THROW(VolumeChecker(f.rig, bad), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace pallet
