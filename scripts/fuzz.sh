@@ -114,6 +114,12 @@ EOF
 EOF
     ;;
   localize | frame_input) write_frame_seeds ;;
+  volume)
+    # --volume-mm, --center-mm and --expect-mm, one per line.
+    printf '880,400,1200\n0,-150,1500\n0,72,1000\n' >"$corpus/seed_slot"
+    printf '500,250,600\n0,0,900\n0,72,-500\n' >"$corpus/seed_behind"
+    printf '1e9,1,1\nnan,0,1\n0,72,1000,\n' >"$corpus/seed_bad"
+    ;;
 esac
 
 # OpenCV's decoders allocate what an image's header claims, up to OPENCV_IO_MAX_IMAGE_PIXELS

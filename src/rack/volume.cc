@@ -44,17 +44,28 @@ void VolumeOptions::Check() const {
           "within +-5000");
   Require(matching_scale == 1 || matching_scale == 2 || matching_scale == 4, kVolume,
           "matching_scale must be 1, 2 or 4");
+  Require(
+      fallback_scale == 0 || ((fallback_scale == 2 || fallback_scale == 4 || fallback_scale == 8) &&
+                              fallback_scale > matching_scale),
+      kVolume, "fallback_scale must be 0, or 2, 4 or 8 and more than matching_scale");
   Require(background_reach_mm > 0 && background_reach_mm <= 50000 && foreground_reach_mm >= 0 &&
               foreground_reach_mm <= 1000,
           kVolume,
           "background_reach_mm must be in (0, 50000] and foreground_reach_mm in [0, 1000]");
   Require(max_window_px > 0 && max_disparity_range_px > 0 && max_disparity_range_px <= 1024,
           kVolume, "max_window_px must be > 0 and max_disparity_range_px in (0, 1024]");
-  Require(inside_margin_mm >= 0 && inside_margin_mm <= 500 && depth_margin_px >= 0 &&
-              depth_margin_px <= 10,
-          kVolume, "inside_margin_mm must be in [0, 500] and depth_margin_px in [0, 10]");
+  Require(inside_margin_mm >= 0 && inside_margin_mm <= 500 && floor_margin_mm >= 0 &&
+              floor_margin_mm <= 500 && depth_margin_px >= 0 && depth_margin_px <= 10,
+          kVolume,
+          "inside_margin_mm and floor_margin_mm must be in [0, 500] and depth_margin_px in "
+          "[0, 10]");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
+  Require(floor_band_mm >= 0 && floor_band_mm <= 1000 && rear_beam_setback_mm >= 0 &&
+              rear_beam_setback_mm <= 5000 && beam_margin_mm >= 0 && beam_margin_mm <= 1000,
+          kVolume,
+          "floor_band_mm and beam_margin_mm must be in [0, 1000], rear_beam_setback_mm in "
+          "[0, 5000]");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0,
           kVolume,
@@ -75,8 +86,8 @@ constexpr double kMinBoxDepthM = 0.1;
 struct Passage {
   bool hits = false;
   double enter = 0, leave = 0;
-  int entry_axis = 0;
-  double entry_side = 0;  // -1 or +1: the face at -half or +half of entry_axis
+  int entry_axis = 0, exit_axis = 0;
+  double entry_side = 0, exit_side = 0;  // -1 or +1: the face at -half or +half of the axis
 };
 
 Passage Through(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
@@ -99,7 +110,11 @@ Passage Through(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
       p.entry_axis = i;
       p.entry_side = side;
     }
-    leave = std::min(leave, b);
+    if (b < leave) {
+      leave = b;
+      p.exit_axis = i;
+      p.exit_side = -side;
+    }
   }
   p.hits = leave > enter;
   p.enter = enter;
@@ -155,9 +170,37 @@ struct SightMap {
   cv::Rect roi;  // at matching scale
 };
 
+// Where a line of sight that leaves the box through its floor, unmeasured, is seen all the same
+// (VolumeOptions::open_floor): it leaves the box over the open floor (not over a beam's top) and
+// stays within floor_band_mm of the floor inside the box.
+struct OpenFloor {
+  bool on = false;
+  double band_m = 0;
+  std::array<double, 2> front{}, rear{};  // the beams' tops with their margins, from the front face
+
+  OpenFloor(const VolumeOptions& o, const VolumeBox& box, bool on_beam) {
+    on = on_beam && o.open_floor;
+    band_m = o.floor_band_mm / 1000.0;
+    const double beam = o.beam.beam_depth_mm / 1000.0, margin = o.beam_margin_mm / 1000.0;
+    const double front_face = o.front_overhang_mm / 1000.0;
+    const double rear_face = box.size_m.z() - o.rear_beam_setback_mm / 1000.0;
+    front = {front_face - margin, front_face + beam + margin};
+    rear = {rear_face - beam - margin, rear_face + margin};
+  }
+  // `in` and `out`: where the line enters and leaves the box (box frame), `half` its half size.
+  bool Seen(const Passage& p, const Eigen::Vector3d& in, const Eigen::Vector3d& out,
+            const Eigen::Vector3d& half) const {
+    if (!on || p.exit_axis != 1 || p.exit_side < 0) return false;  // y is down: the floor is +y
+    const double highest = half.y() - std::min(in.y(), out.y());
+    const double z = out.z() + half.z();  // from the front face
+    const bool over_beam = (z >= front[0] && z <= front[1]) || (z >= rear[0] && z <= rear[1]);
+    return highest <= band_m && !over_beam;
+  }
+};
+
 // Follows each pixel's line of sight through the box. `disparity` is at matching scale.
 SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                const DisparityMap& disparity, int scale) {
+                const OpenFloor& open_floor, const DisparityMap& disparity, int scale) {
   SightMap map;
   map.scale = scale;
   map.roi = disparity.roi_px;
@@ -166,7 +209,7 @@ SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
   const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
   const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
   const Eigen::Vector3d half = box.size_m / 2;
-  const double margin = o.inside_margin_mm / 1000.0;
+  const double margin = o.inside_margin_mm / 1000.0, floor_margin = o.floor_margin_mm / 1000.0;
   for (int y = 0; y < map.roi.height; ++y) {
     const float* d = disparity.disparity_px.ptr<float>(y);
     const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
@@ -179,7 +222,9 @@ SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
       const Passage p = Through(origin, direction, half);
       if (!p.hits) continue;
       if (!valid[x] || !(d[x] > 0)) {
-        sight[x] = Sight::kUnmeasured;
+        const bool floor =
+            open_floor.Seen(p, origin + direction * p.enter, origin + direction * p.leave, half);
+        sight[x] = floor ? Sight::kOpenFloor : Sight::kUnmeasured;
         continue;
       }
       const double z = cam.fb / (d[x] * scale);
@@ -199,8 +244,9 @@ SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
       bool inside = true;
       for (int i = 0; i < 3 && inside; ++i) {
         const bool entry = i == p.entry_axis;
+        const double far_margin = i == 1 ? floor_margin : margin;  // y is down: +y the floor
         if (!(entry && p.entry_side < 0) && q[i] < -half[i] + margin) inside = false;
-        if (!(entry && p.entry_side > 0) && q[i] > half[i] - margin) inside = false;
+        if (!(entry && p.entry_side > 0) && q[i] > half[i] - far_margin) inside = false;
       }
       sight[x] = inside ? Sight::kInside : Sight::kSeen;
       if (inside) {
@@ -280,6 +326,92 @@ int LargestUnseenSquare(const SightMap& map) {
   return static_cast<int>(std::lround(2 * most - 1)) * map.scale;
 }
 
+// The box's image at one scale: its window (at that scale, with the disparities from the box's
+// near end to behind its far end) and the full-size rows its matching reads; `error` for a box
+// that asks too much of the depth stage.
+struct ScaleWindow {
+  int scale = 1;
+  cv::Size size;
+  SearchWindow window;
+  cv::Range full_rows;
+  std::string error;
+};
+
+ScaleWindow PlanWindow(const VolumeOptions& o, const Camera& cam, const Eigen::Vector2d& lo,
+                       const Eigen::Vector2d& hi, double z_near, double z_far, cv::Size image,
+                       int scale) {
+  ScaleWindow w;
+  w.scale = scale;
+  w.size = cv::Size(image.width / scale, image.height / scale);
+  w.window.roi_px =
+      cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(lo.x() / scale, -1.0))),
+                         static_cast<int>(std::floor(std::max(lo.y() / scale, -1.0)))),
+               cv::Point(static_cast<int>(std::ceil(std::min(hi.x() / scale, 1e5))) + 1,
+                         static_cast<int>(std::ceil(std::min(hi.y() / scale, 1e5))) + 1)) &
+      cv::Rect(0, 0, w.size.width, w.size.height);
+  w.window.min_depth_m = std::max(kMinBoxDepthM, z_near - o.foreground_reach_mm / 1000.0);
+  w.window.max_depth_m = z_far + o.background_reach_mm / 1000.0;
+  w.window.min_disparity_px = cam.fb / w.window.max_depth_m / scale;
+  w.window.max_disparity_px = cam.fb / w.window.min_depth_m / scale;
+  const double range_px = (w.window.max_disparity_px - w.window.min_disparity_px) * scale;
+  const cv::Rect roi = w.window.roi_px;
+  if (roi.area() > o.max_window_px || range_px > o.max_disparity_range_px) {
+    w.error = "the volume asks too much of the depth stage: its image is " +
+              std::to_string(roi.area()) + " pixels at scale 1/" + std::to_string(scale) +
+              " (at most " + std::to_string(o.max_window_px) + ") over " + Fixed(range_px, 1) +
+              " px of disparity (at most " + Fixed(o.max_disparity_range_px, 1) + ")";
+  }
+  const cv::Range rows = RowsRead(o.disparity, roi, w.size.height);
+  w.full_rows = roi.area() > 0 ? cv::Range(rows.start * scale, rows.end * scale) : cv::Range(0, 0);
+  return w;
+}
+
+// The depth stage on the images reduced to the window's scale, and the lines of sight followed.
+bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+             const OpenFloor& open_floor, const cv::Mat& left_grey, const cv::Mat& right_grey,
+             const ScaleWindow& w, SightMap* map, std::string* error) {
+  const int s = w.scale;
+  cv::Mat left_small = left_grey, right_small = right_grey;
+  if (s > 1) {
+    left_small.create(w.size, CV_32F);
+    right_small.create(w.size, CV_32F);
+    const cv::Range rows(w.full_rows.start / s, w.full_rows.end / s);
+    const cv::Rect fine(0, rows.start * s, w.size.width * s, rows.size() * s);
+    const cv::Rect coarse(0, rows.start, w.size.width, rows.size());
+    cv::resize(left_grey(fine), left_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+    cv::resize(right_grey(fine), right_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  }
+  DisparityMap disparity;
+  if (!ComputeDisparity(o.disparity, left_small, right_small, w.window, &disparity, error)) {
+    return false;
+  }
+  *map = Follow(o, cam, box, open_floor, disparity, s);
+  return true;
+}
+
+// Where `fine` did not measure a line of sight (or took it as into the open floor) and `coarse`
+// (a coarser scale) did, the coarse one's.
+void Merge(const SightMap& coarse, SightMap* fine) {
+  const double ratio = static_cast<double>(fine->scale) / coarse.scale;
+  for (int y = 0; y < fine->roi.height; ++y) {
+    uint8_t* sight = fine->sight.ptr<uint8_t>(y);
+    cv::Vec3f* point = fine->points_box_mm.ptr<cv::Vec3f>(y);
+    const int cy = static_cast<int>(std::floor((fine->roi.y + y + 0.5) * ratio)) - coarse.roi.y;
+    if (cy < 0 || cy >= coarse.roi.height) continue;
+    const uint8_t* coarse_sight = coarse.sight.ptr<uint8_t>(cy);
+    const cv::Vec3f* coarse_point = coarse.points_box_mm.ptr<cv::Vec3f>(cy);
+    for (int x = 0; x < fine->roi.width; ++x) {
+      if (sight[x] != Sight::kUnmeasured && sight[x] != Sight::kOpenFloor) continue;
+      const int cx = static_cast<int>(std::floor((fine->roi.x + x + 0.5) * ratio)) - coarse.roi.x;
+      if (cx < 0 || cx >= coarse.roi.width) continue;
+      const uint8_t c = coarse_sight[cx];
+      if (c == Sight::kSeen || c == Sight::kInside || c == Sight::kHidden) {
+        sight[x] = c;
+        point[x] = coarse_point[cx];
+      }
+    }
+  }
+}
 }  // namespace
 
 VolumeChecker::VolumeChecker(const StereoRig& rig, const VolumeOptions& options)
@@ -321,7 +453,7 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
   const bool found = beam.status == Status::kFound;
   const Pose camera_from_beam =
       found ? beam.camera_from_beam : Pose(Eigen::Translation3d(expected_edge_m));
-  result = Check(left, right, BoxOnBeam(camera_from_beam, size_m));
+  result = CheckBox(left, right, BoxOnBeam(camera_from_beam, size_m), true);
   result.on_beam = true;
   StageTimings timings = beam.timings;
   for (const auto& stage : result.timings.stages_ms) timings.Add(stage.first, stage.second);
@@ -341,6 +473,11 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
 
 VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
                                   const VolumeBox& box) const {
+  return CheckBox(left, right, box, false);
+}
+
+VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
+                                     const VolumeBox& box, bool on_beam) const {
   const VolumeOptions& o = options_;
   VolumeResult result;
   result.box = box;
@@ -371,19 +508,23 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   auto start = SteadyClock::now();
   result.in_view_share = InViewShare(cam, box, image);
   // The box's image (the corners' bounding box, in the image) and its disparities.
-  const int s = o.matching_scale;
   Eigen::Vector2d lo = cam.Project(corners[0]), hi = lo;
   for (const Eigen::Vector3d& c : corners) {
     lo = lo.cwiseMin(cam.Project(c));
     hi = hi.cwiseMax(cam.Project(c));
   }
-  const cv::Size coarse_size(image.width / s, image.height / s);
-  const cv::Rect coarse_roi =
-      cv::Rect(cv::Point(static_cast<int>(std::floor(std::max(lo.x() / s, -1.0))),
-                         static_cast<int>(std::floor(std::max(lo.y() / s, -1.0)))),
-               cv::Point(static_cast<int>(std::ceil(std::min(hi.x() / s, 1e5))) + 1,
-                         static_cast<int>(std::ceil(std::min(hi.y() / s, 1e5))) + 1)) &
-      cv::Rect(0, 0, coarse_size.width, coarse_size.height);
+  // The box's image at the matching scale and at the fallback scale.
+  std::vector<ScaleWindow> scales;
+  for (int scale : {o.matching_scale, o.fallback_scale}) {
+    if (scale == 0 || (!scales.empty() && scale <= scales.front().scale)) continue;
+    scales.push_back(PlanWindow(o, cam, lo, hi, z_near, z_far, image, scale));
+    if (!scales.back().error.empty()) {
+      result.message = scales.back().error;
+      return result;
+    }
+  }
+  const int s = o.matching_scale;
+  const cv::Rect coarse_roi = scales.front().window.roi_px;
   result.scale = s;
   result.window_px =
       cv::Rect(coarse_roi.x * s, coarse_roi.y * s, coarse_roi.width * s, coarse_roi.height * s);
@@ -392,50 +533,31 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
     result.message = "the volume is not in the camera's view";
     return result;
   }
-  SearchWindow window;
-  window.roi_px = coarse_roi;
-  window.min_depth_m = std::max(kMinBoxDepthM, z_near - o.foreground_reach_mm / 1000.0);
-  window.max_depth_m = z_far + o.background_reach_mm / 1000.0;
-  window.min_disparity_px = cam.fb / window.max_depth_m / s;
-  window.max_disparity_px = cam.fb / window.min_depth_m / s;
-  const double range_px = (window.max_disparity_px - window.min_disparity_px) * s;
-  if (coarse_roi.area() > o.max_window_px || range_px > o.max_disparity_range_px) {
-    result.message = "the volume asks too much of the depth stage: its image is " +
-                     std::to_string(coarse_roi.area()) + " pixels at matching scale (at most " +
-                     std::to_string(o.max_window_px) + ") over " + Fixed(range_px, 1) +
-                     " px of disparity (at most " + Fixed(o.max_disparity_range_px, 1) + ")";
-    return result;
+  // The rows every scale reads, rectified at full size once.
+  cv::Range rows = scales.front().full_rows;
+  for (const ScaleWindow& w : scales) {
+    rows = cv::Range(std::min(rows.start, w.full_rows.start), std::max(rows.end, w.full_rows.end));
   }
-
-  // The rows the coarse matching reads, rectified at full size and reduced.
-  const cv::Range coarse_rows = RowsRead(o.disparity, coarse_roi, coarse_size.height);
-  if (!stereo_.Rectify(left, right, cv::Range(coarse_rows.start * s, coarse_rows.end * s),
-                       &left_grey, &right_grey, &error)) {
+  if (!stereo_.Rectify(left, right, rows, &left_grey, &right_grey, &error)) {
     result.message = error;
     return result;
   }
-  cv::Mat left_small(coarse_size, CV_32F), right_small(coarse_size, CV_32F);
-  const cv::Rect fine(0, coarse_rows.start * s, coarse_size.width * s, coarse_rows.size() * s);
-  const cv::Rect coarse(0, coarse_rows.start, coarse_size.width, coarse_rows.size());
-  if (s == 1) {
-    left_small = left_grey;
-    right_small = right_grey;
-  } else {
-    cv::resize(left_grey(fine), left_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
-    cv::resize(right_grey(fine), right_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
-  }
   result.timings.Add("volume_rectify", MsSince(start));
   start = SteadyClock::now();
-  DisparityMap disparity;
-  if (!ComputeDisparity(o.disparity, left_small, right_small, window, &disparity, &error)) {
-    result.status = VolumeStatus::kCannotTell;
-    result.message = "the depth stage could not measure the volume's image (" + error + ")";
-    return result;
+  const OpenFloor open_floor(o, box, on_beam);
+  std::vector<SightMap> maps;
+  for (const ScaleWindow& w : scales) {
+    maps.emplace_back();
+    if (!Measure(o, cam, box, open_floor, left_grey, right_grey, w, &maps.back(), &error)) {
+      result.status = VolumeStatus::kCannotTell;
+      result.message = "the depth stage could not measure the volume's image (" + error + ")";
+      return result;
+    }
   }
   result.timings.Add("volume_match", MsSince(start));
   start = SteadyClock::now();
-
-  SightMap map = Follow(o, cam, box, disparity, s);
+  SightMap& map = maps.front();
+  for (size_t i = 1; i < maps.size(); ++i) Merge(maps[i], &map);
   result.objects = Objects(o, box, &map);
   const int in_image = cv::countNonZero(map.sight != Sight::kOutside);
   const double area = static_cast<double>(s) * s;
@@ -447,6 +569,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.occupied_share = share(Sight::kInside);
   result.hidden_share = share(Sight::kHidden);
   result.unmeasured_share = share(Sight::kUnmeasured);
+  result.open_floor_share = share(Sight::kOpenFloor);
   result.largest_unseen_square_px = LargestUnseenSquare(map);
   result.smallest_object_image_px =
       static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
@@ -466,7 +589,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
     result.message = m.str();
     return result;
   }
-  const double measured = result.seen_share;
+  const double measured = result.seen_share + result.open_floor_share;
   result.status = VolumeStatus::kCannotTell;
   if (result.in_view_share < o.min_in_view_share) {
     m << "only " << Fixed(result.in_view_share * 100, 1)

@@ -1,7 +1,9 @@
 // Speed of the depth stage (rectification + matching + refinement + cloud) on the search window
 // and of the whole Localize call (depth stage, face plane, pockets, Ceres refinement), against
 // OpenCV's SGBM (3-way) on the full frame with 128 disparities, measured in the same run.
-// The rack's beam (BeamLocator::Locate, depth stage included) on the empty slots of both sides.
+// The rack's beam (BeamLocator::Locate, depth stage included) on the empty slots of both sides,
+// and the free-volume check on them (VolumeChecker::CheckOnBeam: the beam, then the volume of a
+// pallet put down: 880 x 400 x 1200 mm short side first, 1280 x 400 x 800 mm long side first).
 // Scenes are rendered once at start-up. Run with --benchmark_repetitions=N for median and spread;
 // peak_rss_mb is the process's peak resident memory.
 #include <sys/resource.h>
@@ -14,6 +16,7 @@
 
 #include "pallet/locate/localizer.h"
 #include "pallet/rack/beam.h"
+#include "pallet/rack/volume.h"
 #include "pallet/stereo/stereo_matcher.h"
 #include "pallet/synth/renderer.h"
 
@@ -97,6 +100,28 @@ void Beam(benchmark::State& state, const std::string& scene_file, double edge_de
   state.counters["peak_rss_mb"] = PeakRssMb();
 }
 
+void Volume(benchmark::State& state, const std::string& scene_file, double edge_depth_m,
+            const Eigen::Vector3d& size_m) {
+  const pallet::RenderedFrame& frame = Frame(scene_file);
+  const pallet::VolumeChecker checker(frame.rig);
+  const Eigen::Vector3d expected(0.0, 0.072, edge_depth_m);
+  pallet::VolumeResult result;
+  std::map<std::string, double> stage_ms;
+  for (auto _ : state) {
+    result = checker.CheckOnBeam(frame.left, frame.right, size_m, expected);
+    benchmark::DoNotOptimize(result.seen_share);
+    for (const auto& [stage, ms] : result.timings.stages_ms) stage_ms[stage] += ms;
+  }
+  if (result.status == pallet::VolumeStatus::kBadInput ||
+      result.beam.status != pallet::Status::kFound) {
+    state.SkipWithError(result.message.c_str());
+  }
+  for (const auto& [stage, ms] : stage_ms) {
+    state.counters[stage + "_ms"] = ms / static_cast<double>(state.iterations());
+  }
+  state.counters["peak_rss_mb"] = PeakRssMb();
+}
+
 void FullFrameSgbm(benchmark::State& state, const std::string& scene_file) {
   const pallet::RenderedFrame& frame = Frame(scene_file);
   cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 128, 5, 8 * 25, 32 * 25, 1, 63, 10, 100,
@@ -159,6 +184,12 @@ void BM_LocalizeLongHD1080(benchmark::State& s) {
 }
 void BM_BeamShortHD720(benchmark::State& s) { Beam(s, "short_empty_slot.yaml", 1.0); }
 void BM_BeamLongHD1080(benchmark::State& s) { Beam(s, "long_empty_slot.yaml", 1.4); }
+void BM_VolumeShortHD720(benchmark::State& s) {
+  Volume(s, "short_empty_slot.yaml", 1.0, Eigen::Vector3d(0.88, 0.4, 1.2));
+}
+void BM_VolumeLongHD1080(benchmark::State& s) {
+  Volume(s, "long_empty_slot.yaml", 1.4, Eigen::Vector3d(1.28, 0.4, 0.8));
+}
 void BM_SgbmFullFrame128HD720(benchmark::State& s) { FullFrameSgbm(s, "short_nominal.yaml"); }
 void BM_SgbmFullFrame128HD1080(benchmark::State& s) { FullFrameSgbm(s, "long_nominal.yaml"); }
 
@@ -194,6 +225,8 @@ BENCHMARK(BM_LocalizeLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->
 BENCHMARK(BM_SgbmFullFrame128HD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_BeamShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 BENCHMARK(BM_BeamLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_VolumeShortHD720)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
+BENCHMARK(BM_VolumeLongHD1080)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.5);
 
 }  // namespace
 

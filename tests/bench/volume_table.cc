@@ -1,10 +1,11 @@
 // The free-volume check (VolumeChecker::CheckOnBeam) against ground truth on rendered slots:
 // empty ones and ones with something in the volume, half on the short side's HD720 scene (a
-// volume of 850-900 x 250-500 x 1200 mm: a pallet put down short side first) and half on the long
-// side's HD1080 one (1250-1300 x 250-500 x 800 mm). Drawn per frame: the rack's pose over the
+// volume of 800-860 x 250-500 x 1200 mm: a pallet put down short side first) and half on the long
+// side's HD1080 one (1200-1280 x 250-500 x 800 mm). Drawn per frame: the rack's pose over the
 // envelope (lateral +-30 mm, vertical +-20 mm, depth +-30 mm, yaw +-2 deg, roll +-0.5 deg), the
 // beam's paint, the lamp (0.1-2 x) and the ceiling light (0.3-2 x), what is behind the slot (a
-// wall, or the next pallet in the row behind, 150-1500 mm behind the volume) and its material.
+// wall, or the next pallet in the row behind, 150-1500 mm behind the volume) and the wall's
+// material (textured concrete, or in a quarter of the frames any material).
 // In an occupied slot, one of: a 50 mm cube, a box of 60-600 mm, a fallen board (22 x 100 mm,
 // lying along or across the slot), a strap (50 x 3 mm) hanging down 150-400 mm from above the
 // volume, a pallet standing in the slot, a neighbour's load reaching 60-200 mm into the slot;
@@ -165,20 +166,24 @@ int main(int argc, char** argv) {
     const double albedo = 0.12 + 0.48 * share(rng), contrast = 0.03 + 0.12 * share(rng);
     const double lamp = std::exp(std::log(0.1) + (std::log(2.0) - std::log(0.1)) * share(rng));
     const double ceiling = std::exp(std::log(0.3) + (std::log(2.0) - std::log(0.3)) * share(rng));
-    const double width = short_side ? 850 + 50 * share(rng) : 1250 + 50 * share(rng);
+    // (The neighbours' faces are 500 and 700 mm from the slot's centre: with the rack's yaw the
+    // widest volume keeps 20 mm from them.)
+    const double width = short_side ? 800 + 60 * share(rng) : 1200 + 80 * share(rng);
     const double height = 250 + 250 * share(rng);
     const double depth = short_side ? 1200 : 800;
     const bool pallet_behind = share(rng) < 0.3;
     const double behind = depth + 150 + 1350 * share(rng);
     // The wall behind: textured concrete (the back of a slot must show texture for a passive
-    // camera to see through the slot), except in a quarter of the frames whose wall is drawn from
-    // all the materials (mostly flat at that distance: there the right answer may be
-    // cannot_tell, and those frames are counted apart).
+    // camera to see through the slot; the renderer's concrete has one scale of features, drawn
+    // 4-40 mm: finer than a pixel's footprint 2-4 m away it renders flat), except in a quarter of
+    // the frames whose wall is drawn from all the materials (mostly flat at that distance: there
+    // the right answer may be cannot_tell, and those frames are counted apart).
     const bool any_wall = share(rng) < 0.25;
     char concrete[160];
     std::snprintf(concrete, sizeof(concrete),
                   "{type: concrete, albedo: %.3f, texture_contrast: %.3f, feature_size_mm: %.2f}",
-                  0.2 + 0.4 * share(rng), 0.15 + 0.25 * share(rng), 3 + 3 * share(rng));
+                  0.2 + 0.4 * share(rng), 0.15 + 0.25 * share(rng),
+                  std::exp(std::log(4.0) + (std::log(40.0) - std::log(4.0)) * share(rng)));
     const std::string wall = any_wall ? DrawMaterial(rng) : std::string(concrete);
     char rack_pose[256];
     std::snprintf(rack_pose, sizeof(rack_pose),

@@ -16,6 +16,9 @@ endforeach()
 target_sources(frame_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/src/apps/frame_input.cc
                                         ${PROJECT_SOURCE_DIR}/src/apps/args.cc)
 target_include_directories(frame_input_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/src/apps)
+target_sources(volume_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/src/apps/frame_input.cc
+                                   ${PROJECT_SOURCE_DIR}/src/apps/args.cc)
+target_include_directories(volume_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/src/apps)
 
 # Writes the frame seeds of localize_fuzz and frame_input_fuzz from rendered frames.
 add_executable(fuzz_seeds fuzz_seeds.cc)

@@ -56,6 +56,12 @@ struct VolumeOptions {
   // faster but lose the fine texture of far surfaces (a concrete wall 2.5 m away behind the slot
   // measured 82% at 1 and 65% at 2: docs/RESULTS.md).
   int matching_scale = 1;
+  // Where the depth stage did not measure a line of sight at matching_scale, its result on the
+  // images reduced by fallback_scale (a multiple of matching_scale; 0: none) is taken: a coarser
+  // scale halves the noise per step, for surfaces in shadow too dim to match at full size. Off:
+  // on four empty slots it measured 2-4 points more of the volume's image at 3-7 ms more, and at
+  // 4 it found a 200 x 24 mm "object" on the beam's top (docs/RESULTS.md).
+  int fallback_scale = 0;
   DisparityOptions disparity;
   // The disparities searched reach this far behind the box's far end (the surfaces a line of
   // sight through the box lands on: a wall, the floor, the next pallet) and this far in front of
@@ -73,11 +79,30 @@ struct VolumeOptions {
   // box. A point nearer than the entry by that much hides the box.
   double inside_margin_mm = 10.0;
   double depth_margin_px = 0.3;
+  // Above the box's floor (a box on the beam: the beam's top) the margin is floor_margin_mm:
+  // the beam's top is seen edge-on and its matches scatter in depth, which moves them up and
+  // down, and the beam's height is known to a few millimetres (a flat thing lower than this on
+  // the beam, such as a board lying flat, is found only where it rises above it).
+  double floor_margin_mm = 20.0;
   // Pixels in the box (8-connected, at matching_scale) form an object when they are at least
   // min_object_area_px (at full size) together; fewer are the depth stage's outliers.
   double min_object_area_px = 60.0;
   // An object whose every extent is below this is "something small" in the result.
   double small_object_mm = 200.0;
+
+  // A box on the beam: its floor between the beams is open (no decking; nothing can rest there)
+  // when open_floor is set. A line of sight the depth stage did not measure that leaves the box
+  // through its floor then counts as seen where it leaves the box over the open floor (not over
+  // the front beam's top or the rear beam's, each widened by beam_margin_mm; the rear beam's
+  // rear face rear_beam_setback_mm in front of the box's back, both beam.beam_depth_mm deep) and
+  // stays within floor_band_mm of the floor inside the box: what lies there rests on a beam, or
+  // rises above the band (floor_band_mm is half of smallest_object_mm), where the lines of sight
+  // above it must see it. Such lines look down into the gap between the beams, mostly at
+  // something dark and far.
+  bool open_floor = true;
+  double floor_band_mm = 25.0;
+  double rear_beam_setback_mm = 50.0;
+  double beam_margin_mm = 30.0;
 
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
@@ -123,12 +148,20 @@ struct VolumeResult {
   double occupied_share = 0.0;
   double hidden_share = 0.0;
   double unmeasured_share = 0.0;
+  double open_floor_share = 0.0;  // unmeasured, into the open floor: counted as seen
   int largest_unseen_square_px = 0;
   int smallest_object_image_px = 0;
   int image_pixels = 0;  // the box's image in view, full size
   // Where the depth stage looked: its window (full size) and per pixel of it at matching_scale
   // what its line of sight did (VolumeResult::Sight), for pictures.
-  enum Sight : uint8_t { kOutside = 0, kSeen = 1, kInside = 2, kHidden = 3, kUnmeasured = 4 };
+  enum Sight : uint8_t {
+    kOutside = 0,
+    kSeen = 1,
+    kInside = 2,
+    kHidden = 3,
+    kUnmeasured = 4,
+    kOpenFloor = 5,
+  };
   cv::Rect window_px;
   int scale = 1;
   cv::Mat sight;  // CV_8U
@@ -155,6 +188,9 @@ class VolumeChecker {
   VolumeBox BoxOnBeam(const Pose& camera_from_beam, const Eigen::Vector3d& size_m) const;
 
  private:
+  VolumeResult CheckBox(const cv::Mat& left, const cv::Mat& right, const VolumeBox& box,
+                        bool on_beam) const;
+
   VolumeOptions options_;
   BeamLocator beam_;
   StereoMatcher stereo_;  // rectifies the frame
