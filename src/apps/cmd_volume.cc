@@ -37,8 +37,8 @@ const char kUsage[] =
     "               edge expected at --expect-mm (camera frame, mm; default 0,72,1000)\n"
     "  --center-mm  or the box's centre in the camera frame (mm), its axes the camera's\n"
     "  --json       writes the result as JSON; --overlay writes the overlay picture (the box,\n"
-    "               what was seen through it in green (dark green: into the open floor),\n"
-    "               in it in red, hidden in orange, unmeasured in blue)\n"
+    "               what was seen through it in green, in it in red, hidden in orange,\n"
+    "               unmeasured in blue)\n"
     "exit status: 0 free, 3 occupied, 4 cannot_tell, 1 bad input, 2 usage\n";
 
 constexpr int kExitOccupied = 3;
@@ -144,7 +144,6 @@ std::string VolumeJson(const VolumeResult& r) {
   json.Key("occupied_share").Value(r.occupied_share);
   json.Key("hidden_share").Value(r.hidden_share);
   json.Key("unmeasured_share").Value(r.unmeasured_share);
-  json.Key("open_floor_share").Value(r.open_floor_share);
   json.Key("largest_unseen_square_px").Value(r.largest_unseen_square_px);
   json.Key("smallest_object_image_px").Value(r.smallest_object_image_px);
   json.Key("image_pixels").Value(r.image_pixels);
@@ -175,7 +174,7 @@ cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
   for (int y = 0; y < r.sight.rows; ++y) {
     for (int x = 0; x < r.sight.cols; ++x) {
       const uint8_t s = r.sight.at<uint8_t>(y, x);
-      if (s == VolumeResult::kOutside || s > VolumeResult::kOpenFloor) continue;
+      if (s == VolumeResult::kOutside || s > VolumeResult::kUnmeasured) continue;
       const cv::Rect cell =
           cv::Rect(r.window_px.x + x * r.scale, r.window_px.y + y * r.scale, r.scale, r.scale) &
           image;

@@ -32,6 +32,12 @@ const char* ToString(VolumeStatus status) {
   return "unknown";
 }
 
+DisparityOptions VolumeDisparityOptions() {
+  DisparityOptions o;
+  o.block_size_px = 15;
+  return o;
+}
+
 void VolumeOptions::Check() const {
   const char* kVolume = "volume: ";
   beam.Check();
@@ -61,11 +67,6 @@ void VolumeOptions::Check() const {
           "[0, 10]");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
-  Require(floor_band_mm >= 0 && floor_band_mm <= 1000 && rear_beam_setback_mm >= 0 &&
-              rear_beam_setback_mm <= 5000 && beam_margin_mm >= 0 && beam_margin_mm <= 1000,
-          kVolume,
-          "floor_band_mm and beam_margin_mm must be in [0, 1000], rear_beam_setback_mm in "
-          "[0, 5000]");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0,
           kVolume,
@@ -170,37 +171,9 @@ struct SightMap {
   cv::Rect roi;  // at matching scale
 };
 
-// Where a line of sight that leaves the box through its floor, unmeasured, is seen all the same
-// (VolumeOptions::open_floor): it leaves the box over the open floor (not over a beam's top) and
-// stays within floor_band_mm of the floor inside the box.
-struct OpenFloor {
-  bool on = false;
-  double band_m = 0;
-  std::array<double, 2> front{}, rear{};  // the beams' tops with their margins, from the front face
-
-  OpenFloor(const VolumeOptions& o, const VolumeBox& box, bool on_beam) {
-    on = on_beam && o.open_floor;
-    band_m = o.floor_band_mm / 1000.0;
-    const double beam = o.beam.beam_depth_mm / 1000.0, margin = o.beam_margin_mm / 1000.0;
-    const double front_face = o.front_overhang_mm / 1000.0;
-    const double rear_face = box.size_m.z() - o.rear_beam_setback_mm / 1000.0;
-    front = {front_face - margin, front_face + beam + margin};
-    rear = {rear_face - beam - margin, rear_face + margin};
-  }
-  // `in` and `out`: where the line enters and leaves the box (box frame), `half` its half size.
-  bool Seen(const Passage& p, const Eigen::Vector3d& in, const Eigen::Vector3d& out,
-            const Eigen::Vector3d& half) const {
-    if (!on || p.exit_axis != 1 || p.exit_side < 0) return false;  // y is down: the floor is +y
-    const double highest = half.y() - std::min(in.y(), out.y());
-    const double z = out.z() + half.z();  // from the front face
-    const bool over_beam = (z >= front[0] && z <= front[1]) || (z >= rear[0] && z <= rear[1]);
-    return highest <= band_m && !over_beam;
-  }
-};
-
 // Follows each pixel's line of sight through the box. `disparity` is at matching scale.
 SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                const OpenFloor& open_floor, const DisparityMap& disparity, int scale) {
+                const DisparityMap& disparity, int scale) {
   SightMap map;
   map.scale = scale;
   map.roi = disparity.roi_px;
@@ -222,9 +195,7 @@ SightMap Follow(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
       const Passage p = Through(origin, direction, half);
       if (!p.hits) continue;
       if (!valid[x] || !(d[x] > 0)) {
-        const bool floor =
-            open_floor.Seen(p, origin + direction * p.enter, origin + direction * p.leave, half);
-        sight[x] = floor ? Sight::kOpenFloor : Sight::kUnmeasured;
+        sight[x] = Sight::kUnmeasured;
         continue;
       }
       const double z = cam.fb / (d[x] * scale);
@@ -368,8 +339,8 @@ ScaleWindow PlanWindow(const VolumeOptions& o, const Camera& cam, const Eigen::V
 
 // The depth stage on the images reduced to the window's scale, and the lines of sight followed.
 bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-             const OpenFloor& open_floor, const cv::Mat& left_grey, const cv::Mat& right_grey,
-             const ScaleWindow& w, SightMap* map, std::string* error) {
+             const cv::Mat& left_grey, const cv::Mat& right_grey, const ScaleWindow& w,
+             SightMap* map, std::string* error) {
   const int s = w.scale;
   cv::Mat left_small = left_grey, right_small = right_grey;
   if (s > 1) {
@@ -385,12 +356,12 @@ bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
   if (!ComputeDisparity(o.disparity, left_small, right_small, w.window, &disparity, error)) {
     return false;
   }
-  *map = Follow(o, cam, box, open_floor, disparity, s);
+  *map = Follow(o, cam, box, disparity, s);
   return true;
 }
 
-// Where `fine` did not measure a line of sight (or took it as into the open floor) and `coarse`
-// (a coarser scale) did, the coarse one's.
+// Where `fine` did not measure a line of sight and `coarse` (a coarser scale) did, the coarse
+// one's.
 void Merge(const SightMap& coarse, SightMap* fine) {
   const double ratio = static_cast<double>(fine->scale) / coarse.scale;
   for (int y = 0; y < fine->roi.height; ++y) {
@@ -401,7 +372,7 @@ void Merge(const SightMap& coarse, SightMap* fine) {
     const uint8_t* coarse_sight = coarse.sight.ptr<uint8_t>(cy);
     const cv::Vec3f* coarse_point = coarse.points_box_mm.ptr<cv::Vec3f>(cy);
     for (int x = 0; x < fine->roi.width; ++x) {
-      if (sight[x] != Sight::kUnmeasured && sight[x] != Sight::kOpenFloor) continue;
+      if (sight[x] != Sight::kUnmeasured) continue;
       const int cx = static_cast<int>(std::floor((fine->roi.x + x + 0.5) * ratio)) - coarse.roi.x;
       if (cx < 0 || cx >= coarse.roi.width) continue;
       const uint8_t c = coarse_sight[cx];
@@ -453,7 +424,7 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
   const bool found = beam.status == Status::kFound;
   const Pose camera_from_beam =
       found ? beam.camera_from_beam : Pose(Eigen::Translation3d(expected_edge_m));
-  result = CheckBox(left, right, BoxOnBeam(camera_from_beam, size_m), true);
+  result = Check(left, right, BoxOnBeam(camera_from_beam, size_m));
   result.on_beam = true;
   StageTimings timings = beam.timings;
   for (const auto& stage : result.timings.stages_ms) timings.Add(stage.first, stage.second);
@@ -473,11 +444,6 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
 
 VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
                                   const VolumeBox& box) const {
-  return CheckBox(left, right, box, false);
-}
-
-VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
-                                     const VolumeBox& box, bool on_beam) const {
   const VolumeOptions& o = options_;
   VolumeResult result;
   result.box = box;
@@ -544,11 +510,10 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   }
   result.timings.Add("volume_rectify", MsSince(start));
   start = SteadyClock::now();
-  const OpenFloor open_floor(o, box, on_beam);
   std::vector<SightMap> maps;
   for (const ScaleWindow& w : scales) {
     maps.emplace_back();
-    if (!Measure(o, cam, box, open_floor, left_grey, right_grey, w, &maps.back(), &error)) {
+    if (!Measure(o, cam, box, left_grey, right_grey, w, &maps.back(), &error)) {
       result.status = VolumeStatus::kCannotTell;
       result.message = "the depth stage could not measure the volume's image (" + error + ")";
       return result;
@@ -569,7 +534,6 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   result.occupied_share = share(Sight::kInside);
   result.hidden_share = share(Sight::kHidden);
   result.unmeasured_share = share(Sight::kUnmeasured);
-  result.open_floor_share = share(Sight::kOpenFloor);
   result.largest_unseen_square_px = LargestUnseenSquare(map);
   result.smallest_object_image_px =
       static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
@@ -589,7 +553,7 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
     result.message = m.str();
     return result;
   }
-  const double measured = result.seen_share + result.open_floor_share;
+  const double measured = result.seen_share;
   result.status = VolumeStatus::kCannotTell;
   if (result.in_view_share < o.min_in_view_share) {
     m << "only " << Fixed(result.in_view_share * 100, 1)

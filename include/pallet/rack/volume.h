@@ -42,6 +42,12 @@ struct VolumeBox {
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
 };
 
+// The depth stage's options for the volume check: the pallet face's (DisparityOptions) with a
+// block of 15 px (backgrounds are dim and far): on five rendered slots it measured 1-12 points more
+// of the volume's image than 9 px. Without the speckle filter or with a lower ZNCC it measured more
+// again, but found "objects" of a few millimetres on a flat back wall (docs/RESULTS.md).
+DisparityOptions VolumeDisparityOptions();
+
 struct VolumeOptions {
   // The beam, for a box standing on it.
   BeamOptions beam;
@@ -62,7 +68,7 @@ struct VolumeOptions {
   // on four empty slots it measured 2-4 points more of the volume's image at 3-7 ms more, and at
   // 4 it found a 200 x 24 mm "object" on the beam's top (docs/RESULTS.md).
   int fallback_scale = 0;
-  DisparityOptions disparity;
+  DisparityOptions disparity = VolumeDisparityOptions();
   // The disparities searched reach this far behind the box's far end (the surfaces a line of
   // sight through the box lands on: a wall, the floor, the next pallet) and this far in front of
   // its near end. A surface further away is not measured.
@@ -89,20 +95,6 @@ struct VolumeOptions {
   double min_object_area_px = 60.0;
   // An object whose every extent is below this is "something small" in the result.
   double small_object_mm = 200.0;
-
-  // A box on the beam: its floor between the beams is open (no decking; nothing can rest there)
-  // when open_floor is set. A line of sight the depth stage did not measure that leaves the box
-  // through its floor then counts as seen where it leaves the box over the open floor (not over
-  // the front beam's top or the rear beam's, each widened by beam_margin_mm; the rear beam's
-  // rear face rear_beam_setback_mm in front of the box's back, both beam.beam_depth_mm deep) and
-  // stays within floor_band_mm of the floor inside the box: what lies there rests on a beam, or
-  // rises above the band (floor_band_mm is half of smallest_object_mm), where the lines of sight
-  // above it must see it. Such lines look down into the gap between the beams, mostly at
-  // something dark and far.
-  bool open_floor = true;
-  double floor_band_mm = 25.0;
-  double rear_beam_setback_mm = 50.0;
-  double beam_margin_mm = 30.0;
 
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
@@ -148,7 +140,6 @@ struct VolumeResult {
   double occupied_share = 0.0;
   double hidden_share = 0.0;
   double unmeasured_share = 0.0;
-  double open_floor_share = 0.0;  // unmeasured, into the open floor: counted as seen
   int largest_unseen_square_px = 0;
   int smallest_object_image_px = 0;
   int image_pixels = 0;  // the box's image in view, full size
@@ -160,7 +151,6 @@ struct VolumeResult {
     kInside = 2,
     kHidden = 3,
     kUnmeasured = 4,
-    kOpenFloor = 5,
   };
   cv::Rect window_px;
   int scale = 1;
@@ -188,9 +178,6 @@ class VolumeChecker {
   VolumeBox BoxOnBeam(const Pose& camera_from_beam, const Eigen::Vector3d& size_m) const;
 
  private:
-  VolumeResult CheckBox(const cv::Mat& left, const cv::Mat& right, const VolumeBox& box,
-                        bool on_beam) const;
-
   VolumeOptions options_;
   BeamLocator beam_;
   StereoMatcher stereo_;  // rectifies the frame
