@@ -13,7 +13,8 @@
 // concrete, at an albedo of 0.1-0.8.
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
-// Usage: volume_table [--empty N] [--occupied N] [--seed S] [--verbose]
+// Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--verbose]
+// (--block: the volume's depth stage's block size, for comparisons; default VolumeOptions').
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -36,6 +37,7 @@ struct Tally {
   int frames = 0;
   std::map<std::string, int> status;
   std::vector<double> ms;
+  std::vector<double> seen;  // seen_share of each frame
   std::vector<std::string> notes;
 };
 
@@ -137,6 +139,7 @@ int main(int argc, char** argv) {
   int empty = 100, occupied = 100;
   uint64_t seed = 1;
   bool verbose = false;
+  VolumeOptions options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--empty") && i + 1 < argc) {
       empty = std::atoi(argv[++i]);
@@ -144,11 +147,14 @@ int main(int argc, char** argv) {
       occupied = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
       seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (!std::strcmp(argv[i], "--block") && i + 1 < argc) {
+      options.disparity.block_size_px = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else {
       std::fprintf(stderr,
-                   "usage: volume_table [--empty N] [--occupied N] [--seed S] [--verbose]\n");
+                   "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
+                   "[--verbose]\n");
       return 2;
     }
   }
@@ -208,7 +214,7 @@ int main(int argc, char** argv) {
     const Scene scene = ParseScene(std::string(text) + extra, "volume.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);
-    const VolumeChecker checker(frame.rig);
+    const VolumeChecker checker(frame.rig, options);
     const Eigen::Vector3d expected(0.0, 0.072, z0 / 1000.0 + 0.05);
     const Eigen::Vector3d size(width / 1000.0, height / 1000.0, depth / 1000.0);
     checker.CheckOnBeam(frame.left, frame.right, size, expected);  // warm
@@ -221,6 +227,7 @@ int main(int argc, char** argv) {
     ++t.frames;
     ++t.status[ToString(r.status)];
     t.ms.push_back(ms);
+    t.seen.push_back(r.seen_share);
     const bool wrong = is_empty ? r.status != VolumeStatus::kFree : r.status == VolumeStatus::kFree;
     char line[1024];
     std::snprintf(line, sizeof(line),
@@ -232,11 +239,27 @@ int main(int argc, char** argv) {
     if (wrong) t.notes.push_back(line);
     if (verbose) std::printf("%s\n%s%s\n", line, text, extra.c_str());
   }
+  // Every frame's line, then the totals: empty slots (textured walls; any wall) and occupied.
+  std::map<std::string, Tally> totals;
   for (const auto& [key, t] : tallies) {
     std::printf("%-22s %4d frames:", key.c_str(), t.frames);
     for (const auto& [status, count] : t.status) std::printf("  %s %d", status.c_str(), count);
-    std::printf("  (median %.1f ms)\n", bench::Median(t.ms));
+    std::printf("  (median seen %.2f, median %.1f ms)\n", bench::Median(t.seen),
+                bench::Median(t.ms));
     for (const std::string& note : t.notes) std::printf("    %s\n", note.c_str());
+    const std::string total = key.find("any wall") != std::string::npos ? "empty, any wall"
+                              : key.find("empty") != std::string::npos  ? "empty"
+                                                                        : "occupied";
+    Tally& sum = totals[total];
+    sum.frames += t.frames;
+    for (const auto& [status, count] : t.status) sum.status[status] += count;
+    sum.seen.insert(sum.seen.end(), t.seen.begin(), t.seen.end());
+  }
+  std::printf("\ntotals\n");
+  for (const auto& [key, t] : totals) {
+    std::printf("%-22s %4d frames:", key.c_str(), t.frames);
+    for (const auto& [status, count] : t.status) std::printf("  %s %d", status.c_str(), count);
+    std::printf("  (median seen %.2f)\n", bench::Median(t.seen));
   }
   return 0;
 }

@@ -43,9 +43,10 @@ struct VolumeBox {
 };
 
 // The depth stage's options for the volume check: the pallet face's (DisparityOptions) with a
-// block of 15 px (backgrounds are dim and far): on five rendered slots it measured 1-12 points more
-// of the volume's image than 9 px. Without the speckle filter or with a lower ZNCC it measured more
-// again, but found "objects" of a few millimetres on a flat back wall (docs/RESULTS.md).
+// block of 15 px (backgrounds are dim and far): on 40 random empty slots the median share of the
+// volume's image seen through rose from 0.66 (9 px) to 0.69. Without the speckle filter or with a
+// lower ZNCC it measured more again, but found "objects" of a few millimetres in front of a flat
+// back wall (docs/RESULTS.md).
 DisparityOptions VolumeDisparityOptions();
 
 struct VolumeOptions {
