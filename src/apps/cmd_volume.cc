@@ -146,6 +146,10 @@ std::string VolumeJson(const VolumeResult& r) {
   json.Key("unmeasured_share").Value(r.unmeasured_share);
   json.Key("largest_unseen_square_px").Value(r.largest_unseen_square_px);
   json.Key("smallest_object_image_px").Value(r.smallest_object_image_px);
+  json.Key("unseen_flat_strip").Value(r.unseen_flat_strip);
+  json.Key("flat_object_image_px")
+      .Numbers({static_cast<double>(r.flat_object_image_px.width),
+                static_cast<double>(r.flat_object_image_px.height)});
   json.Key("image_pixels").Value(r.image_pixels);
   const cv::Rect& w = r.window_px;
   json.Key("window_px")

@@ -68,9 +68,11 @@ void VolumeOptions::Check() const {
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
-              min_measured_share <= 1 && smallest_object_mm > 0,
+              min_measured_share <= 1 && smallest_object_mm > 0 && flat_object_width_mm > 0 &&
+              flat_object_height_mm > 0,
           kVolume,
-          "min_in_view_share and min_measured_share must be in (0, 1], smallest_object_mm > 0");
+          "min_in_view_share and min_measured_share must be in (0, 1], smallest_object_mm, "
+          "flat_object_width_mm and flat_object_height_mm > 0");
 }
 
 namespace {
@@ -295,6 +297,17 @@ int LargestUnseenSquare(const SightMap& map) {
   double most = 0;
   cv::minMaxLoc(distance, nullptr, &most);
   return static_cast<int>(std::lround(2 * most - 1)) * map.scale;
+}
+
+// Whether the unseen part of the box's image holds a rectangle of `size` (full-size pixels).
+bool UnseenHolds(const SightMap& map, cv::Size size) {
+  const cv::Size kernel(std::max(1, size.width / map.scale), std::max(1, size.height / map.scale));
+  const cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+  if (unseen.cols < kernel.width || unseen.rows < kernel.height) return false;
+  cv::Mat eroded;
+  cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, kernel), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
+  return cv::countNonZero(eroded) > 0;
 }
 
 // The box's image at one scale: its window (at that scale, with the disparities from the box's
@@ -537,6 +550,10 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.largest_unseen_square_px = LargestUnseenSquare(map);
   result.smallest_object_image_px =
       static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
+  result.flat_object_image_px =
+      cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
+               static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
+  result.unseen_flat_strip = UnseenHolds(map, result.flat_object_image_px);
   result.sight = map.sight;
   result.timings.Add("volume_judge", MsSince(start));
 
@@ -570,6 +587,11 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
     m << "a patch of the volume's image " << result.largest_unseen_square_px
       << " px across was not seen (hidden or without a match); a " << Fixed(o.smallest_object_mm, 0)
       << " mm object at its far end would be " << result.smallest_object_image_px << " px";
+  } else if (result.unseen_flat_strip) {
+    m << "a strip of the volume's image was not seen (hidden or without a match) that could hold a "
+      << Fixed(o.flat_object_width_mm, 0) << " x " << Fixed(o.flat_object_height_mm, 0)
+      << " mm board lying flat at its far end (" << result.flat_object_image_px.width << " x "
+      << result.flat_object_image_px.height << " px)";
   } else {
     result.status = VolumeStatus::kFree;
     m << "nothing in the volume; " << Fixed(measured * 100, 1) << "% of its image seen through, "

@@ -100,10 +100,14 @@ struct VolumeOptions {
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
   // of it that was unmeasured or hidden is as large as the image of a cube of smallest_object_mm
-  // at the box's far end (such a patch could hide it).
+  // at the box's far end, nor holds the image there of a board lying flat, flat_object_width_mm
+  // wide and flat_object_height_mm high (such a patch could hide it: a flat board without
+  // texture shows only as a strip the depth stage cannot measure).
   double min_in_view_share = 0.95;
   double min_measured_share = 0.9;
   double smallest_object_mm = 50.0;
+  double flat_object_width_mm = 100.0;
+  double flat_object_height_mm = 20.0;
 
   void Check() const;  // throws std::invalid_argument
 };
@@ -143,6 +147,9 @@ struct VolumeResult {
   double unmeasured_share = 0.0;
   int largest_unseen_square_px = 0;
   int smallest_object_image_px = 0;
+  // Whether an unseen patch holds a flat board's image at the far end (width x height, px).
+  bool unseen_flat_strip = false;
+  cv::Size flat_object_image_px;
   int image_pixels = 0;  // the box's image in view, full size
   // Where the depth stage looked: its window (full size) and per pixel of it at matching_scale
   // what its line of sight did (VolumeResult::Sight), for pictures.
