@@ -396,6 +396,50 @@ void Merge(const SightMap& coarse, SightMap* fine) {
     }
   }
 }
+// The verdict on a box whose lines of sight were followed (`r` has its shares and objects).
+void Judge(const VolumeOptions& o, VolumeResult* r) {
+  std::ostringstream m;
+  if (!r->objects.empty()) {
+    const VolumeObject& big = r->objects.front();
+    r->status = VolumeStatus::kOccupied;
+    m << big.kind << " of " << Fixed(big.size_mm.x(), 0) << " x " << Fixed(big.size_mm.y(), 0)
+      << " x " << Fixed(big.size_mm.z(), 0) << " mm (width x height x depth, as measured) at "
+      << Fixed(big.center_m.x() * 1000, 0) << ", " << Fixed(big.center_m.y() * 1000, 0) << ", "
+      << Fixed(big.center_m.z() * 1000, 0) << " mm (camera frame)";
+    if (r->objects.size() > 1) m << " and " << r->objects.size() - 1 << " more";
+    r->message = m.str();
+    return;
+  }
+  const double measured = r->seen_share;
+  r->status = VolumeStatus::kCannotTell;
+  if (r->in_view_share < o.min_in_view_share) {
+    m << "only " << Fixed(r->in_view_share * 100, 1)
+      << "% of the volume is in the camera's view (at least " << Fixed(o.min_in_view_share * 100, 1)
+      << "%)";
+  } else if (measured < o.min_measured_share) {
+    m << "the depth stage measured only " << Fixed(measured * 100, 1)
+      << "% of the volume's image (at least " << Fixed(o.min_measured_share * 100, 1) << "%; "
+      << Fixed(r->hidden_share * 100, 1) << "% hidden by something in front of it, "
+      << Fixed(r->unmeasured_share * 100, 1) << "% without a match: a surface without "
+      << "texture, too dark, or further than " << Fixed(o.background_reach_mm, 0)
+      << " mm behind it)";
+  } else if (r->largest_unseen_square_px >= r->smallest_object_image_px) {
+    m << "a patch of the volume's image " << r->largest_unseen_square_px
+      << " px across was not seen (hidden or without a match); a " << Fixed(o.smallest_object_mm, 0)
+      << " mm object at its far end would be " << r->smallest_object_image_px << " px";
+  } else if (r->unseen_flat_strip) {
+    m << "a strip of the volume's image was not seen (hidden or without a match) that could hold a "
+      << Fixed(o.flat_object_width_mm, 0) << " x " << Fixed(o.flat_object_height_mm, 0)
+      << " mm board lying flat at its far end (" << r->flat_object_image_px.width << " x "
+      << r->flat_object_image_px.height << " px)";
+  } else {
+    r->status = VolumeStatus::kFree;
+    m << "nothing in the volume; " << Fixed(measured * 100, 1) << "% of its image seen through, "
+      << Fixed(r->in_view_share * 100, 1) << "% of it in view";
+  }
+  r->message = m.str();
+}
+
 }  // namespace
 
 VolumeChecker::VolumeChecker(const StereoRig& rig, const VolumeOptions& options)
@@ -557,47 +601,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.sight = map.sight;
   result.timings.Add("volume_judge", MsSince(start));
 
-  // The verdict.
-  std::ostringstream m;
-  if (!result.objects.empty()) {
-    const VolumeObject& big = result.objects.front();
-    result.status = VolumeStatus::kOccupied;
-    m << big.kind << " of " << Fixed(big.size_mm.x(), 0) << " x " << Fixed(big.size_mm.y(), 0)
-      << " x " << Fixed(big.size_mm.z(), 0) << " mm (width x height x depth, as measured) at "
-      << Fixed(big.center_m.x() * 1000, 0) << ", " << Fixed(big.center_m.y() * 1000, 0) << ", "
-      << Fixed(big.center_m.z() * 1000, 0) << " mm (camera frame)";
-    if (result.objects.size() > 1) m << " and " << result.objects.size() - 1 << " more";
-    result.message = m.str();
-    return result;
-  }
-  const double measured = result.seen_share;
-  result.status = VolumeStatus::kCannotTell;
-  if (result.in_view_share < o.min_in_view_share) {
-    m << "only " << Fixed(result.in_view_share * 100, 1)
-      << "% of the volume is in the camera's view (at least " << Fixed(o.min_in_view_share * 100, 1)
-      << "%)";
-  } else if (measured < o.min_measured_share) {
-    m << "the depth stage measured only " << Fixed(measured * 100, 1)
-      << "% of the volume's image (at least " << Fixed(o.min_measured_share * 100, 1) << "%; "
-      << Fixed(result.hidden_share * 100, 1) << "% hidden by something in front of it, "
-      << Fixed(result.unmeasured_share * 100, 1) << "% without a match: a surface without "
-      << "texture, too dark, or further than " << Fixed(o.background_reach_mm, 0)
-      << " mm behind it)";
-  } else if (result.largest_unseen_square_px >= result.smallest_object_image_px) {
-    m << "a patch of the volume's image " << result.largest_unseen_square_px
-      << " px across was not seen (hidden or without a match); a " << Fixed(o.smallest_object_mm, 0)
-      << " mm object at its far end would be " << result.smallest_object_image_px << " px";
-  } else if (result.unseen_flat_strip) {
-    m << "a strip of the volume's image was not seen (hidden or without a match) that could hold a "
-      << Fixed(o.flat_object_width_mm, 0) << " x " << Fixed(o.flat_object_height_mm, 0)
-      << " mm board lying flat at its far end (" << result.flat_object_image_px.width << " x "
-      << result.flat_object_image_px.height << " px)";
-  } else {
-    result.status = VolumeStatus::kFree;
-    m << "nothing in the volume; " << Fixed(measured * 100, 1) << "% of its image seen through, "
-      << Fixed(result.in_view_share * 100, 1) << "% of it in view";
-  }
-  result.message = m.str();
+  Judge(o, &result);
   return result;
 }
 

@@ -83,6 +83,29 @@ TEST(Volume, VolumeBeforeATexturedWallIsFree) {
   EXPECT_DOUBLE_EQ(r.in_view_share, 1.0);
 }
 
+TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
+  // A board of flat paint lying in a box of air before the textured wall: its face is a strip
+  // the depth stage cannot measure. With the cube's square test made too coarse to see it
+  // (100 mm), the flat board's strip test must; without that test the box would pass as free.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "boxes: [{name: board, frame: camera, position_mm: [0, -150, 1500],\n"
+      "         size_mm: [300, 22, 100], material: {type: textureless, albedo: 0.35}}]\n");
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  VolumeOptions options;
+  options.smallest_object_mm = 100.0;
+  const VolumeResult r = VolumeChecker(f.rig, options).Check(f.left, f.right, box);
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+  if (r.status == VolumeStatus::kCannotTell) {
+    EXPECT_TRUE(r.unseen_flat_strip) << r.message;
+  }
+  options.flat_object_height_mm = 200.0;  // the strip test off in effect
+  const VolumeResult without = VolumeChecker(f.rig, options).Check(f.left, f.right, box);
+  EXPECT_EQ(without.status, VolumeStatus::kFree) << without.message;
+}
+
 TEST(Volume, SlotWithAFlatBackIsCannotTellWithTheReason) {
   // The back wall without texture: the lines of sight through the slot measure nothing.
   const RenderedFrame f = Render(
