@@ -8,7 +8,9 @@
 # The corpus is build-fuzz/corpus/TARGET/ (seeds, then every input that added coverage, so a later
 # run goes on from there). A finding (crash, leak, UB, an undocumented exception, an input slower
 # than TIMEOUT seconds (default 2; 8 for localize and frame_input, whose inputs run the whole
-# localizer, with up to three depth stages and the window check, under the sanitizers), more than
+# localizer, with up to three depth stages and the window check, under the sanitizers, and for
+# volume, whose inputs run the beam's and the volume's depth stages, over up to 160 px of
+# disparity), more than
 # 2 GB of memory) stops the run with a non-zero exit
 # and its input in build-fuzz/findings/TARGET/; replay it (with full stacks) with
 # build-fuzz/bin/TARGET_fuzz FILE.
@@ -133,7 +135,9 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 echo "== $target: $(find "$corpus" -type f | wc -l) inputs in $corpus, $seconds s"
 status=0
 default_timeout=2
-if [ "$target" = localize ] || [ "$target" = frame_input ]; then default_timeout=8; fi
+if [ "$target" = localize ] || [ "$target" = frame_input ] || [ "$target" = volume ]; then
+  default_timeout=8
+fi
 "$BUILD_DIR/bin/${target}_fuzz" -max_total_time="$seconds" -timeout="${TIMEOUT:-$default_timeout}" \
   -rss_limit_mb=2048 -detect_leaks=1 -print_final_stats=1 -artifact_prefix="$findings/" "$@" \
   "$corpus" || status=$?
