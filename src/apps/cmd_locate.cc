@@ -190,13 +190,6 @@ void PrintSummary(const LocalizeResult& r, const Pose* truck) {
   std::printf(" total %.1f ms\n", r.timings.TotalMs());
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  out.close();
-  if (!out) throw InputError(path + ": cannot write");
-}
-
 std::string Lower(std::string text) {
   std::transform(text.begin(), text.end(), text.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });

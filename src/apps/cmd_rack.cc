@@ -2,7 +2,6 @@
 //             [--json OUT] [--overlay OUT.png]
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -53,19 +52,7 @@ RackArgs ParseArgs(const Args& args) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
   RackArgs parsed;
-  parsed.input.rig_path = parser.Get("rig");
-  const bool pair = parser.Has("left") || parser.Has("right");
-  if (pair && parser.Has("sbs")) throw UsageError("give either --left and --right or --sbs");
-  if (!pair && !parser.Has("sbs")) throw UsageError("give --left and --right, or --sbs");
-  if (pair) {
-    if (!parser.Has("left") || !parser.Has("right")) {
-      throw UsageError("--left and --right go together");
-    }
-    parsed.input.left_path = parser.Get("left");
-    parsed.input.right_path = parser.Get("right");
-  } else {
-    parsed.input.sbs_path = parser.Get("sbs");
-  }
+  parsed.input = ParseStereoInputPaths(parser);
   if (parser.Has("expect-mm")) {
     parsed.has_expected = true;
     parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
@@ -118,11 +105,7 @@ std::string BeamJson(const BeamResult& r, const Eigen::Vector3d& expected) {
 // The rectified left image with the window (white), the edge's points (green where found,
 // orange otherwise) and the edge's line across the window.
 cv::Mat BeamOverlay(const cv::Mat& rectified_left, const BeamResult& r) {
-  cv::Mat picture;
-  double lo = 0, hi = 0;
-  cv::minMaxLoc(rectified_left.reshape(1), &lo, &hi);
-  rectified_left.convertTo(picture, CV_8U, hi > 255.5 ? 255.0 / hi : 1.0);
-  if (picture.channels() == 1) cv::cvtColor(picture, picture, cv::COLOR_GRAY2BGR);
+  cv::Mat picture = OverlayBackground(rectified_left);
   const cv::Rect& w = r.window.roi_px;
   if (w.area() > 0) cv::rectangle(picture, w, cv::Scalar(255, 255, 255), 1);
   const cv::Scalar colour =
@@ -144,12 +127,6 @@ cv::Mat BeamOverlay(const cv::Mat& rectified_left, const BeamResult& r) {
   return picture;
 }
 
-void WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out) throw InputError(path + ": cannot write");
-}
-
 int Run(const RackArgs& args) {
   const StereoRig rig = ReadStereoRig(args.input.rig_path);
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
@@ -169,7 +146,7 @@ int Run(const RackArgs& args) {
     result.status = Status::kBadInput;
     result.message = e.what();
   }
-  if (!args.json_path.empty()) WriteTextFile(args.json_path, BeamJson(result, expected));
+  if (!args.json_path.empty()) WriteText(args.json_path, BeamJson(result, expected));
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path, BeamOverlay(RectifiedLeftImage(rig, left), result));
   }

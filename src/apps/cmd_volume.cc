@@ -2,9 +2,7 @@
 //                     (--above-beam [--expect-mm X,Y,Z] | --center-mm X,Y,Z)
 //                     [--json OUT] [--overlay OUT.png]
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -19,6 +17,8 @@
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/report.h"
 #include "pallet/rack/volume.h"
+
+#include "../core/rectified_camera.h"
 
 namespace pallet::apps {
 namespace {
@@ -63,19 +63,7 @@ VolumeArgs ParseArgs(const Args& args) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
   VolumeArgs parsed;
-  parsed.input.rig_path = parser.Get("rig");
-  const bool pair = parser.Has("left") || parser.Has("right");
-  if (pair && parser.Has("sbs")) throw UsageError("give either --left and --right or --sbs");
-  if (!pair && !parser.Has("sbs")) throw UsageError("give --left and --right, or --sbs");
-  if (pair) {
-    if (!parser.Has("left") || !parser.Has("right")) {
-      throw UsageError("--left and --right go together");
-    }
-    parsed.input.left_path = parser.Get("left");
-    parsed.input.right_path = parser.Get("right");
-  } else {
-    parsed.input.sbs_path = parser.Get("sbs");
-  }
+  parsed.input = ParseStereoInputPaths(parser);
   parsed.size_m = ParseMillimetres3(parser.Get("volume-mm"), "--volume-mm", "W,H,D");
   if (!(parsed.size_m.minCoeff() > 0)) throw UsageError("--volume-mm: the sizes must be > 0");
   parsed.above_beam = parser.Has("above-beam");
@@ -167,11 +155,7 @@ std::string VolumeJson(const VolumeResult& r) {
 // the box's edges (white), the objects' bounds (red) and the verdict.
 cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
                       const Rectification& rectification) {
-  cv::Mat picture;
-  double lo = 0, hi = 0;
-  cv::minMaxLoc(rectified_left.reshape(1), &lo, &hi);
-  rectified_left.convertTo(picture, CV_8U, hi > 255.5 ? 255.0 / hi : 1.0);
-  if (picture.channels() == 1) cv::cvtColor(picture, picture, cv::COLOR_GRAY2BGR);
+  cv::Mat picture = OverlayBackground(rectified_left);
   static const cv::Vec3b kTint[] = {
       {0, 0, 0}, {0, 200, 0}, {0, 0, 255}, {0, 150, 255}, {255, 120, 0}};
   const cv::Rect image(0, 0, picture.cols, picture.rows);
@@ -190,22 +174,20 @@ cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
       }
     }
   }
-  // The box's twelve edges (every corner is in front of the camera).
-  const double f = rectification.FocalPx(), cx = rectification.CxPx(), cy = rectification.CyPx();
-  const double fy = rectification.P1(1, 1);
+  // The box's twelve edges, where every corner is in front of the camera.
+  const RectifiedCamera cam(rectification);
   std::vector<cv::Point2d> corners;
   for (int i = 0; i < 8; ++i) {
     const Eigen::Vector3d c((i & 1 ? 0.5 : -0.5), (i & 2 ? 0.5 : -0.5), (i & 4 ? 0.5 : -0.5));
     const Eigen::Vector3d p = r.box.camera_from_volume * c.cwiseProduct(r.box.size_m);
-    corners.emplace_back(cx + f * p.x() / std::max(p.z(), 1e-3),
-                         cy + fy * p.y() / std::max(p.z(), 1e-3));
+    if (!(p.z() > 0)) break;
+    const Eigen::Vector2d uv = cam.Project(p);
+    corners.emplace_back(uv.x(), uv.y());
   }
-  if (r.box.size_m.minCoeff() > 0) {
-    for (int i = 0; i < 8; ++i) {
-      for (int bit : {1, 2, 4}) {
-        if (!(i & bit))
-          cv::line(picture, corners[i], corners[i | bit], cv::Scalar(255, 255, 255), 1,
-                   cv::LINE_AA);
+  for (int i = 0; corners.size() == 8 && i < 8; ++i) {
+    for (int bit : {1, 2, 4}) {
+      if (!(i & bit)) {
+        cv::line(picture, corners[i], corners[i | bit], cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
       }
     }
   }
@@ -219,12 +201,6 @@ cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
   return picture;
 }
 
-void WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out) throw InputError(path + ": cannot write");
-}
-
 int Run(const VolumeArgs& args) {
   const StereoRig rig = ReadStereoRig(args.input.rig_path);
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
@@ -232,29 +208,21 @@ int Run(const VolumeArgs& args) {
   }
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);
-  VolumeOptions options;
+  const VolumeChecker checker(rig);
   VolumeResult result;
-  try {
-    if (args.above_beam) options.beam.expected_edge_m = args.expected_edge_m;
-    const VolumeChecker checker(rig, options);
-    if (args.above_beam) {
-      result = checker.CheckOnBeam(left, right, args.size_m, args.expected_edge_m);
-    } else {
-      VolumeBox box;
-      box.camera_from_volume = Pose(Eigen::Translation3d(args.center_m));
-      box.size_m = args.size_m;
-      result = checker.Check(left, right, box);
-    }
-    if (!args.overlay_path.empty()) {
-      WriteImage(args.overlay_path,
-                 VolumeOverlay(RectifiedLeftImage(rig, left), result, checker.rectification()));
-    }
-  } catch (const std::invalid_argument& e) {
-    // An expected edge the options cannot take (behind the camera, too near).
-    result.status = VolumeStatus::kBadInput;
-    result.message = e.what();
+  if (args.above_beam) {
+    result = checker.CheckOnBeam(left, right, args.size_m, args.expected_edge_m);
+  } else {
+    VolumeBox box;
+    box.camera_from_volume = Pose(Eigen::Translation3d(args.center_m));
+    box.size_m = args.size_m;
+    result = checker.Check(left, right, box);
   }
-  if (!args.json_path.empty()) WriteTextFile(args.json_path, VolumeJson(result));
+  if (!args.overlay_path.empty()) {
+    WriteImage(args.overlay_path,
+               VolumeOverlay(RectifiedLeftImage(rig, left), result, checker.rectification()));
+  }
+  if (!args.json_path.empty()) WriteText(args.json_path, VolumeJson(result));
   if (result.status == VolumeStatus::kBadInput) {
     std::cerr << "pallet check-volume: bad input: " << result.message << "\n";
     return 1;

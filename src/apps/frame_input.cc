@@ -2,10 +2,12 @@
 
 #include <cctype>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
@@ -96,6 +98,41 @@ void ReadStereoInput(const StereoInputPaths& args, const StereoRig& rig, cv::Mat
                      SizeText(left->size()) + ", but " + args.rig_path + " is calibrated for " +
                      SizeText(rig.image_size) + " images");
   }
+}
+
+StereoInputPaths ParseStereoInputPaths(const ArgParser& parser) {
+  StereoInputPaths paths;
+  paths.rig_path = parser.Get("rig");
+  const bool pair = parser.Has("left") || parser.Has("right");
+  if (pair && parser.Has("sbs")) throw UsageError("give either --left and --right or --sbs");
+  if (!pair && !parser.Has("sbs")) throw UsageError("give --left and --right, or --sbs");
+  if (pair) {
+    if (!parser.Has("left") || !parser.Has("right")) {
+      throw UsageError("--left and --right go together");
+    }
+    paths.left_path = parser.Get("left");
+    paths.right_path = parser.Get("right");
+  } else {
+    paths.sbs_path = parser.Get("sbs");
+  }
+  return paths;
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  if (!out) throw InputError(path + ": cannot write");
+}
+
+cv::Mat OverlayBackground(const cv::Mat& rectified_left) {
+  cv::Mat picture;
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(rectified_left.reshape(1), &lo, &hi);
+  rectified_left.convertTo(picture, CV_8U, hi > 255.5 ? 255.0 / hi : 1.0);
+  if (picture.channels() == 1) cv::cvtColor(picture, picture, cv::COLOR_GRAY2BGR);
+  if (picture.channels() == 4) cv::cvtColor(picture, picture, cv::COLOR_BGRA2BGR);
+  return picture;
 }
 
 void WriteImage(const std::string& path, const cv::Mat& image) {

@@ -45,7 +45,17 @@ struct StereoInputPaths {
 void ReadStereoInput(const StereoInputPaths& paths, const StereoRig& rig, cv::Mat* left,
                      cv::Mat* right);
 
+// --rig and the frame of a one-frame command: --left and --right, or --sbs (UsageError for
+// neither, both, or half a pair).
+StereoInputPaths ParseStereoInputPaths(const ArgParser& parser);
+
 // Writes an image; InputError when it cannot.
 void WriteImage(const std::string& path, const cv::Mat& image);
+// Writes a text file (a JSON result); InputError when it cannot.
+void WriteText(const std::string& path, const std::string& text);
+
+// The background of an overlay picture: the rectified left image (grey or colour, 8 or 16 bit)
+// as 8-bit BGR, deeper images scaled by their maximum as the depth stage scales them.
+cv::Mat OverlayBackground(const cv::Mat& rectified_left);
 
 }  // namespace pallet::apps

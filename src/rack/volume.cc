@@ -15,6 +15,7 @@
 
 #include "../core/rectified_camera.h"
 #include "../core/require.h"
+#include "../core/text.h"
 
 namespace pallet {
 
@@ -50,10 +51,6 @@ void VolumeOptions::Check() const {
           "within +-5000");
   Require(matching_scale == 1 || matching_scale == 2 || matching_scale == 4, kVolume,
           "matching_scale must be 1, 2 or 4");
-  Require(
-      fallback_scale == 0 || ((fallback_scale == 2 || fallback_scale == 4 || fallback_scale == 8) &&
-                              fallback_scale > matching_scale),
-      kVolume, "fallback_scale must be 0, or 2, 4 or 8 and more than matching_scale");
   Require(background_reach_mm > 0 && background_reach_mm <= 50000 && foreground_reach_mm >= 0 &&
               foreground_reach_mm <= 1000,
           kVolume,
@@ -155,14 +152,6 @@ double InViewShare(const Camera& cam, const VolumeBox& box, cv::Size image) {
     }
   }
   return static_cast<double>(in_view) / (kGrid * kGrid * kGrid);
-}
-
-std::string Fixed(double value, int digits) {
-  std::ostringstream text;
-  text.setf(std::ios::fixed);
-  text.precision(digits);
-  text << value;
-  return text.str();
 }
 
 // The frame at matching scale, and what its lines of sight did.
@@ -283,26 +272,23 @@ std::vector<VolumeObject> Objects(const VolumeOptions& o, const VolumeBox& box, 
 }
 
 // The side (full-size pixels) of the largest square that fits in the box's image where it was
-// not seen (hidden or unmeasured).
-int LargestUnseenSquare(const SightMap& map) {
-  cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+// not seen (`unseen`, at matching scale `scale`).
+int LargestUnseenSquare(const cv::Mat& unseen, int scale) {
   if (cv::countNonZero(unseen) == 0) return 0;
-  // The chessboard distance to the nearest pixel that is not unseen (the window's border counts
-  // as such only where the box's image ends there: padded with "unseen" otherwise would claim
-  // a patch beyond the image, which in_view_share covers).
+  // The chessboard distance to the nearest pixel that is not unseen (beyond the window's border
+  // too: a patch beyond the image is what in_view_share covers).
   cv::Mat padded;
   cv::copyMakeBorder(unseen, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::Mat distance;
   cv::distanceTransform(padded, distance, cv::DIST_C, 3);
   double most = 0;
   cv::minMaxLoc(distance, nullptr, &most);
-  return static_cast<int>(std::lround(2 * most - 1)) * map.scale;
+  return static_cast<int>(std::lround(2 * most - 1)) * scale;
 }
 
 // Whether the unseen part of the box's image holds a rectangle of `size` (full-size pixels).
-bool UnseenHolds(const SightMap& map, cv::Size size) {
-  const cv::Size kernel(std::max(1, size.width / map.scale), std::max(1, size.height / map.scale));
-  const cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+bool UnseenHolds(const cv::Mat& unseen, int scale, cv::Size size) {
+  const cv::Size kernel(std::max(1, size.width / scale), std::max(1, size.height / scale));
   if (unseen.cols < kernel.width || unseen.rows < kernel.height) return false;
   cv::Mat eroded;
   cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, kernel), cv::Point(-1, -1), 1,
@@ -373,29 +359,6 @@ bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
   return true;
 }
 
-// Where `fine` did not measure a line of sight and `coarse` (a coarser scale) did, the coarse
-// one's.
-void Merge(const SightMap& coarse, SightMap* fine) {
-  const double ratio = static_cast<double>(fine->scale) / coarse.scale;
-  for (int y = 0; y < fine->roi.height; ++y) {
-    uint8_t* sight = fine->sight.ptr<uint8_t>(y);
-    cv::Vec3f* point = fine->points_box_mm.ptr<cv::Vec3f>(y);
-    const int cy = static_cast<int>(std::floor((fine->roi.y + y + 0.5) * ratio)) - coarse.roi.y;
-    if (cy < 0 || cy >= coarse.roi.height) continue;
-    const uint8_t* coarse_sight = coarse.sight.ptr<uint8_t>(cy);
-    const cv::Vec3f* coarse_point = coarse.points_box_mm.ptr<cv::Vec3f>(cy);
-    for (int x = 0; x < fine->roi.width; ++x) {
-      if (sight[x] != Sight::kUnmeasured) continue;
-      const int cx = static_cast<int>(std::floor((fine->roi.x + x + 0.5) * ratio)) - coarse.roi.x;
-      if (cx < 0 || cx >= coarse.roi.width) continue;
-      const uint8_t c = coarse_sight[cx];
-      if (c == Sight::kSeen || c == Sight::kInside || c == Sight::kHidden) {
-        sight[x] = c;
-        point[x] = coarse_point[cx];
-      }
-    }
-  }
-}
 // The verdict on a box whose lines of sight were followed (`r` has its shares and objects).
 void Judge(const VolumeOptions& o, VolumeResult* r) {
   std::ostringstream m;
@@ -536,68 +499,57 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
     lo = lo.cwiseMin(cam.Project(c));
     hi = hi.cwiseMax(cam.Project(c));
   }
-  // The box's image at the matching scale and at the fallback scale.
-  std::vector<ScaleWindow> scales;
-  for (int scale : {o.matching_scale, o.fallback_scale}) {
-    if (scale == 0 || (!scales.empty() && scale <= scales.front().scale)) continue;
-    scales.push_back(PlanWindow(o, cam, lo, hi, z_near, z_far, image, scale));
-    if (!scales.back().error.empty()) {
-      result.message = scales.back().error;
-      return result;
-    }
-  }
   const int s = o.matching_scale;
-  const cv::Rect coarse_roi = scales.front().window.roi_px;
+  const ScaleWindow w = PlanWindow(o, cam, lo, hi, z_near, z_far, image, s);
+  if (!w.error.empty()) {
+    result.message = w.error;
+    return result;
+  }
+  const cv::Rect roi = w.window.roi_px;
   result.scale = s;
-  result.window_px =
-      cv::Rect(coarse_roi.x * s, coarse_roi.y * s, coarse_roi.width * s, coarse_roi.height * s);
-  if (coarse_roi.area() == 0 || result.in_view_share == 0) {
+  result.window_px = cv::Rect(roi.x * s, roi.y * s, roi.width * s, roi.height * s);
+  if (roi.area() == 0 || result.in_view_share == 0) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the volume is not in the camera's view";
     return result;
   }
-  // The rows every scale reads, rectified at full size once.
-  cv::Range rows = scales.front().full_rows;
-  for (const ScaleWindow& w : scales) {
-    rows = cv::Range(std::min(rows.start, w.full_rows.start), std::max(rows.end, w.full_rows.end));
-  }
-  if (!stereo_.Rectify(left, right, rows, &left_grey, &right_grey, &error)) {
+  if (!stereo_.Rectify(left, right, w.full_rows, &left_grey, &right_grey, &error)) {
     result.message = error;
     return result;
   }
   result.timings.Add("volume_rectify", MsSince(start));
   start = SteadyClock::now();
-  std::vector<SightMap> maps;
-  for (const ScaleWindow& w : scales) {
-    maps.emplace_back();
-    if (!Measure(o, cam, box, left_grey, right_grey, w, &maps.back(), &error)) {
-      result.status = VolumeStatus::kCannotTell;
-      result.message = "the depth stage could not measure the volume's image (" + error + ")";
-      return result;
-    }
+  SightMap map;
+  if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &error)) {
+    result.status = VolumeStatus::kCannotTell;
+    result.message = "the depth stage could not measure the volume's image (" + error + ")";
+    return result;
   }
   result.timings.Add("volume_match", MsSince(start));
   start = SteadyClock::now();
-  SightMap& map = maps.front();
-  for (size_t i = 1; i < maps.size(); ++i) Merge(maps[i], &map);
   result.objects = Objects(o, box, &map);
-  const int in_image = cv::countNonZero(map.sight != Sight::kOutside);
-  const double area = static_cast<double>(s) * s;
-  result.image_pixels = static_cast<int>(in_image * area);
+  std::array<int, 5> count{};
+  for (int y = 0; y < map.sight.rows; ++y) {
+    const uint8_t* sight = map.sight.ptr<uint8_t>(y);
+    for (int x = 0; x < map.sight.cols; ++x) ++count[std::min<int>(sight[x], 4)];
+  }
+  const int in_image = map.sight.rows * map.sight.cols - count[Sight::kOutside];
+  result.image_pixels = in_image * s * s;
   auto share = [&](Sight what) {
-    return in_image ? cv::countNonZero(map.sight == what) / static_cast<double>(in_image) : 0.0;
+    return in_image ? count[what] / static_cast<double>(in_image) : 0.0;
   };
   result.seen_share = share(Sight::kSeen);
   result.occupied_share = share(Sight::kInside);
   result.hidden_share = share(Sight::kHidden);
   result.unmeasured_share = share(Sight::kUnmeasured);
-  result.largest_unseen_square_px = LargestUnseenSquare(map);
+  const cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+  result.largest_unseen_square_px = LargestUnseenSquare(unseen, s);
   result.smallest_object_image_px =
       static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
   result.flat_object_image_px =
       cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
                static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
-  result.unseen_flat_strip = UnseenHolds(map, result.flat_object_image_px);
+  result.unseen_flat_strip = UnseenHolds(unseen, s, result.flat_object_image_px);
   result.sight = map.sight;
   result.timings.Add("volume_judge", MsSince(start));
 

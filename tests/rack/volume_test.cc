@@ -38,8 +38,8 @@ TEST(Volume, BoxInTheSlotIsOccupiedWhereItStands) {
   const Eigen::Vector3d front = f.camera_from_beam * Eigen::Vector3d(-0.2, -0.15, 0.2);
   EXPECT_NEAR(box.center_m.x(), front.x(), 0.03);
   EXPECT_NEAR(box.center_m.z(), front.z(), 0.1);  // the side face seen too
-  // Its width as measured: not less, and the depth stage's matches at the box's vertical edges
-  // spill onto the wall beside it (measured 357 mm on this frame).
+  // Its width as measured: not less, and more where the depth stage gives the box's disparity
+  // to the strip of wall beside it that only the left camera sees (379 mm on this frame).
   EXPECT_GT(box.size_mm.x(), 280.0);
   EXPECT_LT(box.size_mm.x(), 400.0);
   EXPECT_EQ(box.kind, "an object");
@@ -54,7 +54,7 @@ TEST(Volume, PalletInTheSlotIsOccupiedNeverFree) {
   EXPECT_GT(r.objects.front().size_mm.x(), 700.0);
 }
 
-TEST(Volume, SmallCubeOnTheBeamIsNotFree) {
+TEST(Volume, SmallCubeOnTheBeamIsOccupied) {
   // A 50 mm cube on the front beam's top, the smallest object the check must not miss.
   const RenderedFrame f = Render(
       "base: short_empty_slot.yaml\n"
@@ -62,11 +62,10 @@ TEST(Volume, SmallCubeOnTheBeamIsNotFree) {
       "         material: cardboard}]\n");
   const VolumeChecker checker(f.rig);
   const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kPalletVolume, kExpectedEdge);
-  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
-  if (r.status == VolumeStatus::kOccupied) {
-    EXPECT_EQ(r.objects.front().kind, "something small");
-    EXPECT_NEAR(r.objects.front().center_m.x(), 0.15, 0.04);
-  }
+  ASSERT_EQ(r.status, VolumeStatus::kOccupied) << r.message;
+  // Where it stands, about as wide as it is (its points scatter in depth, not across).
+  EXPECT_NEAR(r.objects.front().center_m.x(), 0.15, 0.02);
+  EXPECT_LT(r.objects.front().size_mm.x(), 100.0);
 }
 
 TEST(Volume, VolumeBeforeATexturedWallIsFree) {

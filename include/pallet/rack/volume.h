@@ -63,12 +63,6 @@ struct VolumeOptions {
   // faster but lose the fine texture of far surfaces (a concrete wall 2.5 m away behind the slot
   // measured 82% at 1 and 65% at 2: docs/RESULTS.md).
   int matching_scale = 1;
-  // Where the depth stage did not measure a line of sight at matching_scale, its result on the
-  // images reduced by fallback_scale (a multiple of matching_scale; 0: none) is taken: a coarser
-  // scale halves the noise per step, for surfaces in shadow too dim to match at full size. Off:
-  // on four empty slots it measured 2-4 points more of the volume's image at 3-7 ms more, and at
-  // 4 it found a 200 x 24 mm "object" on the beam's top (docs/RESULTS.md).
-  int fallback_scale = 0;
   DisparityOptions disparity = VolumeDisparityOptions();
   // The disparities searched reach this far behind the box's far end (the surfaces a line of
   // sight through the box lands on: a wall, the floor, the next pallet) and this far in front of
