@@ -52,3 +52,39 @@ groups:
     scene: ../short_nominal.yaml
     frames: 1
     timing_repeats: 3
+  # Issue 18's drop-off (scenes/suites/rack.yaml has the full suite): the beam's edge, a box in
+  # the slot occupied, a slot before a flat wall never free. The beam's limits hold single
+  # frames, so they sit above the worst frame of rack_accuracy_table --lights (docs/RESULTS.md:
+  # 4.9 mm, 0.45 deg); a broken beam locator misses the beam or its edge by centimetres, a broken
+  # volume check calls the box or the flat wall free.
+  - name: short_beam
+    kind: beam
+    scene: {base: ../short_empty_slot.yaml, name: short_beam, appearance: {rack_random: true}}
+    frames: 2
+    jitter_mm: [30, 20, 30]
+    jitter_yaw_deg: 2
+    jitter_roll_deg: 0.5
+    require: {min_detection_rate: 1, max_rms_mm: 5, max_rms_yaw_deg: 0.6}
+  - name: long_beam
+    kind: beam
+    scene: {base: ../long_empty_slot.yaml, name: long_beam, appearance: {rack_random: true}}
+    jitter_mm: [30, 20, 30]
+    jitter_yaw_deg: 2
+    require: {min_detection_rate: 1, max_rms_mm: 5, max_rms_yaw_deg: 0.6}
+  - name: short_volume_occupied
+    kind: volume
+    volume_mm: [830, 400, 1200]
+    scenes:
+      - {base: ../short_empty_slot.yaml, name: short_box_large,
+         boxes: [{name: box, frame: rack, position_mm: [-100, -103, 700], yaw_deg: 5,
+                  size_mm: [500, 350, 600]}]}
+      - ../short_slot_neighbour_load.yaml
+    expect: occupied
+    require: {min_detection_rate: 1, max_false_free: 0}
+  - name: short_volume_unmeasurable
+    kind: volume
+    volume_mm: [830, 400, 1200]
+    scene: {base: ../short_empty_slot.yaml, name: short_flat_wall,
+            rack: {wall_material: {type: textureless, albedo: 0.5}}}
+    expect: cannot_tell
+    require: {min_detection_rate: 1, max_false_free: 0}

@@ -135,9 +135,9 @@ int Run(const EvalArgs& args) {
       for (const SuiteGroup& g : suite.groups) {
         Suite one = suite;
         one.groups = {g};
-        std::printf("  %-24s %-13s %-5s %3zu scenes %4d frames, expect %s\n", g.name.c_str(),
+        std::printf("  %-26s %-13s %-5s %3zu scenes %4d frames, expect %s\n", g.name.c_str(),
                     ToString(g.kind), ToString(g.side), g.scenes.size(), CountFrames(one),
-                    ToString(g.expected));
+                    ExpectedText(g).c_str());
       }
     }
     return 0;
@@ -161,7 +161,9 @@ int Run(const EvalArgs& args) {
       const SuiteGroup& g = result.suite.groups[s.group];
       if (s.variant != Variant::kFull && result.suite.variants.size() > 1) continue;
       std::printf("%s/%s (%s): %d frames, %d as expected (%s)", result.suite.name.c_str(),
-                  g.name.c_str(), ToString(s.variant), s.frames, s.correct, ToString(g.expected));
+                  g.name.c_str(), ToString(s.variant), s.frames, s.correct,
+                  ExpectedText(g).c_str());
+      if (g.kind == GroupKind::kVolume) std::printf(", %d free that are not", s.false_free);
       if (s.accuracy.count > 0) {
         std::printf(", RMS %.3f / %.3f / %.3f mm, yaw %.4f deg", s.accuracy.rms[0],
                     s.accuracy.rms[1], s.accuracy.rms[2], s.accuracy.rms[3]);
@@ -174,7 +176,11 @@ int Run(const EvalArgs& args) {
         std::printf(", change RMS %.3f / %.3f / %.3f mm", s.change.rms[0], s.change.rms[1],
                     s.change.rms[2]);
       }
-      std::printf(", Localize median %.1f ms\n", s.median_ms);
+      std::printf(", %s median %.1f ms\n",
+                  g.kind == GroupKind::kBeam     ? "Locate"
+                  : g.kind == GroupKind::kVolume ? "CheckOnBeam"
+                                                 : "Localize",
+                  s.median_ms);
       for (const std::string& f : s.failed_requirements) {
         std::printf("  requirement not met: %s\n", f.c_str());
         met = false;

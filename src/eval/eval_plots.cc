@@ -225,7 +225,7 @@ void DetectionMatrix(const std::vector<EvaluationResult>& results, const std::st
     for (const FrameRecord& r : result.records) {
       if (r.variant != Variant::kFull) continue;
       if (result.suite.groups[r.group].kind != GroupKind::kDetection) continue;
-      const std::string expected = ToString(r.expected);
+      const std::string expected = r.ExpectedText();
       if (std::find(rows.begin(), rows.end(), expected) == rows.end()) rows.push_back(expected);
       if (std::find(cols.begin(), cols.end(), r.status) == cols.end()) cols.push_back(r.status);
       ++counts[{expected, r.status}];

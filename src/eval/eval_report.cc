@@ -68,8 +68,8 @@ std::string Csv(const std::vector<EvaluationResult>& results) {
           << ToString(g.side) << ',' << ToString(r.variant) << ',' << r.frame << ','
           << CsvQuote(r.scene) << ',' << r.noise_seed << ',' << r.texture_seed;
       for (int a = 0; a < 3; ++a) out << ',' << num(r.offset_mm[a], 3);
-      out << ',' << num(r.offset_yaw_deg, 4) << ',' << ToString(r.expected) << ',' << r.status
-          << ',' << (r.Correct() ? 1 : 0);
+      out << ',' << num(r.offset_yaw_deg, 4) << ',' << r.ExpectedText() << ',' << r.status << ','
+          << (r.Correct() ? 1 : 0);
       auto angles = [&](const YawPitchRoll& a) {
         out << ',' << num(a.yaw_deg, 5) << ',' << num(a.pitch_deg, 5) << ',' << num(a.roll_deg, 5);
       };
@@ -133,7 +133,8 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
       json.Key("texture_seed").Value(static_cast<unsigned long long>(r.texture_seed));
       json.Key("offset_mm").Numbers({r.offset_mm.x(), r.offset_mm.y(), r.offset_mm.z()});
       json.Key("offset_yaw_deg").Value(r.offset_yaw_deg);
-      json.Key("expected").Value(ToString(r.expected)).Key("status").Value(r.status);
+      if (IsRackGroup(g.kind)) json.Key("offset_roll_deg").Value(r.offset_roll_deg);
+      json.Key("expected").Value(r.ExpectedText()).Key("status").Value(r.status);
       json.Key("correct").Value(r.Correct()).Key("message").Value(r.message);
       json.Key("truth");
       if (r.truth_present) {
@@ -175,6 +176,10 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
       } else {
         json.Null();
       }
+      if (g.kind == GroupKind::kVolume) {
+        json.Key("volume_seen_share").Value(r.volume_seen_share);  // null when not checked
+        json.Key("volume_object_mm").Value(r.volume_object_mm);
+      }
       json.Key("stages_ms").BeginObject();
       for (const auto& [stage, ms] : r.stages.stages_ms) json.Key(stage).Value(ms);
       json.EndObject().EndObject();
@@ -207,6 +212,7 @@ std::string SummaryJson(const std::vector<EvaluationResult>& results, const Repo
       json.Key("side").Value(ToString(g.side)).Key("variant").Value(ToString(s.variant));
       json.Key("frames").Value(s.frames).Key("correct").Value(s.correct);
       json.Key("found").Value(s.found).Key("false_found").Value(s.false_found);
+      if (g.kind == GroupKind::kVolume) json.Key("false_free").Value(s.false_free);
       json.Key("errors").Value(s.errors).Key("statuses").BeginObject();
       for (const auto& [status, n] : s.status_counts) json.Key(status).Value(n);
       json.EndObject();
@@ -362,17 +368,21 @@ std::string Cell3(const std::array<double, 4>& v, int decimals) {
 }
 
 void GroupTable(const EvaluationResult& result, std::ostringstream& md) {
-  md << "| group | kind | side | variant | frames | as expected | found | false found | errors "
-        "| RMS x / y / z mm | worst x / y / z mm | yaw RMS deg | within 1 / 2 / 3 sigma | "
-        "std x / y / z mm | change RMS x / y / z mm | Localize median / p90 ms |\n"
+  // Beam groups: found is the beam found, the errors are the edge's (x is 0 by construction);
+  // volume groups: "false found" counts the frames called free that are not.
+  md << "| group | kind | side | variant | frames | as expected | found | false found (free) | "
+        "errors | RMS x / y / z mm | worst x / y / z mm | yaw RMS deg | within 1 / 2 / 3 sigma | "
+        "std x / y / z mm | change RMS x / y / z mm | median / p90 ms |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const GroupSummary& s : result.summaries) {
     const SuiteGroup& g = result.suite.groups[s.group];
     const bool acc = s.accuracy.count > 0;
     md << "| " << g.name << " | " << ToString(g.kind) << " | " << ToString(g.side) << " | "
        << ToString(s.variant) << " | " << s.frames << " | " << s.correct << " | " << s.found
-       << " | " << s.false_found << " | " << s.errors << " | "
-       << (acc ? Cell3(s.accuracy.rms, 3) : "-") << " | "
+       << " | "
+       << (g.kind == GroupKind::kVolume ? std::to_string(s.false_free) + " free"
+                                        : std::to_string(s.false_found))
+       << " | " << s.errors << " | " << (acc ? Cell3(s.accuracy.rms, 3) : "-") << " | "
        << (acc ? Cell3(s.accuracy.worst, 3) : "-") << " | "
        << (acc ? Fixed(s.accuracy.rms[3], 4) : "-") << " | "
        << (acc ? Percent(s.within_sigma[0]) + " / " + Percent(s.within_sigma[1]) + " / " +
@@ -488,7 +498,7 @@ void Unexpected(const EvaluationResult& result, std::ostringstream& md) {
     lines << "- " << g.name << " #" << r.frame << " (" << r.scene << ", offset "
           << Fixed(r.offset_mm.x(), 1) << ", " << Fixed(r.offset_mm.y(), 1) << ", "
           << Fixed(r.offset_mm.z(), 1) << " mm, yaw " << Fixed(r.offset_yaw_deg, 2)
-          << " deg): expected " << ToString(r.expected) << ", got " << r.status << ": " << r.message
+          << " deg): expected " << r.ExpectedText() << ", got " << r.status << ": " << r.message
           << "\n";
   }
   md << "\nFrames not as expected (full variant): " << total << "\n";

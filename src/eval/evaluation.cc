@@ -30,6 +30,7 @@ struct FrameJob {
   int scene = 0;
   Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();
   double offset_yaw_deg = 0.0;
+  double offset_roll_deg = 0.0;  // beam and volume groups: the rack's
   uint64_t noise_seed = 0;
   uint64_t texture_seed = 0;
 };
@@ -46,27 +47,33 @@ uint64_t MixSeed(uint64_t seed, uint64_t group, uint64_t frame) {
 std::vector<FrameJob> MakeJobs(const Suite& suite, int g) {
   const SuiteGroup& group = suite.groups[g];
   std::vector<FrameJob> jobs;
-  auto add = [&](int scene, const Eigen::Vector3d& offset_mm, double yaw_deg) {
+  auto add = [&](int scene, const Eigen::Vector3d& offset_mm, double yaw_deg,
+                 double roll_deg = 0.0) {
     FrameJob job;
     job.group = g;
     job.frame = static_cast<int>(jobs.size());
     job.scene = scene;
     job.offset_mm = offset_mm;
     job.offset_yaw_deg = yaw_deg;
+    job.offset_roll_deg = roll_deg;
     job.noise_seed = MixSeed(suite.seed, g, job.frame);
     const uint64_t base_texture = group.scenes[scene].texture_seed;
     job.texture_seed = group.vary_texture ? MixSeed(suite.seed + 7, g, job.frame) : base_texture;
     jobs.push_back(job);
   };
   switch (group.kind) {
-    case GroupKind::kDetection: {
+    case GroupKind::kDetection:
+    case GroupKind::kBeam:
+    case GroupKind::kVolume: {
+      const bool rack = group.kind != GroupKind::kDetection;
       std::mt19937_64 rng(MixSeed(suite.seed, g, 1u << 20));
       std::uniform_real_distribution<double> unit(-1.0, 1.0);
       for (size_t s = 0; s < group.scenes.size(); ++s) {
         for (int f = 0; f < group.frames; ++f) {
           const Eigen::Vector3d draw(unit(rng), unit(rng), unit(rng));
           const double yaw = group.jitter_yaw_deg * unit(rng);
-          add(static_cast<int>(s), group.jitter_mm.cwiseProduct(draw), yaw);
+          const double roll = rack ? group.jitter_roll_deg * unit(rng) : 0.0;
+          add(static_cast<int>(s), group.jitter_mm.cwiseProduct(draw), yaw, roll);
         }
       }
       break;
@@ -96,11 +103,19 @@ std::vector<FrameJob> MakeJobs(const Suite& suite, int g) {
 }
 
 // The scene of a job: the pallet moved and turned (the rack follows it up and down, so it still
-// stands on its beam), the texture seed set.
-Scene JobScene(const Scene& base, const FrameJob& job) {
+// stands on its beam), the texture seed set. In a beam or volume group the rack moves and turns
+// about its origin, and the pallet with it (the boxes in the rack's frame follow it).
+Scene JobScene(const Scene& base, const FrameJob& job, GroupKind kind) {
   Scene scene = base;
   scene.texture_seed = job.texture_seed;
-  if (scene.pallet.present) {
+  if (IsRackGroup(kind)) {
+    const Eigen::Vector3d origin = scene.rack.camera_from_rack.translation();
+    Pose move = Pose::Identity();
+    move.linear() = RotationFromYawPitchRoll({job.offset_yaw_deg, 0.0, job.offset_roll_deg});
+    move.translation() = origin + job.offset_mm / 1000.0 - move.linear() * origin;
+    scene.rack.camera_from_rack = move * scene.rack.camera_from_rack;
+    scene.pallet.camera_from_pallet = move * scene.pallet.camera_from_pallet;
+  } else if (scene.pallet.present) {
     YawPitchRoll angles = YawPitchRollFromRotation(scene.pallet.camera_from_pallet.linear());
     angles.yaw_deg += job.offset_yaw_deg;
     scene.pallet.camera_from_pallet = PoseFromMillimetresAndDegrees(
@@ -119,6 +134,7 @@ std::string JobKey(const Scene& scene, const FrameJob& job) {
       << job.noise_seed << "\ntexture_seed " << job.texture_seed << "\noffset_mm "
       << job.offset_mm.x() << " " << job.offset_mm.y() << " " << job.offset_mm.z()
       << "\noffset_yaw_deg " << job.offset_yaw_deg << "\n";
+  if (job.offset_roll_deg != 0.0) key << "offset_roll_deg " << job.offset_roll_deg << "\n";
   return key.str();
 }
 
@@ -165,6 +181,56 @@ void FillEstimate(const FrameRecord& base, const LocalizeResult& result, FrameRe
   record->stages = result.timings;
 }
 
+// The expected edge of a beam or volume group: the group's, or the side's nominal slot.
+Eigen::Vector3d ExpectedEdgeM(const SuiteGroup& group, const EnvelopeOptions& envelope) {
+  if (group.expected_edge_mm.allFinite()) return group.expected_edge_mm / 1000.0;
+  return NominalBeamEdgeM(group.side, envelope);
+}
+
+// A beam or volume group's frame: the beam located (and the volume checked on it). The beam's
+// truth is its top front edge where the edge crosses the camera's x of the expected edge, where
+// the locator puts the beam frame's origin.
+void CheckRack(const SuiteGroup& group, const RenderedFrame& frame,
+               const EvaluationOptions& options, FrameRecord* record) {
+  const Eigen::Vector3d expected = ExpectedEdgeM(group, options.localizer.stereo.window.envelope);
+  record->truth_present = frame.rack_present;
+  if (frame.rack_present) {
+    const Pose& beam = frame.camera_from_beam;
+    const Eigen::Vector3d axis = beam.linear().col(0);
+    record->truth_mm =
+        (beam.translation() + axis * ((expected.x() - beam.translation().x()) / axis.x())) * 1000.0;
+    record->truth_angles = YawPitchRollFromRotation(beam.linear());
+  }
+  const SteadyClock::time_point start = SteadyClock::now();
+  BeamResult beam;
+  if (group.kind == GroupKind::kBeam) {
+    BeamOptions beam_options = options.beam;
+    beam_options.expected_edge_m = expected;
+    beam = BeamLocator(frame.rig, beam_options).Locate(frame.left, frame.right);
+    record->status = ToString(beam.status);
+    record->message = beam.message;
+    record->stages = beam.timings;
+  } else {
+    const VolumeChecker checker(frame.rig, options.volume);
+    const VolumeResult r =
+        checker.CheckOnBeam(frame.left, frame.right, group.volume_mm / 1000.0, expected);
+    record->status = ToString(r.status);
+    record->message = r.message;
+    record->volume_seen_share = r.seen_share;
+    if (!r.objects.empty()) record->volume_object_mm = r.objects[0].size_mm.maxCoeff();
+    record->stages = r.timings;
+    if (r.on_beam) beam = r.beam;
+  }
+  record->localize_ms = MsSince(start);
+  if (beam.status == Status::kFound) {
+    record->has_estimate = true;
+    record->estimate_mm = beam.edge_m * 1000.0;
+    record->estimate_angles = beam.angles;
+    record->sigma_mm = {std::nan(""), beam.height_sigma_mm, beam.depth_sigma_mm};
+    record->sigma_yaw_deg = beam.yaw_sigma_deg;
+  }
+}
+
 // Renders a job's frame and localises it with every variant: one record per variant.
 std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
                                 const EvaluationOptions& options) {
@@ -177,7 +243,9 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
   base.texture_seed = job.texture_seed;
   base.offset_mm = job.offset_mm;
   base.offset_yaw_deg = job.offset_yaw_deg;
+  base.offset_roll_deg = job.offset_roll_deg;
   base.expected = group.expected;
+  if (group.kind == GroupKind::kVolume) base.expected_verdict = group.expected_volume;
   std::vector<FrameRecord> records(suite.variants.size(), base);
   RenderedFrame frame;
   try {
@@ -195,7 +263,7 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
       }
     }
     if (!base.frame_read) {
-      frame = RenderStereoFrame(JobScene(scene, job), job.noise_seed);
+      frame = RenderStereoFrame(JobScene(scene, job, group.kind), job.noise_seed);
       if (!kept.empty()) {
         WriteRenderedFrame(frame, kept.string());
         std::ofstream(kept / "eval_key.txt") << key;
@@ -206,6 +274,20 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
     for (FrameRecord& r : records) {
       r.status = "error";
       r.message = std::string("the frame could not be made: ") + e.what();
+    }
+    return records;
+  }
+  if (IsRackGroup(group.kind)) {
+    // The localizer's variants do not apply: every variant gets the same record.
+    try {
+      CheckRack(group, frame, options, &base);
+    } catch (const std::exception& e) {
+      base.status = "error";
+      base.message = std::string("the check failed: ") + e.what();
+    }
+    for (size_t v = 0; v < suite.variants.size(); ++v) {
+      records[v] = base;
+      records[v].variant = suite.variants[v];
     }
     return records;
   }
@@ -303,6 +385,10 @@ void CheckRequirements(const SuiteGroup& group, GroupSummary* s) {
     failed.push_back(Format("found on %.0f frames without a usable pallet (at most %.0f)",
                             s->false_found, q.max_false_found));
   }
+  if (q.max_false_free >= 0 && s->false_free > q.max_false_free) {
+    failed.push_back(Format("free on %.0f frames whose volume is not (at most %.0f)", s->false_free,
+                            q.max_false_free));
+  }
   const bool need_accuracy = !std::isnan(q.max_rms_mm[0]) || !std::isnan(q.max_rms_mm[1]) ||
                              !std::isnan(q.max_rms_mm[2]) || !std::isnan(q.max_worst_mm) ||
                              !std::isnan(q.max_rms_yaw_deg) || !std::isnan(q.min_within_2sigma) ||
@@ -391,7 +477,8 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
         s.correct += r->Correct();
         s.found += r->Found();
         s.errors += r->status == "error";
-        if (r->Found() && r->expected != Status::kFound) ++s.false_found;
+        if (r->Found() && r->ExpectedText() != ToString(Status::kFound)) ++s.false_found;
+        if (r->status == "free" && r->ExpectedText() != "free") ++s.false_free;
         if (r->status != "error") {
           total_ms.push_back(r->localize_ms);
           for (const auto& [stage, ms] : r->stages.stages_ms) {
@@ -404,6 +491,7 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
           errors.push_back(e);
           const Sample sigma{r->sigma_mm.x(), r->sigma_mm.y(), r->sigma_mm.z(), r->sigma_yaw_deg};
           for (int a = 0; a < 4; ++a) {
+            if (std::isnan(sigma[a])) continue;  // an axis without a sigma (a beam's x)
             ++sigma_samples;
             for (int k = 0; k < 3; ++k) within[k] += std::abs(e[a]) <= (k + 1) * sigma[a];
           }

@@ -34,11 +34,32 @@ Scene ReadGroupScene(const YamlReader& r, const YAML::Node& node, const std::str
   return scene;
 }
 
-Status ReadExpected(const YamlReader& r, const YAML::Node& node, const std::string& key) {
+// What a group expects of its frames: a localizer's status, a beam's or a volume's verdict.
+void ReadExpected(const YamlReader& r, const YAML::Node& node, const std::string& key,
+                  SuiteGroup* g) {
   const std::string text = r.String(node, key);
+  if (g->kind == GroupKind::kVolume) {
+    if (text == "free" || text == "occupied" || text == "cannot_tell") {
+      g->expected_volume = text;
+      return;
+    }
+    r.Fail(node, key, "unknown verdict '" + text + "' (known: free, occupied, cannot_tell)");
+  }
+  if (g->kind == GroupKind::kBeam) {
+    for (Status s : {Status::kFound, Status::kNoRack, Status::kLowConfidence}) {
+      if (text == ToString(s)) {
+        g->expected = s;
+        return;
+      }
+    }
+    r.Fail(node, key, "unknown status '" + text + "' (known: found, no_rack, low_confidence)");
+  }
   for (Status s : {Status::kFound, Status::kNoPallet, Status::kPocketBlocked,
                    Status::kOutsideEnvelope, Status::kLowConfidence}) {
-    if (text == ToString(s)) return s;
+    if (text == ToString(s)) {
+      g->expected = s;
+      return;
+    }
   }
   r.Fail(node, key,
          "unknown status '" + text +
@@ -48,11 +69,12 @@ Status ReadExpected(const YamlReader& r, const YAML::Node& node, const std::stri
 GroupKind ReadKind(const YamlReader& r, const YAML::Node& node, const std::string& key) {
   const std::string text = r.String(node, key);
   for (GroupKind k : {GroupKind::kDetection, GroupKind::kRepeatability, GroupKind::kPlacement,
-                      GroupKind::kTiming}) {
+                      GroupKind::kTiming, GroupKind::kBeam, GroupKind::kVolume}) {
     if (text == ToString(k)) return k;
   }
   r.Fail(node, key,
-         "unknown kind '" + text + "' (known: detection, repeatability, placement, timing)");
+         "unknown kind '" + text +
+             "' (known: detection, repeatability, placement, timing, beam, volume)");
 }
 
 Variant ReadVariant(const YamlReader& r, const YAML::Node& node, const std::string& key) {
@@ -65,9 +87,10 @@ Variant ReadVariant(const YamlReader& r, const YAML::Node& node, const std::stri
 
 void ReadRequirements(const YamlReader& r, const YAML::Node& map, const std::string& key,
                       GroupRequirements* q) {
-  r.CheckKeys(map, key,
-              {"min_detection_rate", "max_false_found", "max_rms_mm", "max_worst_mm",
-               "max_rms_yaw_deg", "min_within_2sigma", "max_std_mm", "max_change_rms_mm"});
+  r.CheckKeys(
+      map, key,
+      {"min_detection_rate", "max_false_found", "max_false_free", "max_rms_mm", "max_worst_mm",
+       "max_rms_yaw_deg", "min_within_2sigma", "max_std_mm", "max_change_rms_mm"});
   auto share = [&](const char* name, double* value) {
     if (const YAML::Node n = map[name]) {
       *value = r.Number(n, YamlReader::Join(key, name));
@@ -94,9 +117,12 @@ void ReadRequirements(const YamlReader& r, const YAML::Node& map, const std::str
   positive("max_rms_yaw_deg", &q->max_rms_yaw_deg);
   positive("max_std_mm", &q->max_std_mm);
   positive("max_change_rms_mm", &q->max_change_rms_mm);
-  if (const YAML::Node n = map["max_false_found"]) {
-    q->max_false_found = r.Integer(n, key + ".max_false_found");
-    if (q->max_false_found < 0) r.Fail(n, key + ".max_false_found", "must not be negative");
+  for (auto [name, count] : {std::pair<const char*, int*>{"max_false_found", &q->max_false_found},
+                             {"max_false_free", &q->max_false_free}}) {
+    if (const YAML::Node n = map[name]) {
+      *count = r.Integer(n, YamlReader::Join(key, name));
+      if (*count < 0) r.Fail(n, YamlReader::Join(key, name), "must not be negative");
+    }
   }
 }
 
@@ -111,10 +137,10 @@ std::vector<double> ReadOffsets(const YamlReader& r, const YAML::Node& node,
 }
 
 SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::string& key) {
-  r.CheckKeys(
-      map, key,
-      {"name", "kind", "side", "scene", "scenes", "expect", "frames", "jitter_mm", "jitter_yaw_deg",
-       "vary_texture", "lateral_mm", "vertical_mm", "depth_mm", "timing_repeats", "require"});
+  r.CheckKeys(map, key,
+              {"name", "kind", "side", "scene", "scenes", "expect", "frames", "jitter_mm",
+               "jitter_yaw_deg", "jitter_roll_deg", "vary_texture", "lateral_mm", "vertical_mm",
+               "depth_mm", "timing_repeats", "volume_mm", "expected_edge_mm", "require"});
   SuiteGroup g;
   if (!map["name"]) r.Missing(map, key + ".name");
   g.name = r.String(map["name"], key + ".name");
@@ -133,7 +159,9 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
           ReadGroupScene(r, many[i], Index(key + ".scenes", i), g.name + "_" + std::to_string(i)));
     }
   }
-  if (g.kind != GroupKind::kDetection && g.scenes.size() != 1) {
+  const bool many_scenes =
+      g.kind == GroupKind::kDetection || g.kind == GroupKind::kBeam || g.kind == GroupKind::kVolume;
+  if (!many_scenes && g.scenes.size() != 1) {
     r.Fail(many, key + ".scenes", std::string("a ") + ToString(g.kind) + " group has one scene");
   }
   g.side = g.scenes[0].pallet.side;
@@ -142,8 +170,36 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
       r.Fail(n, key + ".side", "expected short or long, got '" + n.Scalar() + "'");
     }
   }
-  if (const YAML::Node n = map["expect"]) g.expected = ReadExpected(r, n, key + ".expect");
-  g.vary_texture = g.kind == GroupKind::kDetection;
+  if (const YAML::Node n = map["expect"]) ReadExpected(r, n, key + ".expect", &g);
+  const bool rack_group = IsRackGroup(g.kind);
+  for (const char* name : {"volume_mm", "expected_edge_mm", "jitter_roll_deg"}) {
+    const bool allowed =
+        std::string(name) == "volume_mm" ? g.kind == GroupKind::kVolume : rack_group;
+    if (map[name] && !allowed) {
+      r.Fail(map[name], YamlReader::Join(key, name),
+             std::string("not a key of a ") + ToString(g.kind) + " group");
+    }
+  }
+  if (g.kind == GroupKind::kVolume) {
+    if (!map["volume_mm"]) r.Missing(map, key + ".volume_mm");
+    g.volume_mm = r.Vector3(map["volume_mm"], key + ".volume_mm");
+    if (g.volume_mm.minCoeff() < 10 || g.volume_mm.maxCoeff() > 5000) {
+      r.Fail(map["volume_mm"], key + ".volume_mm", "each must be in [10, 5000] mm");
+    }
+  }
+  if (const YAML::Node n = map["expected_edge_mm"]) {
+    g.expected_edge_mm = r.Vector3(n, key + ".expected_edge_mm");
+    if (g.expected_edge_mm.z() < 100 || g.expected_edge_mm.z() > 20000 ||
+        g.expected_edge_mm.head<2>().cwiseAbs().maxCoeff() > 5000) {
+      r.Fail(n, key + ".expected_edge_mm",
+             "expected x and y within +-5000 mm and z (ahead of the camera) in [100, 20000] mm");
+    }
+  }
+  if (const YAML::Node n = map["jitter_roll_deg"]) {
+    g.jitter_roll_deg = r.NonNegative(n, key + ".jitter_roll_deg");
+    if (g.jitter_roll_deg > 10) r.Fail(n, key + ".jitter_roll_deg", "must be at most 10 deg");
+  }
+  g.vary_texture = g.kind == GroupKind::kDetection || rack_group;
   if (g.kind == GroupKind::kRepeatability) g.frames = 10;
   if (const YAML::Node n = map["frames"]) {
     g.frames = r.Integer(n, key + ".frames");
@@ -251,8 +307,16 @@ const char* ToString(GroupKind kind) {
       return "placement";
     case GroupKind::kTiming:
       return "timing";
+    case GroupKind::kBeam:
+      return "beam";
+    case GroupKind::kVolume:
+      return "volume";
   }
   return "unknown";
+}
+
+std::string ExpectedText(const SuiteGroup& group) {
+  return group.kind == GroupKind::kVolume ? group.expected_volume : ToString(group.expected);
 }
 
 const char* ToString(Variant variant) {

@@ -17,9 +17,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../core/require.h"
+#include "../core/text.h"
 #include "beam_internal.h"
 
 namespace pallet {
+
+Eigen::Vector3d NominalBeamEdgeM(PalletSide side, const EnvelopeOptions& envelope) {
+  return {0.0, StandardEurPallet().Face(side).bounds.y_max,
+          (envelope.NominalDistanceMm(side) + envelope.beam_setback_mm) / 1000.0};
+}
 
 void BeamOptions::Check() const {
   const char* kBeam = "beam: ";
@@ -196,6 +202,15 @@ void SetPose(const BeamOptions& o, const EdgePose& pose, BeamResult* result) {
           << result->edge_m.y() * 1000 << ", " << result->edge_m.z() * 1000 << ") mm, yaw ";
   message.precision(2);
   message << result->angles.yaw_deg << " deg";
+  if (std::abs(result->angles.yaw_deg) > o.max_face_tilt_deg) {
+    // The fit ran off beyond the turns it starts from (a face with too little texture to hold
+    // it): its 1-sigma, taken where it ended, would not say so.
+    result->status = Status::kLowConfidence;
+    result->message = "cannot tell where the beam is: " + message.str() +
+                      " is turned beyond the +-" + Fixed(o.max_face_tilt_deg, 1) +
+                      " deg looked for (the face's texture did not hold the fit)";
+    return;
+  }
   if (!cov.allFinite() || result->height_sigma_mm > o.max_height_sigma_mm ||
       result->depth_sigma_mm > o.max_depth_sigma_mm ||
       result->yaw_sigma_deg > o.max_yaw_sigma_deg) {
@@ -281,8 +296,12 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   result.window = stereo.window;
   result.left_rectified_roi = stereo.left_rectified_roi;
   if (stereo.status != Status::kOk) {
-    result.status = Status::kBadInput;
-    result.message = stereo.message;
+    // A frame that could not be read or rectified is bad input; a window the depth stage could
+    // not work on (black, or without any texture: a dark slot) shows nothing either way.
+    const bool rectified = !stereo.left_rectified_roi.empty();
+    result.status = rectified ? Status::kLowConfidence : Status::kBadInput;
+    result.message =
+        rectified ? "cannot tell whether a beam is there: " + stereo.message : stereo.message;
     return result;
   }
   auto start = SteadyClock::now();

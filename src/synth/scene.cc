@@ -1,5 +1,6 @@
 #include "pallet/synth/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -124,25 +125,102 @@ Material MaterialPreset(MaterialKind kind) {
   return m;
 }
 
-Scene DrawAppearance(const Scene& scene, std::string* summary) {
-  if (!scene.appearance.random) return scene;
-  const AppearanceSpec& a = scene.appearance;
-  Scene out = scene;
-  // A small generator of its own (SplitMix64), so the draw depends on the seed alone.
-  // The seed is mixed first: consecutive seeds must not give shifted copies of one sequence.
-  uint64_t state = scene.texture_seed ^ 0x632be59bd9b4e019ULL;
-  state = (state ^ (state >> 33)) * 0xff51afd7ed558ccdULL;
-  state = (state ^ (state >> 33)) * 0xc4ceb9fe1a85ec53ULL;
-  state ^= state >> 33;
-  auto unit = [&state]() {
-    uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+namespace {
+
+// A small generator of its own (SplitMix64), so that a draw depends on the seed alone. The seed is
+// mixed first with the stream's constant: consecutive seeds must not give shifted copies of one
+// sequence, and the rack's stream must not repeat the pallet's.
+class Draw {
+ public:
+  Draw(uint64_t seed, uint64_t stream) : state_(seed ^ stream) {
+    state_ = (state_ ^ (state_ >> 33)) * 0xff51afd7ed558ccdULL;
+    state_ = (state_ ^ (state_ >> 33)) * 0xc4ceb9fe1a85ec53ULL;
+    state_ ^= state_ >> 33;
+  }
+  double Unit() {
+    uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
     z ^= z >> 31;
     return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
-  };
-  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(); };
-  auto log_uniform = [&](double lo, double hi) { return lo * std::pow(hi / lo, unit()); };
+  }
+  double Uniform(double lo, double hi) { return lo + (hi - lo) * Unit(); }
+  double LogUniform(double lo, double hi) { return lo * std::pow(hi / lo, Unit()); }
+
+ private:
+  uint64_t state_;
+};
+
+// Painted steel of a beam or an upright.
+Material DrawRackPaint(Draw& draw) {
+  Material m = MaterialPreset(MaterialKind::kRackPaint);
+  m.albedo = draw.Uniform(0.12, 0.6);
+  m.texture_contrast = draw.Uniform(0.03, 0.15);
+  m.feature_size_mm = draw.Uniform(1.5, 6.0);
+  return m;
+}
+
+// Any of the materials a slot's contents or its back may be made of.
+Material DrawAnyMaterial(Draw& draw, std::string* name) {
+  static constexpr MaterialKind kKinds[] = {MaterialKind::kCardboard, MaterialKind::kWood,
+                                            MaterialKind::kPainted,   MaterialKind::kTextureless,
+                                            MaterialKind::kPlastic,   MaterialKind::kStretchWrap,
+                                            MaterialKind::kConcrete};
+  constexpr int kCount = sizeof(kKinds) / sizeof(kKinds[0]);
+  const int i = std::min(kCount - 1, static_cast<int>(draw.Unit() * kCount));
+  Material m = MaterialPreset(kKinds[i]);
+  m.albedo = draw.Uniform(0.1, 0.8);
+  *name = ToString(kKinds[i]);
+  return m;
+}
+
+// The rack's, the wall's, the boxes' and the lights' draw (AppearanceSpec::rack_random).
+std::string DrawRackAppearance(const Scene& scene, Scene* out) {
+  const AppearanceSpec& a = scene.appearance;
+  Draw draw(scene.texture_seed, 0x5be0cd19137e2179ULL);
+  char text[256];
+  out->rack.beam_material = DrawRackPaint(draw);
+  out->rack.upright_material = DrawRackPaint(draw);
+  out->rack.beam_depth_m = draw.Uniform(0.04, 0.06);
+  std::snprintf(text, sizeof(text), "beam paint %.2f contrast %.3f depth %.0f mm",
+                out->rack.beam_material.albedo, out->rack.beam_material.texture_contrast,
+                out->rack.beam_depth_m * 1000.0);
+  std::string what = text;
+  if (draw.Unit() < a.any_wall_share) {
+    std::string name;
+    out->rack.wall_material = DrawAnyMaterial(draw, &name);
+    what += ", wall " + name;
+  } else {
+    Material& m = out->rack.wall_material;
+    m = MaterialPreset(MaterialKind::kConcrete);
+    m.albedo = draw.Uniform(0.2, 0.6);
+    m.texture_contrast = draw.Uniform(0.15, 0.4);
+    m.feature_size_mm = draw.LogUniform(4.0, 40.0);
+    std::snprintf(text, sizeof(text), ", wall concrete %.2f features %.0f mm", m.albedo,
+                  m.feature_size_mm);
+    what += text;
+  }
+  for (SceneBox& box : out->boxes) {
+    std::string name;
+    box.material = DrawAnyMaterial(draw, &name);
+    what += ", " + box.name + " " + name;
+  }
+  for (LightSpec& light : out->lights) {
+    const double factor = draw.LogUniform(a.min_light_factor, a.max_light_factor);
+    light.intensity *= factor;
+    std::snprintf(text, sizeof(text), ", %s x%.2f", light.name.c_str(), factor);
+    what += text;
+  }
+  return what;
+}
+
+// The pallet's, the load's and the exposure's draw (AppearanceSpec::random).
+std::string DrawPalletAppearance(const Scene& scene, Scene* out) {
+  const AppearanceSpec& a = scene.appearance;
+  Draw draw(scene.texture_seed, 0x632be59bd9b4e019ULL);
+  auto unit = [&draw]() { return draw.Unit(); };
+  auto uniform = [&draw](double lo, double hi) { return draw.Uniform(lo, hi); };
+  auto log_uniform = [&draw](double lo, double hi) { return draw.LogUniform(lo, hi); };
   char text[256];
   Material m;
   const double kind = unit();
@@ -199,21 +277,35 @@ Scene DrawAppearance(const Scene& scene, std::string* summary) {
                   m.knots_per_m2, m.wet, m.stamps ? " stamped" : "",
                   kFaces[static_cast<int>(m.block_face)]);
   }
-  out.pallet.material = m;
+  out->pallet.material = m;
   std::string what = text;
   if (unit() < a.wrapped_load_share) {
-    out.load.present = true;
-    out.load.material = MaterialPreset(MaterialKind::kStretchWrap);
-    out.load.material.albedo = uniform(0.45, 0.85);
-    out.load.size_m.y() = uniform(0.3, 1.2);
-    out.load.setback_m = uniform(0.0, 0.03);
+    out->load.present = true;
+    out->load.material = MaterialPreset(MaterialKind::kStretchWrap);
+    out->load.material.albedo = uniform(0.45, 0.85);
+    out->load.size_m.y() = uniform(0.3, 1.2);
+    out->load.setback_m = uniform(0.0, 0.03);
     what += ", wrapped load";
   }
   const double exposure = log_uniform(a.min_exposure_factor, a.max_exposure_factor);
-  out.sensor.exposure_ms = scene.sensor.exposure_ms * exposure;
+  out->sensor.exposure_ms = scene.sensor.exposure_ms * exposure;
   std::snprintf(text, sizeof(text), ", exposure x%.2f", exposure);
   what += text;
+  return what;
+}
+
+}  // namespace
+
+Scene DrawAppearance(const Scene& scene, std::string* summary) {
+  if (!scene.appearance.random && !scene.appearance.rack_random) return scene;
+  Scene out = scene;
+  std::string what;
+  if (scene.appearance.random) what = DrawPalletAppearance(scene, &out);
+  if (scene.appearance.rack_random) {
+    what += (what.empty() ? "" : ", ") + DrawRackAppearance(scene, &out);
+  }
   out.appearance.random = false;
+  out.appearance.rack_random = false;
   if (summary) *summary = what;
   return out;
 }
@@ -271,6 +363,14 @@ void Scene::Check() const {
     Require(std::isfinite(share) && share >= 0 && share <= 1,
             "appearance shares must be in [0, 1]");
   }
+  Require(std::isfinite(appearance.any_wall_share) && appearance.any_wall_share >= 0 &&
+              appearance.any_wall_share <= 1,
+          "appearance.any_wall_share must be in [0, 1]");
+  Require(std::isfinite(appearance.min_light_factor) && appearance.min_light_factor > 0 &&
+              std::isfinite(appearance.max_light_factor) &&
+              appearance.max_light_factor >= appearance.min_light_factor &&
+              appearance.max_light_factor <= 100,
+          "appearance light factors must be positive, min <= max <= 100");
   Require(appearance.painted_share + appearance.plastic_share <= 1,
           "appearance painted_share + plastic_share must be at most 1");
   for (double v : {pallet.material.weathering, pallet.material.dirt, pallet.material.wet}) {

@@ -277,15 +277,22 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
     } else {
       r.CheckKeys(n, "appearance",
                   {"random", "min_exposure_factor", "max_exposure_factor", "painted_share",
-                   "plastic_share", "wrapped_load_share"});
+                   "plastic_share", "wrapped_load_share", "rack_random", "any_wall_share",
+                   "min_light_factor", "max_light_factor"});
       ReadBool(r, n, "appearance", "random", &a.random);
+      ReadBool(r, n, "appearance", "rack_random", &a.rack_random);
+      if (const YAML::Node v = n["min_light_factor"])
+        a.min_light_factor = r.Positive(v, "appearance.min_light_factor");
+      if (const YAML::Node v = n["max_light_factor"])
+        a.max_light_factor = r.Positive(v, "appearance.max_light_factor");
       if (const YAML::Node v = n["min_exposure_factor"])
         a.min_exposure_factor = r.Positive(v, "appearance.min_exposure_factor");
       if (const YAML::Node v = n["max_exposure_factor"])
         a.max_exposure_factor = r.Positive(v, "appearance.max_exposure_factor");
       for (auto [name, field] : {std::pair<const char*, double*>{"painted_share", &a.painted_share},
                                  {"plastic_share", &a.plastic_share},
-                                 {"wrapped_load_share", &a.wrapped_load_share}}) {
+                                 {"wrapped_load_share", &a.wrapped_load_share},
+                                 {"any_wall_share", &a.any_wall_share}}) {
         if (const YAML::Node v = n[name]) {
           *field = r.Number(v, std::string("appearance.") + name);
           if (*field < 0 || *field > 1)

@@ -33,12 +33,12 @@ TEST(EvalCli, TheSmokeSuiteMeetsItsRequirementsAndABrokenStageDoesNot) {
                        " --jobs 2");
   EXPECT_EQ(run.exit_code, 0) << run.output;
   EXPECT_EQ(run.output.find("requirement not met"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("smoke: 21/21 frames"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("smoke: 27/27 frames"), std::string::npos) << run.output;
   const std::string md = ReadText((out / "full" / "summary.md").string());
   EXPECT_NE(md.find("Requirements: all met."), std::string::npos) << md;
   EXPECT_NE(md.find("Frames not as expected (full variant): 0"), std::string::npos) << md;
   const std::string csv = ReadText((out / "full" / "frames.csv").string());
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 21);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 27);
   EXPECT_TRUE(fs::exists(out / "full" / "plots" / "placement_smoke_short_placement.png"));
 
   run = RunPallet("eval " + kSuites + "/smoke.yaml --out " + (out / "coarse").string() + frames +
@@ -90,7 +90,7 @@ TEST(EvalCli, BadSuitesAndUsage) {
   run = RunPallet("eval " + kSuites + "/smoke.yaml --list");
   EXPECT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("smoke ("), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("21 frames"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("27 frames"), std::string::npos) << run.output;
   fs::remove_all(dir);
 }
 

@@ -40,17 +40,10 @@ using bench::Median;
 using bench::Rms;
 using bench::Within2Sigma;
 
-// The expected edge of a slot whose pallet face would stand at the side's nominal distance.
-Eigen::Vector3d ExpectedEdge(PalletSide side) {
-  const EnvelopeOptions envelope;
-  return {0.0, StandardEurPallet().Face(side).bounds.y_max,
-          envelope.NominalDistanceMm(side) / 1000.0 + 0.05};
-}
-
 void Run(const Scene& scene, uint64_t seed, bool verbose, Errors* errors) {
   const RenderedFrame frame = RenderStereoFrame(scene, seed);
   BeamOptions options;
-  options.expected_edge_m = ExpectedEdge(frame.side);
+  options.expected_edge_m = NominalBeamEdgeM(frame.side);
   const BeamLocator locator(frame.rig, options);
   locator.Locate(frame.left, frame.right);  // warm
   const auto start = std::chrono::steady_clock::now();

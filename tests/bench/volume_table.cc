@@ -13,8 +13,10 @@
 // concrete, at an albedo of 0.1-0.8.
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
-// Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--verbose]
-// (--block: the volume's depth stage's block size, for comparisons; default VolumeOptions').
+// Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
+//                     [--verbose]
+// (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
+// image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -149,12 +151,14 @@ int main(int argc, char** argv) {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (!std::strcmp(argv[i], "--block") && i + 1 < argc) {
       options.disparity.block_size_px = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--min-measured") && i + 1 < argc) {
+      options.min_measured_share = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else {
       std::fprintf(stderr,
                    "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-                   "[--verbose]\n");
+                   "[--min-measured SHARE] [--verbose]\n");
       return 2;
     }
   }
@@ -215,7 +219,7 @@ int main(int argc, char** argv) {
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);
     const VolumeChecker checker(frame.rig, options);
-    const Eigen::Vector3d expected(0.0, 0.072, z0 / 1000.0 + 0.05);
+    const Eigen::Vector3d expected = NominalBeamEdgeM(side);
     const Eigen::Vector3d size(width / 1000.0, height / 1000.0, depth / 1000.0);
     checker.CheckOnBeam(frame.left, frame.right, size, expected);  // warm
     const auto start = std::chrono::steady_clock::now();

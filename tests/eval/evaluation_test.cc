@@ -262,5 +262,94 @@ TEST(Summarise, CountsErrorsAndFalsePositivesAndChecksLimits) {
   EXPECT_NE(s.failed_requirements[0].find("found on 1 frames"), std::string::npos);
 }
 
+// Issue 18's groups: the beam's edge against the truth of the rendered rack (moved by the
+// jitter, with its look drawn per frame), and the volume check's verdicts, one frame each.
+TEST(RackGroups, TheBeamsErrorAndTheVolumesVerdictComeFromTheTruth) {
+  const Suite suite = ParseSuite(R"(
+seed: 5
+groups:
+  - name: beam
+    kind: beam
+    scene: {base: short_empty_slot.yaml, name: beam, appearance: {rack_random: true}}
+    frames: 2
+    jitter_mm: [30, 20, 30]
+    jitter_yaw_deg: 2
+    jitter_roll_deg: 0.5
+    require: {min_detection_rate: 1, max_rms_mm: 1.5, max_rms_yaw_deg: 0.2}
+  - name: box
+    kind: volume
+    volume_mm: [830, 400, 1200]
+    scene: {base: short_empty_slot.yaml, name: box,
+            boxes: [{name: box, frame: rack, position_mm: [-100, -103, 700],
+                     size_mm: [500, 350, 600]}]}
+    expect: occupied
+    require: {min_detection_rate: 1, max_false_free: 0}
+  - name: flat_wall
+    kind: volume
+    volume_mm: [830, 400, 1200]
+    scene: {base: short_empty_slot.yaml, name: flat,
+            rack: {wall_material: {type: textureless, albedo: 0.5}}}
+    expect: free
+    require: {max_false_free: 0}
+)",
+                                 "rack.yaml", kScenes);
+  EvaluationOptions options;
+  options.jobs = 2;
+  const EvaluationResult result = RunSuite(suite, options);
+  ASSERT_EQ(result.records.size(), 4u);
+  const Eigen::Vector3d nominal = NominalBeamEdgeM(PalletSide::kShort) * 1000.0;
+  for (int i = 0; i < 2; ++i) {
+    const FrameRecord& r = result.records[i];
+    ASSERT_EQ(r.status, "found") << r.message;
+    // The truth is the moved beam's edge at the expected x: about the nominal edge plus the
+    // jitter's height and depth (the yaw and roll move it a little more).
+    EXPECT_NEAR(r.truth_mm.x(), nominal.x(), 1e-9);
+    EXPECT_NEAR(r.truth_mm.y(), nominal.y() + r.offset_mm.y(), 1.0);
+    EXPECT_NEAR(r.truth_mm.z(), nominal.z() + r.offset_mm.z(), 3.0);
+    EXPECT_NEAR(r.truth_angles.yaw_deg, r.offset_yaw_deg, 1e-6);
+    EXPECT_LT(r.ErrorMm().cwiseAbs().maxCoeff(), 4.0);
+    EXPECT_TRUE(std::isnan(r.sigma_mm.x()));
+    EXPECT_GT(r.sigma_mm.y(), 0.0);
+  }
+  EXPECT_NE(result.records[0].offset_roll_deg, result.records[1].offset_roll_deg);
+  const GroupSummary& beam = result.summaries[0];
+  EXPECT_EQ(beam.correct, 2);
+  EXPECT_TRUE(beam.failed_requirements.empty()) << beam.failed_requirements[0];
+  // The box in the slot is occupied; the flat wall cannot be measured: not free, and so the
+  // group that expected free fails its rate but not its false-free limit.
+  EXPECT_EQ(result.records[2].status, "occupied") << result.records[2].message;
+  EXPECT_GT(result.records[2].volume_object_mm, 100.0);
+  EXPECT_EQ(result.records[3].status, "cannot_tell") << result.records[3].message;
+  EXPECT_EQ(result.records[3].ExpectedText(), "free");
+  EXPECT_FALSE(result.records[3].Correct());
+  EXPECT_EQ(result.summaries[2].false_free, 0);
+  EXPECT_TRUE(result.summaries[2].failed_requirements.empty());
+  const std::string md = SummaryMarkdown({result}, ReportContext());
+  EXPECT_NE(md.find("| box | volume |"), std::string::npos) << md;
+  EXPECT_NE(md.find("0 free"), std::string::npos);
+}
+
+// A volume group counts the frames called free that are not, and checks its limit.
+TEST(Summarise, CountsFalseFreeVolumes) {
+  Suite suite = ParseSuite(
+      "groups:\n  - {name: v, kind: volume, scene: short_empty_slot.yaml, volume_mm: [800, 400, "
+      "1200], expect: occupied, require: {max_false_free: 0}}\n",
+      "s.yaml", kScenes);
+  std::vector<FrameRecord> records(3);
+  const char* statuses[] = {"occupied", "free", "cannot_tell"};
+  for (int i = 0; i < 3; ++i) {
+    records[i].frame = i;
+    records[i].status = statuses[i];
+    records[i].expected_verdict = "occupied";
+  }
+  const std::vector<GroupSummary> summaries = Summarise(suite, records);
+  ASSERT_EQ(summaries.size(), 1u);
+  EXPECT_EQ(summaries[0].correct, 1);
+  EXPECT_EQ(summaries[0].false_free, 1);
+  EXPECT_EQ(summaries[0].false_found, 0);
+  ASSERT_EQ(summaries[0].failed_requirements.size(), 1u);
+  EXPECT_NE(summaries[0].failed_requirements[0].find("free on 1 frames"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace pallet

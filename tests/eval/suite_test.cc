@@ -70,7 +70,7 @@ TEST(Suite, ReadsGroupsScenesAndRequirements) {
 }
 
 TEST(Suite, TheProjectsSuitesParse) {
-  for (const char* name : {"smoke", "short", "long"}) {
+  for (const char* name : {"smoke", "short", "long", "rack"}) {
     const Suite suite = LoadSuite(kScenes + "/suites/" + name + ".yaml");
     EXPECT_GT(CountFrames(suite), 10) << name;
   }
@@ -118,6 +118,28 @@ TEST(Suite, ErrorsNameTheFileTheLineAndTheKey) {
        "            pallet: {colour: red}}\n",
        "suite.yaml:5:22: key 'pallet.colour': unknown key"},
       {"groups: [\n", "suite.yaml:2:1: not valid YAML"},
+      // Beam and volume groups (issue 18).
+      {"groups:\n  - {name: a, kind: volume, scene: short_empty_slot.yaml}\n",
+       "key 'groups[0].volume_mm' is missing"},
+      {"groups:\n  - {name: a, kind: volume, scene: short_empty_slot.yaml,\n"
+       "     volume_mm: [800, 0, 1200]}\n",
+       "key 'groups[0].volume_mm': each must be in [10, 5000] mm"},
+      {"groups:\n  - {name: a, kind: volume, scene: short_empty_slot.yaml,\n"
+       "     volume_mm: [800, 400, 1200], expect: found}\n",
+       "unknown verdict 'found' (known: free, occupied, cannot_tell)"},
+      {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml, expect: no_pallet}\n",
+       "unknown status 'no_pallet' (known: found, no_rack, low_confidence)"},
+      {"groups:\n  - {name: a, kind: detection, scene: short_nominal.yaml,\n"
+       "     volume_mm: [800, 400, 1200]}\n",
+       "key 'groups[0].volume_mm': not a key of a detection group"},
+      {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml,\n"
+       "     expected_edge_mm: [0, 72, -5]}\n",
+       "key 'groups[0].expected_edge_mm': expected x and y within"},
+      {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml, jitter_roll_deg: 20}\n",
+       "key 'groups[0].jitter_roll_deg': must be at most 10 deg"},
+      {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml,\n"
+       "     require: {max_false_free: -1}}\n",
+       "key 'groups[0].require.max_false_free': must not be negative"},
       {"groups:\n  - {name: a, kind: placement, scene: short_nominal.yaml, frames: 1000,\n"
        "     lateral_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10], vertical_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, "
        "10]}\n",

@@ -100,6 +100,38 @@ TEST(Beam, EdgeHiddenByAPalletOnTheBeamCannotTell) {
   EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
 }
 
+TEST(Beam, AFitThatRunsOffBeyondTheTurnsLookedForCannotTell) {
+  // Frame 1 of scenes/suites/rack.yaml's short_beam group (its texture seed and placement): a
+  // beam of faint paint (contrast 0.036) under a dimmed lamp, whose face fit ran off to a yaw of
+  // 5.0 deg (the truth 0.34), 38 mm deep of the edge, with a 1-sigma of 0.07 deg.
+  const RenderedFrame f = RenderStereoFrame(
+      ParseScene("base: short_empty_slot.yaml\ntexture_seed: 262874187\n"
+                 "appearance: {rack_random: true}\n"
+                 "rack: {position_mm: [-24.8316, 17.3195, 959.5281], yaw_deg: 0.33998,\n"
+                 "       roll_deg: 0.10279}\n",
+                 "beam_test.yaml", kScenes),
+      1677259099);
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
+  if (r.status == Status::kFound) {
+    // Found only where it is right.
+    EXPECT_LT((r.edge_m - TrueEdge(f)).norm() * 1000.0, 5.0) << r.message;
+    EXPECT_LT(std::abs(r.angles.yaw_deg - 0.34), 0.5) << r.message;
+  } else {
+    EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+    EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
+  }
+}
+
+TEST(Beam, ADarkSlotCannotTellRatherThanBadInput) {
+  // A faint lamp alone: the depth stage's window has no texture it can work on.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+  EXPECT_NE(r.message.find("cannot tell whether a beam is there"), std::string::npos) << r.message;
+}
+
 TEST(Beam, BadInputIsBadInput) {
   const RenderedFrame& f = EmptySlot();
   const BeamLocator locator(f.rig, OptionsFor(f));

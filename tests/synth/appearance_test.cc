@@ -177,6 +177,57 @@ TEST(Appearance, DrawIsAFunctionOfTheSeedAndCoversItsRanges) {
   EXPECT_GT(max_contrast, 0.2);
 }
 
+// Issue 18's rack draw: a function of the seed, within its ranges, from a stream of its own (the
+// pallet's draw of the same seed is the same with it and without it).
+TEST(Appearance, RackDrawIsAFunctionOfTheSeedAndLeavesThePalletsDrawAlone) {
+  Scene scene = SceneFromText(
+      "base: short_slot_cube.yaml\nappearance: {random: true, rack_random: true, "
+      "any_wall_share: 0.5}\n");
+  Scene pallet_only = scene;
+  pallet_only.appearance.rack_random = false;
+  const double lamp = scene.lights[0].intensity;
+  int any_wall = 0;
+  double min_light = 1e9, max_light = 0, min_depth = 1, max_depth = 0;
+  std::set<std::string> summaries;
+  constexpr int kDraws = 300;
+  for (int seed = 0; seed < kDraws; ++seed) {
+    scene.texture_seed = pallet_only.texture_seed = static_cast<uint64_t>(seed);
+    std::string summary, again, pallet_summary;
+    const Scene drawn = DrawAppearance(scene, &summary);
+    DrawAppearance(scene, &again);
+    EXPECT_EQ(summary, again);
+    EXPECT_FALSE(drawn.appearance.rack_random);
+    summaries.insert(summary);
+    const Scene pallet_drawn = DrawAppearance(pallet_only, &pallet_summary);
+    EXPECT_EQ(summary.rfind(pallet_summary, 0), 0u) << summary;
+    EXPECT_DOUBLE_EQ(drawn.sensor.exposure_ms, pallet_drawn.sensor.exposure_ms);
+    const Material& beam = drawn.rack.beam_material;
+    EXPECT_EQ(beam.kind, MaterialKind::kRackPaint);
+    EXPECT_GE(beam.albedo, 0.12);
+    EXPECT_LE(beam.albedo, 0.6);
+    min_depth = std::min(min_depth, drawn.rack.beam_depth_m);
+    max_depth = std::max(max_depth, drawn.rack.beam_depth_m);
+    any_wall += drawn.rack.wall_material.kind != MaterialKind::kConcrete ||
+                drawn.rack.wall_material.texture_contrast < 0.15;
+    ASSERT_EQ(drawn.boxes.size(), 1u);
+    EXPECT_NE(summary.find("cube"), std::string::npos);
+    const double factor = drawn.lights[0].intensity / lamp;
+    min_light = std::min(min_light, factor);
+    max_light = std::max(max_light, factor);
+  }
+  EXPECT_EQ(static_cast<int>(summaries.size()), kDraws);
+  EXPECT_GE(min_depth, 0.04);
+  EXPECT_LE(max_depth, 0.06);
+  EXPECT_GT(max_depth - min_depth, 0.018);
+  // A concrete wall may be drawn among "any material" too: at least the share's half-and-half.
+  EXPECT_GT(any_wall, 0.3 * kDraws);
+  EXPECT_LT(any_wall, 0.6 * kDraws);
+  EXPECT_GE(min_light, scene.appearance.min_light_factor);
+  EXPECT_LT(min_light, 0.15);
+  EXPECT_LE(max_light, scene.appearance.max_light_factor);
+  EXPECT_GT(max_light, 1.7);
+}
+
 TEST(Appearance, SceneKeysAreReadAndCheckedByName) {
   const Scene scene = SceneFromText(
       "base: short_nominal.yaml\n"

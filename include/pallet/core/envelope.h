@@ -20,6 +20,9 @@ struct EnvelopeOptions {
   double truck_rotation_deg = 0.05;
   // Yaw of a pallet placed by a person, +/-.
   double pallet_yaw_deg = 3.0;
+  // The slot (SPEC §1): the rack's front beam's face this far behind the pallet's face (the
+  // pallet overhangs the beam), its top where the pallet's underside is.
+  double beam_setback_mm = 50.0;
 
   double NominalDistanceMm(PalletSide side) const {
     return side == PalletSide::kShort ? nominal_distance_short_mm : nominal_distance_long_mm;

@@ -12,6 +12,8 @@
 #include "pallet/core/status.h"
 #include "pallet/eval/suite.h"
 #include "pallet/locate/localizer.h"
+#include "pallet/rack/beam.h"
+#include "pallet/rack/volume.h"
 
 namespace pallet {
 
@@ -26,9 +28,13 @@ struct FrameRecord {
   // The pallet's offset from the scene's pose (camera frame) and extra yaw of this frame.
   Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();
   double offset_yaw_deg = 0.0;
+  double offset_roll_deg = 0.0;  // beam and volume groups: the rack's roll
   Status expected = Status::kFound;
-  // The localizer's status, or "error" with the message when the frame could not be made or
-  // localised at all (it still counts, as a frame that is not what was expected).
+  // A volume group's expected verdict ("free", "occupied", "cannot_tell"); empty otherwise.
+  std::string expected_verdict;
+  // The localizer's (beam locator's, volume check's) status, or "error" with the message when the
+  // frame could not be made or localised at all (it still counts, as a frame that is not what was
+  // expected).
   std::string status;
   std::string message;
   bool truth_present = false;
@@ -49,8 +55,18 @@ struct FrameRecord {
   // and its share of saturated pixels, the frame's exposure as issue 15's range states it.
   double window_mean_grey = std::nan("");
   double window_saturated_share = std::nan("");
+  // Beam groups: the estimate and the truth are the beam's top front edge where it crosses the
+  // camera's x of the expected edge (x is the same by construction and has no sigma: NaN), the
+  // angles the beam frame's. Volume groups: the share of the volume's image seen through and the
+  // size of the largest object (mm, 0 for none).
+  double volume_seen_share = std::nan("");
+  double volume_object_mm = 0.0;
 
-  bool Correct() const { return status == ToString(expected); }
+  // What was expected, as the status is written: the verdict, or ToString(expected).
+  std::string ExpectedText() const {
+    return expected_verdict.empty() ? ToString(expected) : expected_verdict;
+  }
+  bool Correct() const { return status == ExpectedText(); }
   bool Found() const { return status == ToString(Status::kFound); }
   // Whether the frame's error counts in the accuracy: a pose was expected (found, or
   // outside_envelope, which reports the pose) and the truth has the pallet; the full product
@@ -83,6 +99,7 @@ struct GroupSummary {
   int correct = 0;      // status as expected
   int found = 0;        // status found
   int false_found = 0;  // found where the truth has no usable pallet (expected is not found)
+  int false_free = 0;   // volume: free where it is not
   int errors = 0;       // frames that could not be made or localised
   std::vector<std::pair<std::string, int>> status_counts;
   // Frames that CountsForAccuracy: estimate - truth. For a repeatability group, the
@@ -104,6 +121,8 @@ struct GroupSummary {
 struct EvaluationOptions {
   int jobs = 1;  // frames rendered and localised at once (timing groups run alone)
   LocalizerOptions localizer;
+  BeamOptions beam;      // beam groups (the expected edge is the group's)
+  VolumeOptions volume;  // volume groups (its own BeamOptions for the beam under the box)
   // When set, each frame is kept in <frames_directory>/<suite>/<group>/<frame> as
   // WriteRenderedFrame writes it, and read from there instead of rendered when it is there and
   // was made for the same scene name, seeds and placement (eval_key.txt). Clear the folder when

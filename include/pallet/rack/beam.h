@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "pallet/core/envelope.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
@@ -20,6 +21,11 @@
 #include "pallet/stereo/stereo_matcher.h"
 
 namespace pallet {
+
+// Where the beam's top front edge is at the side's nominal slot (camera frame, metres): under
+// a pallet face at the envelope's nominal distance, beam_setback_mm behind it, at the face's
+// underside.
+Eigen::Vector3d NominalBeamEdgeM(PalletSide side, const EnvelopeOptions& envelope = {});
 
 struct BeamOptions {
   // Where the top front edge is expected, camera frame: at the nominal slot a pallet's face

@@ -95,6 +95,17 @@ struct AppearanceSpec {
   double painted_share = 0.12;        // of the frames: a painted face
   double plastic_share = 0.06;        // a plastic pallet
   double wrapped_load_share = 0.3;    // a stretch-wrapped load on the deck
+  // With `rack_random` (issue 18's rack and volume suites), the rack's and the slot's look is
+  // drawn too, from a stream of its own (the pallet's draw stays the same): the beams' and the
+  // uprights' paint (albedo 0.12-0.6, texture contrast 0.03-0.15, features 1.5-6 mm), the
+  // beam's depth (40-60 mm: rack beams differ, the beam locator assumes one), the wall behind
+  // the slot (textured concrete, albedo 0.2-0.6, contrast 0.15-0.4, features 4-40 mm, or in
+  // any_wall_share of the frames any material), every box's material (any kind, albedo
+  // 0.1-0.8) and each light's intensity (times a factor log-uniform in the bounds).
+  bool rack_random = false;
+  double any_wall_share = 0.25;
+  double min_light_factor = 0.1;
+  double max_light_factor = 2.0;
 };
 
 struct PalletSpec {
@@ -220,8 +231,9 @@ struct Scene {
 };
 
 // The scene with its appearance drawn (AppearanceSpec) from its texture seed: the pallet's and the
-// load's materials, the load, and the exposure set; the scene itself when appearance.random is
-// off. `*summary`, when given, gets a short text of what was drawn ("wood grain 0.08 x31 ...").
+// load's materials, the load, and the exposure set (appearance.random); the rack's, the wall's,
+// the boxes' and the lights' (appearance.rack_random); the scene itself when both are off.
+// `*summary`, when given, gets a short text of what was drawn ("wood grain 0.08 x31 ...").
 Scene DrawAppearance(const Scene& scene, std::string* summary = nullptr);
 
 // Reads a scene file. A scene may name a `base:` scene file (relative to itself) whose values it
