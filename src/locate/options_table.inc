@@ -17,6 +17,8 @@ OPTION(localizer.stereo.window.envelope.truck_rotation_deg,
        "Forklift positioning error, +/-.")
 OPTION(localizer.stereo.window.envelope.pallet_yaw_deg,
        "Yaw of a pallet placed by a person, +/-.")
+OPTION(localizer.stereo.window.envelope.beam_setback_mm,
+       "The slot (SPEC §1): the rack's front beam's face this far behind the pallet's face (the pallet overhangs the beam), its top where the pallet's underside is.")
 OPTION(localizer.stereo.window.margin_mm,
        "Added around the envelope, on the face (lateral, vertical) and in depth.")
 OPTION(localizer.stereo.window.depth_margin_mm,

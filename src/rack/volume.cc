@@ -16,6 +16,8 @@
 #include "../core/rectified_camera.h"
 #include "../core/require.h"
 #include "../core/text.h"
+#include "../stereo/image_noise.h"
+#include "volume_behind.h"
 
 namespace pallet {
 
@@ -62,6 +64,14 @@ void VolumeOptions::Check() const {
           kVolume,
           "inside_margin_mm and floor_margin_mm must be in [0, 500] and depth_margin_px in "
           "[0, 10]");
+  Require(behind_block_px >= 3 && behind_block_px <= 21 && behind_block_px % 2 == 1 &&
+              behind_cost_ratio > 0 && behind_cost_ratio <= 1 && behind_margin_px >= 0 &&
+              behind_margin_px <= 10 && behind_min_gradient_grey >= 0 &&
+              behind_min_texture_noise >= 0 && behind_min_separation_noise >= 0,
+          kVolume,
+          "behind_block_px must be odd, 3..21, behind_cost_ratio in (0, 1], behind_margin_px in "
+          "[0, 10], behind_min_gradient_grey, behind_min_texture_noise and "
+          "behind_min_separation_noise >= 0");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
@@ -359,6 +369,80 @@ bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
   return true;
 }
 
+// The second look (VolumeOptions::behind_test): the unmeasured lines of sight whose surface is
+// clearly behind the box, on the images reduced twice, become seen.
+void LookBehind(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+                const cv::Mat& left_grey, const cv::Mat& right_grey, const ScaleWindow& w,
+                SightMap* map) {
+  constexpr int kReduce = 2;
+  const int s = map->scale;
+  const cv::Size half(left_grey.cols / kReduce, left_grey.rows / kReduce);
+  const cv::Range rows(w.full_rows.start / kReduce, w.full_rows.end / kReduce);
+  if (rows.size() <= 0) return;
+  cv::Mat left(half, CV_32F), right(half, CV_32F);
+  const cv::Rect fine(0, rows.start * kReduce, half.width * kReduce, rows.size() * kReduce);
+  const cv::Rect coarse(0, rows.start, half.width, rows.size());
+  cv::resize(left_grey(fine), left(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(right_grey(fine), right(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  // The map's window at the reduced size, and which of its pixels to test.
+  const cv::Rect full(map->roi.x * s, map->roi.y * s, map->roi.width * s, map->roi.height * s);
+  const cv::Rect roi = cv::Rect(cv::Point(full.x / kReduce, full.y / kReduce),
+                                cv::Point((full.br().x + kReduce - 1) / kReduce,
+                                          (full.br().y + kReduce - 1) / kReduce)) &
+                       cv::Rect(0, rows.start, half.width, rows.size());
+  if (roi.area() == 0) return;
+  auto reduced = [&](int x, int y) {  // a map pixel's pixel at the reduced size, in roi
+    return cv::Point(((map->roi.x + x) * s + s / 2) / kReduce - roi.x,
+                     ((map->roi.y + y) * s + s / 2) / kReduce - roi.y);
+  };
+  cv::Mat test(roi.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < map->sight.rows; ++y) {
+    const uint8_t* sight = map->sight.ptr<uint8_t>(y);
+    for (int x = 0; x < map->sight.cols; ++x) {
+      const cv::Point q = reduced(x, y);
+      if (sight[x] == Sight::kUnmeasured && q.inside(cv::Rect(0, 0, roi.width, roi.height))) {
+        test.at<uint8_t>(q) = 255;
+      }
+    }
+  }
+  // Where each line of sight leaves the box, as disparity at the reduced size.
+  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
+  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
+  cv::Mat leave(roi.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 0; y < roi.height; ++y) {
+    for (int x = 0; x < roi.width; ++x) {
+      if (!test.at<uint8_t>(y, x)) continue;
+      const double u = (roi.x + x + 0.5) * kReduce - 0.5, v = (roi.y + y + 0.5) * kReduce - 0.5;
+      const Passage p = Through(origin, box_from_camera * cam.Ray(u, v), box.size_m / 2);
+      if (p.hits && p.leave > 0) {
+        leave.at<float>(y, x) = static_cast<float>(cam.fb / p.leave / kReduce);
+      }
+    }
+  }
+  volume_internal::BehindTest t;
+  t.block_px = o.behind_block_px;
+  t.margin_px = o.behind_margin_px / kReduce;
+  t.cost_ratio = o.behind_cost_ratio;
+  t.min_gradient_grey = o.behind_min_gradient_grey;
+  t.min_texture_noise = o.behind_min_texture_noise;
+  t.min_separation_noise = o.behind_min_separation_noise;
+  t.noise = EstimateNoise(left(roi));
+  const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
+  const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
+  const cv::Mat behind =
+      volume_internal::ClearlyBehind(t, left, right, rows, roi, leave, test, min_d, max_d);
+  for (int y = 0; y < map->sight.rows; ++y) {
+    uint8_t* sight = map->sight.ptr<uint8_t>(y);
+    for (int x = 0; x < map->sight.cols; ++x) {
+      const cv::Point q = reduced(x, y);
+      if (sight[x] == Sight::kUnmeasured && q.inside(cv::Rect(0, 0, roi.width, roi.height)) &&
+          behind.at<uint8_t>(q)) {
+        sight[x] = Sight::kSeen;
+      }
+    }
+  }
+}
+
 // The verdict on a box whose lines of sight were followed (`r` has its shares and objects).
 void Judge(const VolumeOptions& o, VolumeResult* r) {
   std::ostringstream m;
@@ -528,6 +612,11 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.timings.Add("volume_match", MsSince(start));
   start = SteadyClock::now();
   result.objects = Objects(o, box, &map);
+  if (o.behind_test) {
+    LookBehind(o, cam, box, left_grey, right_grey, w, &map);
+    result.timings.Add("volume_behind", MsSince(start));
+    start = SteadyClock::now();
+  }
   std::array<int, 5> count{};
   for (int y = 0; y < map.sight.rows; ++y) {
     const uint8_t* sight = map.sight.ptr<uint8_t>(y);

@@ -14,7 +14,8 @@
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
 // Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
-//                     [--verbose]
+//                     [--no-behind] [--verbose]
+// (--no-behind: VolumeOptions::behind_test off.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
@@ -153,12 +154,14 @@ int main(int argc, char** argv) {
       options.disparity.block_size_px = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--min-measured") && i + 1 < argc) {
       options.min_measured_share = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--no-behind")) {
+      options.behind_test = false;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else {
       std::fprintf(stderr,
                    "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-                   "[--min-measured SHARE] [--verbose]\n");
+                   "[--min-measured SHARE] [--no-behind] [--verbose]\n");
       return 2;
     }
   }

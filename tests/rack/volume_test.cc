@@ -82,6 +82,38 @@ TEST(Volume, VolumeBeforeATexturedWallIsFree) {
   EXPECT_DOUBLE_EQ(r.in_view_share, 1.0);
 }
 
+TEST(Volume, TheSecondLookSeesADimWallBehindTheBoxButNotAFaintBoxInIt) {
+  // The empty slot under a lamp and a ceiling light dimmed to 0.35 and 0.24 times (as frame 5 of
+  // scenes/suites/rack.yaml's short_volume_empty drew them): the depth stage leaves much of the
+  // concrete wall 2.6 m away unmeasured; the second look (behind_test) finds it behind the box.
+  const std::string dim =
+      "base: short_empty_slot.yaml\n"
+      "rack: {wall_material: {type: concrete, albedo: 0.46, texture_contrast: 0.3, "
+      "feature_size_mm: 28}}\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 875},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 4800}]\n";
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  VolumeOptions with, without;
+  with.behind_test = true;
+  without.behind_test = false;
+  const RenderedFrame f = Render(dim);
+  const VolumeResult first = VolumeChecker(f.rig, without).Check(f.left, f.right, box);
+  const VolumeResult second = VolumeChecker(f.rig, with).Check(f.left, f.right, box);
+  EXPECT_TRUE(second.objects.empty()) << second.message;
+  EXPECT_GT(second.seen_share, first.seen_share + 0.05)
+      << first.seen_share << " -> " << second.seen_share;
+  // A box of faint texture (contrast 0.01) in the box of air, before the same wall: the second
+  // look must not see through it.
+  const RenderedFrame faint = Render(
+      dim +
+      "boxes: [{name: faint, frame: camera, position_mm: [0, -150, 1500], size_mm: [160, 160, "
+      "160], material: {type: cardboard, albedo: 0.5, texture_contrast: 0.01}}]\n");
+  const VolumeResult r = VolumeChecker(faint.rig, with).Check(faint.left, faint.right, box);
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+}
+
 TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
   // A board of flat paint lying in a box of air before the textured wall: its face is a strip
   // the depth stage cannot measure. With the cube's square test made too coarse to see it

@@ -91,6 +91,25 @@ struct VolumeOptions {
   // An object whose every extent is below this is "something small" in the result.
   double small_object_mm = 200.0;
 
+  // The lines of sight the depth stage left unmeasured get a second look, on the images reduced
+  // twice: a pixel whose block (behind_block_px, at that size) of grey-level gradients matches
+  // better, by behind_cost_ratio, at some disparity beyond where its line of sight leaves the
+  // box (by behind_margin_px, full size) than at any disparity from there to the front, is seen
+  // through: the surface it sees is behind the box, wherever exactly (the depth stage keeps
+  // only unique sub-pixel matches, which a dim or fine-textured wall far behind rarely gives).
+  // Its block must show texture: a mean gradient of at least behind_min_gradient_grey (8-bit)
+  // and behind_min_texture_noise times the image noise's sigma there (estimated on the image,
+  // as the depth stage does); and the best match in front must be worse than the best behind by
+  // at least behind_min_separation_noise times sigma sqrt(block pixels), what noise alone could
+  // give: a faint surface in the box must not pass for one behind it.
+  bool behind_test = true;
+  int behind_block_px = 7;
+  double behind_cost_ratio = 0.8;
+  double behind_margin_px = 1.0;
+  double behind_min_gradient_grey = 1.0;
+  double behind_min_texture_noise = 3.0;
+  double behind_min_separation_noise = 3.0;
+
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
   // of it that was unmeasured or hidden is as large as the image of a cube of smallest_object_mm
