@@ -21,6 +21,7 @@
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "frame_sequence.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
@@ -190,12 +191,6 @@ void PrintSummary(const LocalizeResult& r, const Pose* truck) {
   std::printf(" total %.1f ms\n", r.timings.TotalMs());
 }
 
-std::string Lower(std::string text) {
-  std::transform(text.begin(), text.end(), text.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return text;
-}
-
 // A bad_input result for a frame that could not even be read.
 LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
                         const std::string& why) {
@@ -205,88 +200,6 @@ LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
   r.side = args.frame.side;
   r.expected_face_center_m = expected;
   return r;
-}
-
-// `json` (an object) with one more key at its end.
-std::string WithKey(std::string json, const std::string& key, const std::string& value_json) {
-  json.pop_back();  // the closing brace
-  return json + ", \"" + key + "\": " + value_json + "}";
-}
-
-std::string WithSource(const std::string& json, int index, const std::string& source) {
-  // {"frame": i, "source": "...", ...the result's keys}
-  JsonWriter head;
-  head.BeginObject().Key("frame").Value(index).Key("source").Value(source).EndObject();
-  std::string h = head.str();
-  h.pop_back();  // the closing brace
-  return h + ", " + json.substr(1);
-}
-
-// The frames of a sequence: (source name, reader). A reader fills left/right or throws.
-struct SequenceFrame {
-  std::string name;
-  std::string left, right, sbs;  // files
-  std::string orphan;            // why the frame cannot be read (an image without its partner)
-};
-
-bool IsImageFile(const fs::path& path) {
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return std::tolower(c); });
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" ||
-         ext == ".pgm" || ext == ".ppm" || ext == ".bmp";
-}
-
-// The frames of a folder: pairs named *left*/*right* (in any case), or side-by-side images. An
-// image of a pair without its partner is a frame of its own, reported as bad_input by name.
-std::vector<SequenceFrame> ListFolder(const std::string& folder) {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(folder)) {
-    if (IsImageFile(entry.path())) files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end());
-  std::vector<SequenceFrame> frames;
-  bool pairs = false;
-  for (const fs::path& f : files) {
-    const std::string lower = Lower(f.filename().string());
-    pairs |= lower.find("left") != std::string::npos || lower.find("right") != std::string::npos;
-  }
-  // The files by their lower-case name, to find a partner whatever its case.
-  std::map<std::string, fs::path> by_lower;
-  for (const fs::path& f : files) by_lower[Lower(f.filename().string())] = f;
-  for (const fs::path& f : files) {
-    const std::string name = f.filename().string();
-    const std::string lower = Lower(name);
-    SequenceFrame frame;
-    frame.name = name;
-    if (!pairs) {
-      frame.sbs = f.string();
-      frames.push_back(frame);
-      continue;
-    }
-    const size_t at_left = lower.find("left");
-    const size_t at_right = lower.find("right");
-    if (at_left != std::string::npos) {
-      std::string partner = lower;
-      partner.replace(at_left, 4, "right");
-      const auto found = by_lower.find(partner);
-      frame.left = f.string();
-      if (found == by_lower.end()) {
-        frame.orphan = "no right image for " + name;
-      } else {
-        frame.right = found->second.string();
-      }
-    } else if (at_right != std::string::npos) {
-      std::string partner = lower;
-      partner.replace(at_right, 5, "left");
-      if (by_lower.count(partner)) continue;  // taken with its left image
-      frame.orphan = "no left image for " + name;
-    } else {
-      frame.orphan = name + " is neither a left nor a right image (the folder holds pairs)";
-    }
-    frames.push_back(frame);
-  }
-  return frames;
 }
 
 // The JSON lines of a sequence, a video or a camera: each frame's result with its source, the

@@ -1,8 +1,9 @@
-// pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]
-//             [--json OUT] [--overlay OUT.png]
+// pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
+//             [--expect-mm X,Y,Z] [--json OUT] [--overlay OUT.png]
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "frame_sequence.h"
 #include "pallet/core/error.h"
 #include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
@@ -23,12 +25,15 @@ namespace pallet::apps {
 namespace {
 
 const char kUsage[] =
-    "usage: pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]\n"
-    "                   [--json OUT] [--overlay OUT.png]\n"
+    "usage: pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
+    "                   [--expect-mm X,Y,Z] [--json OUT] [--overlay OUT.png]\n"
     "  finds the rack's front beam in one stereo frame: its top front edge (camera_from_beam,\n"
     "  x along the edge, z into the rack), its height and depth with 1-sigma, and its yaw\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
     "  --left/--right  the two images, or --sbs one side-by-side frame (left half, right half)\n"
+    "  --sequence   a folder of frames (pairs named *left*/*right*, or side-by-side images) or a\n"
+    "               side-by-side video: one JSON line per frame (to --json or stdout), a summary\n"
+    "               on stderr; exits 0 once read to the end (1 when a video ends early)\n"
     "  --expect-mm  where the top front edge is expected in the camera frame, millimetres\n"
     "               (default 0,72,1000: the beam under a pallet at the short side's nominal\n"
     "               950 mm)\n"
@@ -40,6 +45,7 @@ constexpr int kExitNotFound = 3;
 
 struct RackArgs {
   StereoInputPaths input;
+  std::string sequence;  // --sequence: a folder or a video
   bool has_expected = false;
   Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
   std::string json_path;
@@ -47,12 +53,18 @@ struct RackArgs {
 };
 
 RackArgs ParseArgs(const Args& args) {
-  const ArgParser parser(args, {"rig", "left", "right", "sbs", "expect-mm", "json", "overlay"});
+  const ArgParser parser(
+      args, {"rig", "left", "right", "sbs", "sequence", "expect-mm", "json", "overlay"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
   RackArgs parsed;
-  parsed.input = ParseStereoInputPaths(parser);
+  parsed.sequence = ParseSequencePath(parser);
+  if (parsed.sequence.empty()) {
+    parsed.input = ParseStereoInputPaths(parser);
+  } else {
+    parsed.input.rig_path = parser.Get("rig");
+  }
   if (parser.Has("expect-mm")) {
     parsed.has_expected = true;
     parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
@@ -127,6 +139,33 @@ cv::Mat BeamOverlay(const cv::Mat& rectified_left, const BeamResult& r) {
   return picture;
 }
 
+// One JSON line per frame of the sequence.
+int RunSequence(const RackArgs& args, const StereoRig& rig, const BeamOptions& options) {
+  std::unique_ptr<BeamLocator> locator;
+  try {
+    locator = std::make_unique<BeamLocator>(rig, options);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());  // an expected edge the options cannot take
+  }
+  SequenceLines lines(args.json_path);
+  auto emit = [&](const BeamResult& r, const std::string& source) {
+    lines.Emit(BeamJson(r, options.expected_edge_m), ToString(r.status), source);
+  };
+  const bool complete = ForEachFrame(
+      args.sequence, rig, args.input.rig_path,
+      [&](const cv::Mat& left, const cv::Mat& right, const std::string& source) {
+        emit(locator->Locate(left, right), source);
+      },
+      [&](const std::string& why, const std::string& source) {
+        BeamResult bad;
+        bad.status = Status::kBadInput;
+        bad.message = why;
+        emit(bad, source);
+      });
+  lines.PrintCounts("rack");
+  return complete ? 0 : 1;
+}
+
 int Run(const RackArgs& args) {
   const StereoRig rig = ReadStereoRig(args.input.rig_path);
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
@@ -134,6 +173,7 @@ int Run(const RackArgs& args) {
   }
   BeamOptions options;
   if (args.has_expected) options.expected_edge_m = args.expected_m;
+  if (!args.sequence.empty()) return RunSequence(args, rig, options);
   BeamResult result;
   const Eigen::Vector3d expected = options.expected_edge_m;
   cv::Mat left, right;

@@ -1,4 +1,5 @@
-// pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME) --volume-mm W,H,D
+// pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
+//                     --volume-mm W,H,D
 //                     (--above-beam [--expect-mm X,Y,Z] | --center-mm X,Y,Z)
 //                     [--json OUT] [--overlay OUT.png]
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "frame_sequence.h"
 #include "pallet/core/error.h"
 #include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
@@ -24,13 +26,17 @@ namespace pallet::apps {
 namespace {
 
 const char kUsage[] =
-    "usage: pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME)\n"
+    "usage: pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME |\n"
+    "                           --sequence PATH)\n"
     "                           --volume-mm W,H,D (--above-beam [--expect-mm X,Y,Z] |\n"
     "                           --center-mm X,Y,Z) [--json OUT] [--overlay OUT.png]\n"
     "  is a box of the slot free? from one stereo frame: free, occupied (with what occupies\n"
     "  it: its size and position) or cannot_tell (with the reason: too little of it seen)\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
     "  --left/--right  the two images, or --sbs one side-by-side frame (left half, right half)\n"
+    "  --sequence   a folder of frames (pairs named *left*/*right*, or side-by-side images) or a\n"
+    "               side-by-side video: one JSON line per frame (to --json or stdout), a summary\n"
+    "               on stderr; exits 0 once read to the end (1 when a video ends early)\n"
     "  --volume-mm  the box's width (along the beam), height and depth (into the rack), mm\n"
     "  --above-beam the box stands on the rack's front beam, its front 50 mm in front of the\n"
     "               beam's top front edge (a pallet's overhang); the beam is found first, its\n"
@@ -46,6 +52,7 @@ constexpr int kExitCannotTell = 4;
 
 struct VolumeArgs {
   StereoInputPaths input;
+  std::string sequence;  // --sequence: a folder or a video
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
   bool above_beam = false;
   Eigen::Vector3d expected_edge_m{0.0, 0.072, 1.0};
@@ -55,15 +62,20 @@ struct VolumeArgs {
 };
 
 VolumeArgs ParseArgs(const Args& args) {
-  const ArgParser parser(
-      args,
-      {"rig", "left", "right", "sbs", "volume-mm", "expect-mm", "center-mm", "json", "overlay"},
-      {"above-beam"});
+  const ArgParser parser(args,
+                         {"rig", "left", "right", "sbs", "sequence", "volume-mm", "expect-mm",
+                          "center-mm", "json", "overlay"},
+                         {"above-beam"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
   VolumeArgs parsed;
-  parsed.input = ParseStereoInputPaths(parser);
+  parsed.sequence = ParseSequencePath(parser);
+  if (parsed.sequence.empty()) {
+    parsed.input = ParseStereoInputPaths(parser);
+  } else {
+    parsed.input.rig_path = parser.Get("rig");
+  }
   parsed.size_m = ParseMillimetres3(parser.Get("volume-mm"), "--volume-mm", "W,H,D");
   if (!(parsed.size_m.minCoeff() > 0)) throw UsageError("--volume-mm: the sizes must be > 0");
   parsed.above_beam = parser.Has("above-beam");
@@ -201,23 +213,45 @@ cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
   return picture;
 }
 
+VolumeResult CheckFrame(const VolumeArgs& args, const VolumeChecker& checker, const cv::Mat& left,
+                        const cv::Mat& right) {
+  if (args.above_beam) return checker.CheckOnBeam(left, right, args.size_m, args.expected_edge_m);
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(args.center_m));
+  box.size_m = args.size_m;
+  return checker.Check(left, right, box);
+}
+
+// One JSON line per frame of the sequence.
+int RunSequence(const VolumeArgs& args, const StereoRig& rig, const VolumeChecker& checker) {
+  SequenceLines lines(args.json_path);
+  auto emit = [&](const VolumeResult& r, const std::string& source) {
+    lines.Emit(VolumeJson(r), ToString(r.status), source);
+  };
+  const bool complete = ForEachFrame(
+      args.sequence, rig, args.input.rig_path,
+      [&](const cv::Mat& left, const cv::Mat& right, const std::string& source) {
+        emit(CheckFrame(args, checker, left, right), source);
+      },
+      [&](const std::string& why, const std::string& source) {
+        VolumeResult bad;
+        bad.message = why;  // bad_input
+        emit(bad, source);
+      });
+  lines.PrintCounts("check-volume");
+  return complete ? 0 : 1;
+}
+
 int Run(const VolumeArgs& args) {
   const StereoRig rig = ReadStereoRig(args.input.rig_path);
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
     std::cerr << "pallet check-volume: warning: " << warning << "\n";
   }
+  const VolumeChecker checker(rig);
+  if (!args.sequence.empty()) return RunSequence(args, rig, checker);
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);
-  const VolumeChecker checker(rig);
-  VolumeResult result;
-  if (args.above_beam) {
-    result = checker.CheckOnBeam(left, right, args.size_m, args.expected_edge_m);
-  } else {
-    VolumeBox box;
-    box.camera_from_volume = Pose(Eigen::Translation3d(args.center_m));
-    box.size_m = args.size_m;
-    result = checker.Check(left, right, box);
-  }
+  const VolumeResult result = CheckFrame(args, checker, left, right);
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,
                VolumeOverlay(RectifiedLeftImage(rig, left), result, checker.rectification()));

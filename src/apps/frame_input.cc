@@ -118,6 +118,15 @@ StereoInputPaths ParseStereoInputPaths(const ArgParser& parser) {
   return paths;
 }
 
+std::string ParseSequencePath(const ArgParser& parser) {
+  if (!parser.Has("sequence")) return "";
+  if (parser.Has("left") || parser.Has("right") || parser.Has("sbs")) {
+    throw UsageError("give --sequence, or --left and --right, or --sbs");
+  }
+  if (parser.Has("overlay")) throw UsageError("--overlay is for one frame, not a --sequence");
+  return parser.Get("sequence");
+}
+
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream out(path);
   out << text;

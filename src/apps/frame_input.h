@@ -49,6 +49,10 @@ void ReadStereoInput(const StereoInputPaths& paths, const StereoRig& rig, cv::Ma
 // neither, both, or half a pair).
 StereoInputPaths ParseStereoInputPaths(const ArgParser& parser);
 
+// --sequence of a frame command ("" without it); UsageError when --left, --right or --sbs is
+// given too, or --overlay (a picture is of one frame).
+std::string ParseSequencePath(const ArgParser& parser);
+
 // Writes an image; InputError when it cannot.
 void WriteImage(const std::string& path, const cv::Mat& image);
 // Writes a text file (a JSON result); InputError when it cannot.

@@ -1,5 +1,6 @@
 // `pallet rack` end to end: a rendered empty slot's beam found against its truth, with the JSON
 // and the overlay written; exit codes for a beam that cannot be measured, bad input and usage.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -97,6 +98,37 @@ TEST_F(RackCliTest, BadInputExitsWithOne) {
   EXPECT_NE(r.output.find("bad input"), std::string::npos) << r.output;
   r = RunPallet("rack " + PairArgs() + " --expect-mm 4000,72,1000");
   EXPECT_EQ(r.exit_code, 1) << r.output;
+}
+
+TEST_F(RackCliTest, ASequenceGivesOneLinePerFrameAndGoesOnPastABadOne) {
+  Write("{type: rack_paint, albedo: 0.35, texture_contrast: 0.1, feature_size_mm: 3}");
+  const fs::path s = dir_ / "scene", frames = dir_ / "frames";
+  fs::create_directories(frames);
+  fs::copy_file(s / "left.png", frames / "000_left.png");
+  fs::copy_file(s / "right.png", frames / "000_right.png");
+  fs::copy_file(s / "left.png", frames / "001_left.png");  // without its right image
+  const std::string json = (dir_ / "lines.jsonl").string();
+  const auto r = RunPallet("rack --rig " + (s / "rig.yaml").string() + " --sequence " +
+                           frames.string() + " --json " + json);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("pallet rack: 2 frames: bad_input 1 found 1"), std::string::npos)
+      << r.output;
+  const std::string text = ReadText(json);
+  ASSERT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
+  EXPECT_EQ(text.rfind("{\"frame\": 0, \"source\": \"000_left.png\", \"status\": \"found\"", 0), 0u)
+      << text;
+  EXPECT_NE(text.find("\"frame\": 1, \"source\": \"001_left.png\", \"status\": \"bad_input\""),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(RunPallet("rack --rig r.yaml --sequence " + frames.string() + " --sbs f.png").exit_code,
+            2);
+  EXPECT_EQ(
+      RunPallet("rack --rig r.yaml --sequence " + frames.string() + " --overlay o.png").exit_code,
+      2);
+  EXPECT_EQ(RunPallet("rack --rig " + (s / "rig.yaml").string() + " --sequence " +
+                      (dir_ / "nowhere").string())
+                .exit_code,
+            1);
 }
 
 TEST_F(RackCliTest, UsageErrorsExitWithTwo) {

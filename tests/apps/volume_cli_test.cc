@@ -1,6 +1,7 @@
 // `pallet check-volume` end to end: a rendered slot with a box on the beams is occupied (exit 3)
 // with the box in the JSON and the overlay written; a volume before a textured wall is free
 // (exit 0); a flat back is cannot_tell (exit 4); bad input exits 1, usage errors 2.
+#include <algorithm>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -78,6 +79,36 @@ TEST_F(VolumeCliTest, VolumeBeforeATexturedWallIsFreeAndAFlatOneCannotTell) {
   r = RunPallet("check-volume " + PairArgs() + " --volume-mm 500,250,600 --center-mm 0,-150,1500");
   EXPECT_EQ(r.exit_code, 4) << r.output;
   EXPECT_EQ(r.output.rfind("cannot_tell: ", 0), 0u) << r.output;
+}
+
+TEST_F(VolumeCliTest, ASequenceGivesOneLinePerFrame) {
+  // The empty slot, then the same slot with a box in the volume of air before the wall.
+  const fs::path frames = dir_ / "frames";
+  fs::create_directories(frames);
+  Write("");
+  fs::copy_file(dir_ / "scene" / "left.png", frames / "000_left.png");
+  fs::copy_file(dir_ / "scene" / "right.png", frames / "000_right.png");
+  fs::copy_file(dir_ / "scene" / "rig.yaml", dir_ / "rig.yaml");
+  Write(
+      "boxes: [{name: box, frame: camera, position_mm: [0, -150, 1500], size_mm: [200, 200, 200], "
+      "material: cardboard}]\n");
+  fs::copy_file(dir_ / "scene" / "left.png", frames / "001_left.png");
+  fs::copy_file(dir_ / "scene" / "right.png", frames / "001_right.png");
+  const std::string json = (dir_ / "lines.jsonl").string();
+  const auto r = RunPallet("check-volume --rig " + (dir_ / "rig.yaml").string() + " --sequence " +
+                           frames.string() + " --volume-mm 500,250,600 --center-mm 0,-150,1500" +
+                           " --json " + json);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("pallet check-volume: 2 frames: free 1 occupied 1"), std::string::npos)
+      << r.output;
+  const std::string text = ReadText(json);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
+  EXPECT_NE(text.find("\"frame\": 0, \"source\": \"000_left.png\", \"status\": \"free\""),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\"frame\": 1, \"source\": \"001_left.png\", \"status\": \"occupied\""),
+            std::string::npos)
+      << text;
 }
 
 TEST_F(VolumeCliTest, BadInputExitsWithOneAndUsageWithTwo) {
