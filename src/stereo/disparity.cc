@@ -98,19 +98,33 @@ cv::Mat CoarseDisparity(const DisparityOptions& o, const cv::Mat& left, const cv
   cv::erode(all_valid, all_valid, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1,
             cv::BORDER_CONSTANT, cv::Scalar(0));
   const float smooth = static_cast<float>(o.coarse_smoothness_px / 2);
-  for (int y = 0; y < work.height; ++y) {
-    const int cy = (work.y + y) / 2 - roi.y;
-    if (cy < 0 || cy >= roi.height) continue;
+  // Each usable coarse pixel, at full size (twice its disparity), then spread over the 2 x 2
+  // full-size pixels it holds.
+  cv::Mat usable(roi.size(), CV_32F);
+  for (int cy = 0; cy < roi.height; ++cy) {
     const float* dr = d.ptr<float>(cy);
     const float* lr = lo.ptr<float>(cy);
     const float* hr = hi.ptr<float>(cy);
     const uint8_t* ok = all_valid.ptr<uint8_t>(cy);
+    float* u = usable.ptr<float>(cy);
+    for (int cx = 0; cx < roi.width; ++cx) {
+      u[cx] = ok[cx] && hr[cx] - lr[cx] <= smooth ? 2.0f * dr[cx]
+                                                  : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  // The work area's columns that fall on the coarse window, and the coarse column of each.
+  std::vector<int> coarse_x(work.width, -1);
+  for (int x = 0; x < work.width; ++x) {
+    const int cx = (work.x + x) / 2 - roi.x;
+    if (cx >= 0 && cx < roi.width) coarse_x[x] = cx;
+  }
+  for (int y = 0; y < work.height; ++y) {
+    const int cy = (work.y + y) / 2 - roi.y;
+    if (cy < 0 || cy >= roi.height) continue;
+    const float* u = usable.ptr<float>(cy);
     float* o_row = out.ptr<float>(y);
     for (int x = 0; x < work.width; ++x) {
-      const int cx = (work.x + x) / 2 - roi.x;
-      if (cx >= 0 && cx < roi.width && ok[cx] && hr[cx] - lr[cx] <= smooth) {
-        o_row[x] = 2.0f * dr[cx];
-      }
+      if (coarse_x[x] >= 0) o_row[x] = u[coarse_x[x]];
     }
   }
   return out;
@@ -219,18 +233,22 @@ cv::Mat SeedFromCoarseLevel(const DisparityOptions& o, const cv::Mat& left, cons
   cv::Mat coarse = CoarseDisparity(o, left, right, window, work);
   // Only where this level found little around the pixel: a surface it matched keeps its own
   // disparities up to its edges (where a coarse block mixes the two sides).
-  cv::Mat density;
-  cv::boxFilter(*valid, density, CV_32F, cv::Size(kCoarseDensityPx, kCoarseDensityPx),
-                cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-  const float most = static_cast<float>(255.0 * o.coarse_max_fine_share);
+  // (The sum of the valid mask over 15 x 15 boxes, 255 per valid pixel: at most 57375, in 16
+  // bits.)
+  static_assert(255 * kCoarseDensityPx * kCoarseDensityPx <= 65535, "the sum must fit in 16 bits");
+  cv::Mat sum;
+  cv::boxFilter(*valid, sum, CV_16U, cv::Size(kCoarseDensityPx, kCoarseDensityPx),
+                cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  const float most =
+      static_cast<float>(255.0 * kCoarseDensityPx * kCoarseDensityPx * o.coarse_max_fine_share);
   // `coarse` keeps the seeds only: the validation's coarse agreement is for them alone.
   for (int y = 0; y < work.height; ++y) {
     float* c = coarse.ptr<float>(y);
-    const float* share = density.ptr<float>(y);
+    const uint16_t* n = sum.ptr<uint16_t>(y);
     float* d = disparity->ptr<float>(y);
     uint8_t* v = valid->ptr<uint8_t>(y);
     for (int x = 0; x < work.width; ++x) {
-      if (!v[x] && std::isfinite(c[x]) && share[x] < most) {
+      if (!v[x] && std::isfinite(c[x]) && n[x] < most) {
         d[x] = c[x];
         v[x] = 255;
       } else {

@@ -37,16 +37,24 @@ bool CrossMatches(const DisparityOptions& o, const WorkArea& a, const NoiseModel
                                    static_cast<float>(o.arm_relative_threshold) * centre);
   const int max_arm = o.arm_max_length_px;
   auto similar = [&](float v) { return std::abs(v - centre) <= threshold; };
-  int arm_left = 0, arm_right = 0, arm_up = 0, arm_down = 0;
-  while (arm_left < max_arm && x - arm_left > 0 && similar(l_row[x - arm_left - 1])) ++arm_left;
-  while (arm_right < max_arm && x + arm_right + 1 < l.cols && similar(l_row[x + arm_right + 1])) {
-    ++arm_right;
-  }
-  while (arm_up < max_arm && y - arm_up > 0 && similar(l.ptr<float>(y - arm_up - 1)[x])) ++arm_up;
-  while (arm_down < max_arm && y + arm_down + 1 < l.rows &&
-         similar(l.ptr<float>(y + arm_down + 1)[x])) {
-    ++arm_down;
-  }
+  // Each arm: the similar samples from the centre out, up to max_arm or the image's edge. Every
+  // sample within reach is read (a fixed count, the same for most pixels), so that where an arm
+  // stops is counted, not branched on.
+  const int step = static_cast<int>(l.step1());
+  auto arm = [&](const float* from, int stride, int reach) {
+    int length = 0;
+    int going = 1;
+    for (int k = 1; k <= reach; ++k) {
+      going &= static_cast<int>(similar(from[k * stride]));
+      length += going;
+    }
+    return length;
+  };
+  const float* centre_px = l_row + x;
+  const int arm_left = arm(centre_px, -1, std::min(max_arm, x));
+  const int arm_right = arm(centre_px, 1, std::min(max_arm, l.cols - 1 - x));
+  const int arm_up = arm(centre_px, -step, std::min(max_arm, y));
+  const int arm_down = arm(centre_px, step, std::min(max_arm, l.rows - 1 - y));
   if (1 + arm_left + arm_right + arm_up + arm_down < o.arm_min_samples) return false;
   // Every sample is on an image row and shifted by the same d: one interpolation weight,
   // R(xr - weight) = (1 - w) R(xr) + w R(xr - 1) with xr = work.x + qx - shift, inside [1, cols).
