@@ -1,0 +1,72 @@
+// The exposure check of a search window: too dark or too bright to tell whether a pallet is
+// there, and what the camera should change (CameraHint).
+#include <algorithm>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+
+#include "search_steps.h"
+
+namespace pallet::locate {
+namespace {
+
+// A camera hint's largest factor: beyond it the frame is black, not dim, and the camera's own
+// exposure range (not one step) is the question.
+constexpr double kMaxHintFactor = 16.0;
+
+}  // namespace
+
+ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, int depth,
+                            const cv::Rect& roi) {
+  ExposureCheck check;
+  if (window.empty()) return check;
+  double max_value = 0.0;
+  cv::minMaxLoc(window, nullptr, &max_value);
+  double full_scale = 255.0;
+  if (depth == CV_16U) {
+    full_scale = 65535.0;
+    for (int bits = 10; bits <= 16; ++bits) {
+      if (max_value <= (1 << bits) - 1) {
+        full_scale = (1 << bits) - 1;
+        break;
+      }
+    }
+  }
+  check.full_scale = full_scale;
+  const double mean = cv::mean(window)[0] * 255.0 / full_scale;
+  const double saturated =
+      static_cast<double>(cv::countNonZero(window >= 0.995 * full_scale)) / window.total();
+  std::ostringstream why;
+  why.setf(std::ios::fixed);
+  why.precision(1);
+  CameraHint& hint = check.hint;
+  hint.mean_grey = mean;
+  hint.saturated_share = saturated;
+  hint.exposure_region_px = roi;
+  if (mean < o.min_mean_grey) {
+    why << "the search window is underexposed (mean grey level " << mean << " of 255, at least "
+        << o.min_mean_grey << " needed)";
+    hint.present = true;
+    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 0.5), kMaxHintFactor);
+  } else if (saturated > o.max_saturated_share) {
+    why << "the search window is overexposed (" << saturated * 100 << "% of its pixels saturated, "
+        << "at most " << o.max_saturated_share * 100 << "%)";
+    // The saturated pixels' true level is unknown: the factor that takes the mean to the target,
+    // and at least a halving, which a camera's auto-exposure loop repeats until it is in range.
+    hint.present = true;
+    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 1.0), 0.5);
+  }
+  if (hint.present) {
+    std::ostringstream what;
+    what.setf(std::ios::fixed);
+    what.precision(2);
+    what << "set the exposure (time or gain) to " << hint.exposure_factor
+         << " times the current one, metering on the search window (" << roi.width << "x"
+         << roi.height << " px at " << roi.x << ", " << roi.y << ")";
+    hint.advice = what.str();
+  }
+  check.problem = why.str();
+  return check;
+}
+
+}  // namespace pallet::locate
