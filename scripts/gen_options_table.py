@@ -13,7 +13,9 @@ import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-HEADERS = ['include/pallet/locate/localizer.h', 'include/pallet/stereo/disparity.h',
+HEADERS = ['include/pallet/locate/localizer.h', 'include/pallet/locate/face_plane.h',
+           'include/pallet/locate/face_template.h', 'include/pallet/locate/pose_refiner.h',
+           'include/pallet/locate/edge_alignment.h', 'include/pallet/stereo/disparity.h',
            'include/pallet/stereo/search_window.h', 'include/pallet/stereo/segment_completion.h',
            'include/pallet/stereo/stereo_matcher.h', 'include/pallet/locate/window_check.h',
            'include/pallet/core/envelope.h', 'include/pallet/locate/pose_filter.h']
@@ -46,6 +48,10 @@ def structs():
                         shared = ''
                     help_text = ' '.join(t for t in (shared, f.group(2) or '') if t)
                     fields.append((f.group(1), stripped, help_text))
+                    comment = []
+                elif stripped.startswith('std::optional<'):
+                    # An optional value (a pose the program reads from a file of its own) is not
+                    # a configuration option.
                     comment = []
                 elif stripped == '':
                     comment, shared = [], ''

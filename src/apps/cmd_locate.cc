@@ -179,8 +179,9 @@ void PrintSummary(const LocalizeResult& r, const Pose* truck) {
                   pocket.center_m.z() * 1e3, pocket.width_m * 1e3, pocket.height_m * 1e3,
                   pocket.blocked ? ", BLOCKED" : "");
     }
-    if (truck) {
-      const ForkAdjustment f = ComputeForkAdjustment(*truck, p);
+    if (p.fork_adjustment || truck) {
+      const ForkAdjustment f =
+          p.fork_adjustment ? *p.fork_adjustment : ComputeForkAdjustment(*truck, p);
       std::printf(
           "  fork adjustment: side shift %+.1f mm, lift %+.1f mm, travel %.1f mm, yaw %+.3f deg\n",
           f.side_shift_mm, f.lift_mm, f.travel_mm, f.yaw_deg);
@@ -438,7 +439,8 @@ int RunOnce(const LocateArgs& args) {
     truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));
   const LocateConfig config =
       args.config_path.empty() ? LocateConfig() : ReadLocateConfig(args.config_path);
-  const LocalizerOptions& options = config.localizer;
+  LocalizerOptions options = config.localizer;
+  if (truck) options.truck_from_camera = *truck;
   const Eigen::Vector3d expected =
       args.frame.has_expected
           ? args.frame.expected_m

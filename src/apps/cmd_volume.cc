@@ -20,7 +20,7 @@
 #include "pallet/locate/report.h"
 #include "pallet/rack/volume.h"
 
-#include "../core/rectified_camera.h"
+#include "pallet/core/rectified_camera.h"
 
 namespace pallet::apps {
 namespace {

@@ -189,6 +189,19 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right,
 
 LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                    const Eigen::Vector3d& expected) const {
+  LocalizeResult result = SearchAndWiden(left, right, side, expected);
+  if (options_.truck_from_camera) {
+    for (PalletEstimate& pallet : result.pallets) {
+      const Eigen::Vector3d entry = (pallet.pockets[0].center_m + pallet.pockets[1].center_m) / 2;
+      pallet.fork_adjustment =
+          ComputeForkAdjustment(*options_.truck_from_camera, pallet.camera_from_pallet, entry);
+    }
+  }
+  return result;
+}
+
+LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& right, PalletSide side,
+                                         const Eigen::Vector3d& expected) const {
   SearchInfo info;
   LocalizeResult first =
       Search(left, right, side, expected, expected, options_.stereo.window, true, &info);

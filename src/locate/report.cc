@@ -61,16 +61,7 @@ void WriteUncertainty(JsonWriter* json, const Eigen::Matrix<double, 6, 6>& covar
 }  // namespace
 
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet) {
-  ForkAdjustment adjustment;
-  const Eigen::Vector3d entry = truck_from_camera * PocketEntry(pallet);
-  adjustment.travel_mm = entry.x() * 1e3;
-  adjustment.side_shift_mm = entry.y() * 1e3;
-  adjustment.lift_mm = entry.z() * 1e3;
-  // The pallet's z (into the pockets) in the truck frame, its heading about the truck's z.
-  const Eigen::Vector3d into =
-      truck_from_camera.linear() * pallet.camera_from_pallet.linear() * Eigen::Vector3d::UnitZ();
-  adjustment.yaw_deg = std::atan2(into.y(), into.x()) * 180.0 / M_PI;
-  return adjustment;
+  return ComputeForkAdjustment(truck_from_camera, pallet.camera_from_pallet, PocketEntry(pallet));
 }
 
 Pose ReadTruckFromCamera(const std::string& path) {
@@ -170,8 +161,9 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
       json.EndObject();
     }
     json.EndArray();
-    if (truck_from_camera) {
-      const ForkAdjustment f = ComputeForkAdjustment(*truck_from_camera, p);
+    if (p.fork_adjustment || truck_from_camera) {
+      const ForkAdjustment f =
+          p.fork_adjustment ? *p.fork_adjustment : ComputeForkAdjustment(*truck_from_camera, p);
       json.Key("fork_adjustment").BeginObject();
       json.Key("side_shift_mm").Value(f.side_shift_mm);
       json.Key("lift_mm").Value(f.lift_mm);

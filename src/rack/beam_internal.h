@@ -10,7 +10,7 @@
 #include <Eigen/Dense>
 #include <opencv2/core.hpp>
 
-#include "../core/rectified_camera.h"
+#include "pallet/core/rectified_camera.h"
 #include "pallet/rack/beam.h"
 
 namespace pallet::beam_internal {

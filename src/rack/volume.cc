@@ -13,10 +13,10 @@
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
-#include "../core/rectified_camera.h"
 #include "../core/require.h"
 #include "../core/text.h"
-#include "../stereo/image_noise.h"
+#include "pallet/core/rectified_camera.h"
+#include "pallet/stereo/image_noise.h"
 #include "volume_behind.h"
 
 namespace pallet {

@@ -4,7 +4,7 @@
 // depth stage left unmeasured (VolumeOptions::behind_test).
 #include <opencv2/core.hpp>
 
-#include "../stereo/image_noise.h"
+#include "pallet/stereo/image_noise.h"
 
 namespace pallet::volume_internal {
 

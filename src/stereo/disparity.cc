@@ -20,7 +20,7 @@
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
 #include "disparity_stages.h"
-#include "image_noise.h"
+#include "pallet/stereo/image_noise.h"
 #include "segment_completion.h"
 #include "speckle_filter.h"
 

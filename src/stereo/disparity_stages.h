@@ -11,8 +11,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
 
-#include "image_noise.h"
 #include "pallet/stereo/disparity.h"
+#include "pallet/stereo/image_noise.h"
 
 namespace pallet::disparity_stages {
 

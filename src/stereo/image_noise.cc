@@ -1,4 +1,4 @@
-#include "image_noise.h"
+#include "pallet/stereo/image_noise.h"
 
 #include <cstdint>
 #include <vector>

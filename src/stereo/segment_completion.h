@@ -3,7 +3,7 @@
 // The depth stage's segment-plane completion (SegmentCompletionOptions says what it does).
 #include <opencv2/core.hpp>
 
-#include "image_noise.h"
+#include "pallet/stereo/image_noise.h"
 #include "pallet/stereo/segment_completion.h"
 
 namespace pallet {

@@ -6,23 +6,13 @@
 
 #include "pallet/core/pose.h"
 #include "pallet/core/stereo_rig.h"
+#include "pallet/locate/fork_adjustment.h"
 #include "pallet/locate/localizer.h"
 #include "pallet/locate/pose_filter.h"
 
 namespace pallet {
 
-// The truck frame of a truck_from_camera extrinsic: x forward (the forks' travel), y to the left
-// (side shift), z up (lift), its origin the forks' reference point (where the extrinsic puts it).
-// The fork adjustment is the motion, in that frame, that brings the reference point to the
-// entry of the pockets: the point midway between the two pocket centres, on the face; and the
-// yaw that aligns the forks with the pockets (positive turns the forks to the left, about z).
-struct ForkAdjustment {
-  double side_shift_mm = 0.0;
-  double lift_mm = 0.0;
-  double travel_mm = 0.0;
-  double yaw_deg = 0.0;
-};
-
+// The fork adjustment to `pallet`'s pocket entry (the point midway between its pockets' centres).
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
 
 // Reads truck_from_camera from a YAML or JSON file as OpenCV's FileStorage writes them: the key

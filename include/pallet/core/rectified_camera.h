@@ -22,4 +22,9 @@ struct RectifiedCamera {
   }
 };
 
+namespace locate {
+// Rays of the rectified left camera.
+using Camera = RectifiedCamera;
+}  // namespace locate
+
 }  // namespace pallet
