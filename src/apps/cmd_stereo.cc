@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
@@ -116,19 +117,14 @@ cv::Mat DisparityPicture(const StereoResult& result, const cv::Mat& full_dispari
   // Stretch the grey values of the window (or of the whole image) to 8 bits.
   double lo = 0.0, hi = 0.0;
   cv::minMaxLoc(window.area() > 0 ? grey(window) : grey, &lo, &hi);
-  cv::Mat grey8;
-  grey.convertTo(grey8, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0,
-                 hi > lo ? -lo * 255.0 / (hi - lo) : 0.0);
   cv::Mat picture;
-  cv::cvtColor(grey8, picture, cv::COLOR_GRAY2BGR);
+  cv::cvtColor(StretchToEightBit(grey, lo, hi), picture, cv::COLOR_GRAY2BGR);
 
   const double d_lo = result.window.min_disparity_px;
   const double d_hi = result.window.max_disparity_px;
   if (d_hi > d_lo) {
-    cv::Mat scaled8;
-    full_disparity.convertTo(scaled8, CV_8U, 255.0 / (d_hi - d_lo), -d_lo * 255.0 / (d_hi - d_lo));
     cv::Mat colour;
-    cv::applyColorMap(scaled8, colour, cv::COLORMAP_TURBO);
+    cv::applyColorMap(StretchToEightBit(full_disparity, d_lo, d_hi), colour, cv::COLORMAP_TURBO);
     const cv::Mat valid = full_disparity == full_disparity;  // false for NaN
     colour.copyTo(picture, valid);
   }

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 
@@ -138,7 +139,7 @@ cv::Mat OverlayBackground(const cv::Mat& rectified_left) {
   cv::Mat picture;
   double lo = 0, hi = 0;
   cv::minMaxLoc(rectified_left.reshape(1), &lo, &hi);
-  rectified_left.convertTo(picture, CV_8U, hi > 255.5 ? 255.0 / hi : 1.0);
+  rectified_left.convertTo(picture, CV_8U, EightBitScale(hi));
   if (picture.channels() == 1) cv::cvtColor(picture, picture, cv::COLOR_GRAY2BGR);
   if (picture.channels() == 4) cv::cvtColor(picture, picture, cv::COLOR_BGRA2BGR);
   return picture;

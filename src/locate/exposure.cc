@@ -5,6 +5,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "../core/grey_scale.h"
 #include "search_steps.h"
 
 namespace pallet::locate {
@@ -22,16 +23,7 @@ ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, in
   if (window.empty()) return check;
   double max_value = 0.0;
   cv::minMaxLoc(window, nullptr, &max_value);
-  double full_scale = 255.0;
-  if (depth == CV_16U) {
-    full_scale = 65535.0;
-    for (int bits = 10; bits <= 16; ++bits) {
-      if (max_value <= (1 << bits) - 1) {
-        full_scale = (1 << bits) - 1;
-        break;
-      }
-    }
-  }
+  const double full_scale = FullScale(depth, max_value);
   check.full_scale = full_scale;
   const double mean = cv::mean(window)[0] * 255.0 / full_scale;
   const double saturated =

@@ -10,6 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "locate_internal.h"
 
 namespace pallet::locate {
@@ -442,7 +443,7 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
              cv::INTER_AREA);
   double max_grey = 0.0;
   cv::minMaxLoc(l, nullptr, &max_grey);
-  const double scale = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
+  const double scale = EightBitScale(max_grey);
   l *= scale;
   r *= scale;
   const cv::Size box(block, block);

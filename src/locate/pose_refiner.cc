@@ -15,6 +15,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "locate_internal.h"
 
 namespace pallet::locate {
@@ -120,7 +121,7 @@ class Refiner {
         photo_offset_px_(photo != nullptr ? photo->window_px / 2 + 2.0 : 0.0) {
     double max_grey = 0.0;
     cv::minMaxLoc(left_(cloud_.roi_px), nullptr, &max_grey);
-    scale_ = max_grey > 255.5 ? 255.0 / max_grey : 1.0;
+    scale_ = EightBitScale(max_grey);
   }
 
   // The side of a face cell in pixels at the distance of `pose`.

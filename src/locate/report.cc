@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../core/file_storage.h"
+#include "../core/grey_scale.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 #include "pallet/core/json_writer.h"
@@ -214,10 +215,8 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
   cv::Mat grey = ToGreyFloat(rectified_left);
   double lo = 0, hi = 0;
   cv::minMaxLoc(grey, &lo, &hi);
-  cv::Mat grey8, picture;
-  grey.convertTo(grey8, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0,
-                 hi > lo ? -lo * 255.0 / (hi - lo) : 0);
-  cv::cvtColor(grey8, picture, cv::COLOR_GRAY2BGR);
+  cv::Mat picture;
+  cv::cvtColor(StretchToEightBit(grey, lo, hi), picture, cv::COLOR_GRAY2BGR);
   const double f = rectification.FocalPx(), fy = rectification.P1(1, 1);
   const double cx = rectification.CxPx(), cy = rectification.CyPx();
   auto project = [&](const Eigen::Vector3d& p) {
@@ -271,10 +270,9 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
   if (!result.disparity_px.empty() &&
       result.window.max_disparity_px > result.window.min_disparity_px) {
     const double d_lo = result.window.min_disparity_px, d_hi = result.window.max_disparity_px;
-    cv::Mat scaled8, colour;
-    result.disparity_px.convertTo(scaled8, CV_8U, 255.0 / (d_hi - d_lo),
-                                  -d_lo * 255.0 / (d_hi - d_lo));
-    cv::applyColorMap(scaled8, colour, cv::COLORMAP_TURBO);
+    cv::Mat colour;
+    cv::applyColorMap(StretchToEightBit(result.disparity_px, d_lo, d_hi), colour,
+                      cv::COLORMAP_TURBO);
     colour.setTo(cv::Scalar(0, 0, 0), result.disparity_px != result.disparity_px);
     const double s = std::min(1.0, 0.4 * picture.cols / colour.cols);
     cv::Mat inset;

@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "../core/require.h"
 #include "../core/text.h"
 #include "beam_internal.h"
@@ -323,7 +324,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
                     stereo.left_rectified,
                     stereo.right_rectified,
                     stereo.rows_read,
-                    hi > 255.5 ? 255.0 / hi : 1.0,
+                    EightBitScale(hi),
                     stereo.disparity.disparity_px,
                     stereo.disparity.valid,
                     photo_left,

@@ -16,6 +16,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "../core/require.h"
 #include "../core/side_by_side.h"
 #include "../core/vector_clones.h"
@@ -374,7 +375,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   GreyStats window_stats, band_stats;
   SideBySide([&] { window_stats = Stats(left(roi)); }, [&] { band_stats = Stats(right(band)); });
   const double top = std::max(window_stats.max, band_stats.max);
-  const double scale = top > 255.5 ? 255.0 / top : 1.0;
+  const double scale = EightBitScale(top);
   const double mean = window_stats.mean, stddev = window_stats.stddev;
   if (mean * scale < 2.0) {
     message << "the search window is black (mean grey level " << mean * scale << " of 255)";
