@@ -49,9 +49,10 @@ def structs():
                     help_text = ' '.join(t for t in (shared, f.group(2) or '') if t)
                     fields.append((f.group(1), stripped, help_text))
                     comment = []
-                elif stripped.startswith('std::optional<'):
-                    # An optional value (a pose the program reads from a file of its own) is not
-                    # a configuration option.
+                elif stripped.startswith(('std::optional<', 'std::shared_ptr<')) or (
+                        depth == 0 and stripped.startswith('const ') and '(' in stripped):
+                    # An optional value (a pose the program reads from a file of its own), a model
+                    # given by the program, and accessors are not configuration options.
                     comment = []
                 elif stripped == '':
                     comment, shared = [], ''

@@ -17,7 +17,8 @@ SearchFrame::SearchFrame(const LocalizerOptions& options_in, const Rectification
     : options(options_in),
       rectification(rectification),
       side(side_in),
-      face(StandardEurPallet().Face(side_in)),
+      model(options_in.stereo.window.Model()),
+      face(model.Face(side_in)),
       camera(rectification),
       stereo(stereo_in),
       scale(255.0 / full_scale),
@@ -107,8 +108,8 @@ bool OtherSideSeen(SearchFrame& f, const Detection& d, Verdict* verdict) {
   const auto start = SteadyClock::now();
   Detection turned = d;
   turned.match =
-      MatchFaceTemplate(o.pockets, o.plane, f.envelope, StandardEurPallet().Face(other), f.camera,
-                        *d.cloud, d.plane, f.expected, d.photo_occupancy ? &f.Photo() : nullptr);
+      MatchFaceTemplate(o.pockets, o.plane, f.envelope, f.model.Face(other), f.camera, *d.cloud,
+                        d.plane, f.expected, d.photo_occupancy ? &f.Photo() : nullptr);
   f.timings->Add("other_side", MsSince(start));
   if (!IsFace(o.pockets, turned) || turned.match.score <= d.match.score) return false;
   const char* side_name = ToString(f.side);

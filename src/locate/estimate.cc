@@ -9,12 +9,14 @@
 
 namespace pallet::locate {
 
-double FoundScore(const FaceMatch& match, const Refinement& r, double face_score) {
+double FoundScore(const LocalizerOptions& o, const FaceMatch& match, const Refinement& r,
+                  double face_score) {
   const double edge_share =
       r.edge_candidates > 0 ? static_cast<double>(r.edge_observations) / r.edge_candidates : 0.0;
   const double face_term = std::max(match.score, face_score);
-  return std::clamp(std::sqrt(std::max(0.0, face_term) * std::min(1.0, 1.5 * edge_share)), 0.0,
-                    1.0);
+  return std::clamp(
+      std::sqrt(std::max(0.0, face_term) * std::min(1.0, o.score_edge_share_weight * edge_share)),
+      0.0, 1.0);
 }
 
 Refinement RefineDetected(SearchFrame& f, const FaceMatch& match) {
@@ -28,7 +30,7 @@ Refinement RefineDetected(SearchFrame& f, const FaceMatch& match) {
                            : Refinement();
   f.timings->Add("pose_refine", MsSince(start));
   if (!o.refinement.enabled || !o.alignment.enabled ||
-      (refined.ok && FoundScore(match, refined) >= o.min_found_score)) {
+      (refined.ok && FoundScore(o, match, refined) >= o.min_found_score)) {
     return refined;
   }
   // The template's pose may be too coarse for the refinement's edge search.
@@ -56,7 +58,7 @@ Refinement RefineDetected(SearchFrame& f, const FaceMatch& match) {
                                 o.plane.on_plane_mm, o.stereo.disparity.tile_size_px,
                                 aligned.camera_from_pallet, &f.Photo());
   f.timings->Add("aligned_refine", MsSince(start));
-  if (again.ok && (!refined.ok || FoundScore(match, again) > FoundScore(match, refined))) {
+  if (again.ok && (!refined.ok || FoundScore(o, match, again) > FoundScore(o, match, refined))) {
     refined = std::move(again);
   }
   return refined;
@@ -64,7 +66,7 @@ Refinement RefineDetected(SearchFrame& f, const FaceMatch& match) {
 
 double ScoreEstimate(SearchFrame& f, const FaceMatch& match, const Refinement& refined) {
   const LocalizerOptions& o = f.options;
-  double score = FoundScore(match, refined);
+  double score = FoundScore(o, match, refined);
   if (score >= o.min_found_score || !refined.ok || !o.alignment.enabled) return score;
   // The template's score counts what the depth stage measured of the face; on a faint face the
   // images' own edges at the refined pose stand for it (every pocket edge present in both
@@ -75,7 +77,7 @@ double ScoreEstimate(SearchFrame& f, const FaceMatch& match, const Refinement& r
   f.timings->Add("edge_evidence", MsSince(start));
   if (ShowsPocketEdges(at_pose, o.alignment.max_missing_pocket_side_edges)) {
     const double edges = static_cast<double>(at_pose.edges_present) / at_pose.edges_seen;
-    score = std::max(score, FoundScore(match, refined, edges));
+    score = std::max(score, FoundScore(o, match, refined, edges));
   }
   return score;
 }
@@ -138,7 +140,7 @@ PalletEstimate MakeEstimate(const LocalizerOptions& o, const PalletFace& face,
 PalletEstimate SecondPallet(const LocalizerOptions& o, PalletSide side, const FaceMatch& match,
                             const Eigen::Vector3d& judged, std::string* sentence) {
   // Reported, not fitted: the template's pose with the coarse pose's uncertainty.
-  const PalletFace& face = StandardEurPallet().Face(side);
+  const PalletFace& face = o.stereo.window.Model().Face(side);
   PalletEstimate second;
   second.coarse_only = true;
   second.camera_from_pallet = match.second_camera_from_pallet;

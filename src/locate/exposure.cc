@@ -26,8 +26,9 @@ ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, in
   const double full_scale = FullScale(depth, max_value);
   check.full_scale = full_scale;
   const double mean = cv::mean(window)[0] * 255.0 / full_scale;
-  const double saturated =
-      static_cast<double>(cv::countNonZero(window >= 0.995 * full_scale)) / window.total();
+  const double saturated = static_cast<double>(cv::countNonZero(
+                               window >= o.saturation_share_of_full_scale * full_scale)) /
+                           window.total();
   std::ostringstream why;
   why.setf(std::ios::fixed);
   why.precision(1);

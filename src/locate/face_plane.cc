@@ -126,7 +126,8 @@ bool FitFacePlane(const FacePlaneOptions& options, const OrganizedCloud& cloud,
   }
   // Where the plane crosses the optical axis must be inside the window's depth range.
   const double z_axis = plane->distance_m / plane->normal.z();
-  if (z_axis < window.min_depth_m - 0.1 || z_axis > window.max_depth_m + 0.1) {
+  const double tolerance_m = options.depth_tolerance_mm / 1000.0;
+  if (z_axis < window.min_depth_m - tolerance_m || z_axis > window.max_depth_m + tolerance_m) {
     message << "the largest plane lies at " << z_axis * 1000.0 << " mm, outside the window's "
             << window.min_depth_m * 1000.0 << "-" << window.max_depth_m * 1000.0 << " mm";
     *why = message.str();

@@ -125,14 +125,21 @@ const cv::Mat& CachedFaceTemplate(const PalletFace& face, double cell_m, int* kx
     cv::Mat templ;
     int kx = 0, ky = 0;
   };
+  // Keyed by what the template is made of, not by the face's address: a model given in the
+  // options may be freed and another one built at the same address.
+  std::vector<double> key = {cell_m, static_cast<double>(face.side), face.width_m, face.height_m};
+  for (const FaceRect& r : face.solid_rects)
+    key.insert(key.end(), {r.x_min, r.y_min, r.x_max, r.y_max});
+  for (const FaceRect& r : face.pockets)
+    key.insert(key.end(), {r.x_min, r.y_min, r.x_max, r.y_max});
   static std::mutex mutex;
-  static std::map<std::pair<const PalletFace*, double>, Entry> cache;
+  static std::map<std::vector<double>, Entry> cache;
   const std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find({&face, cell_m});
+  auto it = cache.find(key);
   if (it == cache.end()) {
     Entry entry;
     entry.templ = FaceTemplate(face, cell_m, &entry.kx, &entry.ky);
-    it = cache.emplace(std::make_pair(&face, cell_m), entry).first;
+    it = cache.emplace(std::move(key), entry).first;
   }
   *kx = it->second.kx;
   *ky = it->second.ky;
@@ -176,8 +183,13 @@ double Fill(const Occupancy& occ, const cv::Point2d& center, const FaceRect& rec
   return Shares(occ, center, rect).on;
 }
 
+// How far, in cells, the fine search reaches around the coarse peak: a coarse cell (two cells)
+// holds the true peak within one cell of its centre, its neighbours' template shifts blur that by
+// about another, and one more cell keeps a peak at the coarse search's rounding from the edge.
+constexpr int kFineSearchCells = 3;
+
 // The template's best position on the fine cells within [i_lo, i_hi] x [j_lo, j_hi] (top-left
-// indices) and 3 cells of `coarse_center` (grid metres), with its score, pose and fills.
+// indices) and kFineSearchCells of `coarse_center` (grid metres), with its score, pose and fills.
 struct FacePlacement {
   cv::Point2d center;  // grid metres
   double score = 0.0;
@@ -196,8 +208,10 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
       static_cast<int>(std::lround((coarse_center.x + occ.half_width_m) / cell - 0.5)) - kx;
   const int j_c =
       static_cast<int>(std::lround((coarse_center.y + occ.half_height_m) / cell - 0.5)) - ky;
-  const int fi_lo = std::clamp(i_c - 3, i_lo, i_hi), fi_hi = std::clamp(i_c + 3, i_lo, i_hi);
-  const int fj_lo = std::clamp(j_c - 3, j_lo, j_hi), fj_hi = std::clamp(j_c + 3, j_lo, j_hi);
+  const int fi_lo = std::clamp(i_c - kFineSearchCells, i_lo, i_hi);
+  const int fi_hi = std::clamp(i_c + kFineSearchCells, i_lo, i_hi);
+  const int fj_lo = std::clamp(j_c - kFineSearchCells, j_lo, j_hi);
+  const int fj_hi = std::clamp(j_c + kFineSearchCells, j_lo, j_hi);
   cv::Mat correlation;
   cv::matchTemplate(
       signed_occ(cv::Rect(fi_lo, fj_lo, templ.cols + fi_hi - fi_lo, templ.rows + fj_hi - fj_lo)),
@@ -258,7 +272,9 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   double half_width = face.width_m / 2 + range_x + 2 * cell;
   double half_height = face.height_m / 2 + range_y + 2 * cell;
   if (o.report_second_pallet) {
-    // The grid covers the whole window, where a second face may be (at most 2 m each way).
+    // The grid covers the whole window, where a second face may be (at most
+    // second_pallet_reach_mm each way).
+    const double reach_m = o.second_pallet_reach_mm / 1000.0;
     const cv::Rect roi = cloud.roi_px;
     for (const cv::Point corner :
          {roi.tl(), roi.br(), cv::Point(roi.x, roi.br().y), cv::Point(roi.br().x, roi.y)}) {
@@ -266,8 +282,8 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
       const double along = plane.normal.dot(ray);
       if (along <= 1e-6) continue;
       const Eigen::Vector3d rel = ray * (plane.distance_m / along) - frame.origin;
-      half_width = std::max(half_width, std::min(2.0, std::abs(rel.dot(frame.ex)) + cell));
-      half_height = std::max(half_height, std::min(2.0, std::abs(rel.dot(frame.ey)) + cell));
+      half_width = std::max(half_width, std::min(reach_m, std::abs(rel.dot(frame.ex)) + cell));
+      half_height = std::max(half_height, std::min(reach_m, std::abs(rel.dot(frame.ey)) + cell));
     }
   }
   const Occupancy occ = CastOntoPlane(o, plane_o.on_plane_mm / 1000.0, camera, cloud, plane, frame,
@@ -302,7 +318,7 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
     return match;
   }
   // Coarse to fine: the correlation on cells twice as large over the whole range, then on the
-  // cells themselves within 3 cells of the coarse peak.
+  // cells themselves within kFineSearchCells of the coarse peak.
   int kx2 = 0, ky2 = 0;
   const cv::Mat& templ2 = CachedFaceTemplate(face, 2 * cell, &kx2, &ky2);
   cv::Mat occ2;

@@ -65,6 +65,8 @@ void FacePlaneOptions::Check() const {
           "face plane: max_tilt_deg must be in (0, 90)");
   Require(ransac_max_iterations >= 1, "face plane: ransac_max_iterations must be at least 1");
   Require(Share(min_face_share), "face plane: min_face_share must be in [0, 1]");
+  Require(std::isfinite(depth_tolerance_mm) && depth_tolerance_mm >= 0,
+          "face plane: depth_tolerance_mm must be finite and not negative");
 }
 
 void PocketDetectionOptions::Check() const {
@@ -73,6 +75,8 @@ void PocketDetectionOptions::Check() const {
           "pockets: void_depth_mm and blocked_depth_mm must be positive, blocked the larger");
   Require(std::isfinite(search_beyond_envelope_mm) && search_beyond_envelope_mm >= 0,
           "pockets: search_beyond_envelope_mm must be finite and not negative");
+  Require(Positive(second_pallet_reach_mm) && second_pallet_reach_mm <= 20000,
+          "pockets: second_pallet_reach_mm must be in (0, 20000]");
   Require(Share(min_match_score) && Share(min_part_fill) && Share(max_pocket_fill) &&
               Share(min_blocked_share) && Share(min_missing_seen_share),
           "pockets: scores and shares must be in [0, 1]");
@@ -129,6 +133,14 @@ void PoseRefinementOptions::Check() const {
           "min_edge_points at least 1");
   Require(rounds >= 1 && rounds <= 10 && max_iterations >= 1,
           "refinement: rounds must be in [1, 10] and max_iterations at least 1");
+  Require(Positive(later_round_edge_search_px) && later_round_edge_search_px <= 20,
+          "refinement: later_round_edge_search_px must be in (0, 20]");
+  Require(std::isfinite(cell_inset_px) && cell_inset_px >= 0 && std::isfinite(cell_inset_mm) &&
+              cell_inset_mm >= 0,
+          "refinement: cell_inset_px and cell_inset_mm must be finite and not negative");
+  Require(std::isfinite(round_sigma_floor_share) && round_sigma_floor_share > 0 &&
+              round_sigma_floor_share <= 1,
+          "refinement: round_sigma_floor_share must be in (0, 1]");
   for (double floor : {sigma_floor_lateral_mm, sigma_floor_vertical_mm, sigma_floor_depth_mm,
                        sigma_floor_yaw_deg}) {
     Require(std::isfinite(floor) && floor >= 0, "refinement: sigma floors must not be negative");
@@ -165,6 +177,11 @@ void LocalizerOptions::Check() const {
               std::isfinite(envelope_tolerance_deg) && envelope_tolerance_deg >= 0,
           "localizer: envelope tolerances must not be negative");
   Require(Share(min_found_score), "localizer: min_found_score must be in [0, 1]");
+  Require(Positive(score_edge_share_weight) && score_edge_share_weight <= 10,
+          "localizer: score_edge_share_weight must be in (0, 10]");
+  Require(std::isfinite(saturation_share_of_full_scale) && saturation_share_of_full_scale > 0.5 &&
+              saturation_share_of_full_scale <= 1,
+          "localizer: saturation_share_of_full_scale must be in (0.5, 1]");
   Require(std::isfinite(outside_envelope_sigma_floor_mm) && outside_envelope_sigma_floor_mm >= 0,
           "localizer: outside_envelope_sigma_floor_mm must not be negative");
   Require(Positive(max_sigma_mm), "localizer: max_sigma_mm must be positive");
@@ -300,8 +317,8 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     } else if (status == Status::kNoPallet && measured != nullptr && check_window &&
                !shown_not_there) {
       CheckSlotIsEmpty(options_, stereo_.rectification(), *measured, exposure.full_scale,
-                       StandardEurPallet().Face(side), window_options, expected, face_plane_found,
-                       &result);
+                       options_.stereo.window.Model().Face(side), window_options, expected,
+                       face_plane_found, &result);
     }
     // The window's exposure goes with every frame whose window was read; what the camera should
     // change (present) with every frame whose exposure is out of range.

@@ -95,6 +95,16 @@ OPTION(localizer.stereo.disparity.min_window_stddev,
        "The grey-level spread (8-bit scale) below which a matching window counts as textureless.")
 OPTION(localizer.stereo.disparity.min_search_window_stddev_grey,
        "The grey-level spread (8-bit scale) of the whole search window below which the frame is bad input (textureless: a uniform image, a lens cap). The darkest frames of the appearance bench with a pallet in view (mean grey 5) have about 2.8, and their outline is found.")
+OPTION(localizer.stereo.disparity.min_search_window_mean_grey,
+       "A search window whose mean grey level (8-bit scale) is below this is black: bad input, the depth stage does not run. (The localizer's exposure check, LocalizerOptions::min_mean_grey, calls a window up to 16 underexposed; between the two the depth stage still runs, so a dim face's outline can be found.)")
+OPTION(localizer.stereo.disparity.refine_huber_grey,
+       "The tile planes' photometric fit weighs a residual beyond this many grey levels (8-bit scale) down (Huber): a glint or an occluding edge inside a tile does not pull its plane.")
+OPTION(localizer.stereo.disparity.blend_agreement_px,
+       "A pixel's disparity is blended over the planes of the four tiles around it that agree with its own within this (planes across a depth edge stay apart).")
+OPTION(localizer.stereo.disparity.sgbm_p1_per_block_px,
+       "kSemiGlobal: OpenCV's smoothness penalties P1 and P2, per pixel of the block (P1 = this times block_size_px squared; OpenCV's documented choice is 8 and 32 per channel).")
+OPTION(localizer.stereo.disparity.sgbm_p2_per_block_px,
+       "kSemiGlobal: OpenCV's smoothness penalties P1 and P2, per pixel of the block (P1 = this times block_size_px squared; OpenCV's documented choice is 8 and 32 per channel).")
 OPTION(localizer.stereo.disparity.completion.enabled,
        "Off by default: on the appearance bench it adds 5-10 points of valid face pixels at 3 ms (HD720) / 8 ms (HD1080) more per frame (docs/RESULTS.md, issue 15).")
 OPTION(localizer.stereo.disparity.completion.edge_smoothing_px,
@@ -135,6 +145,8 @@ OPTION(localizer.plane.on_plane_mm,
        "A point this near the plane (along the plane's normal) is on the face plane.")
 OPTION(localizer.plane.min_face_share,
        "Fewer points on the plane than this share of the face's expected area (in pixels) means nothing there is a face.")
+OPTION(localizer.plane.depth_tolerance_mm,
+       "Where the plane crosses the optical axis must lie within the search window's depths, widened by this (a face yawed in the envelope crosses the axis a little beyond the window's range).")
 OPTION(localizer.pockets.cell_mm,
        "")
 OPTION(localizer.pockets.void_depth_mm,
@@ -167,6 +179,8 @@ OPTION(localizer.pockets.probe_uniqueness,
        "... and better by this than at any depth more than one step away (a repetitive texture matches at several).")
 OPTION(localizer.pockets.report_second_pallet,
        "Look for a second face of the same side elsewhere in the window (a window wider than the envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its coarse pose, never fitted. Its template score and fills must pass the same limits.")
+OPTION(localizer.pockets.second_pallet_reach_mm,
+       "How far from the expected face's centre, each way on the plane, the grid reaches to hold a second face (the window's own edges permitting).")
 OPTION(localizer.pockets.void_sample_px,
        "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y). Every detection, before it is a face: each pocket must show its void. Of its core's samples (every void_sample_px pixels), those with evidence: a depth-stage point seen through the face or on it, or for the others a window whose ZNCC through the face plane is below void_max_zncc (off the plane) or at least photo_min_zncc and better by void_uniqueness than void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's variance. A pocket is open with evidence for at least min_void_evidence_share of its samples of which at least min_void_share lies off the plane, closed with more than max_pocket_fill of its samples on the plane (blocked; both closed: no pallet); otherwise the frame cannot tell whether it is open (a closed, flush face whose boards the depth stage did not measure looks the same), unless its core's mean grey level is at most max_void_brightness of the solid parts' (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its core, the left image and the right one at the face plane's disparity differ by at least void_min_residual_ratio times as much (squared, against what their noise gives) as over the solid parts, and by at least min_unrelated_share of what unrelated pixels (12 px along the row) differ by: what lies behind the face shifts against it, the face's own surface does not (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid parts and flush closed pockets 0.7-1.6 times), the disparity searched within residual_tolerance_px of the plane's. The detection from edges asks the converse of the face's solid parts: none may differ so, against the parts' median (a face of the other side, whose pockets' inner edges are where this side's are, puts this side's outer blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly textured block a fraction of a pixel off in depth differs by a small share of it).")
 OPTION(localizer.pockets.min_void_evidence_share,
@@ -205,14 +219,20 @@ OPTION(localizer.refinement.enabled,
        "")
 OPTION(localizer.refinement.plane_cell_mm,
        "Face cells of about this size on the face (so the long side at HD1080 has as many as the short side at HD720).")
+OPTION(localizer.refinement.cell_inset_px,
+       "The face cells lie inside the solid parts, inset by cell_inset_px pixels' footprint plus cell_inset_mm: the depth stage's blocks and tile planes blur each edge over a few pixels.")
+OPTION(localizer.refinement.cell_inset_mm,
+       "The face cells lie inside the solid parts, inset by cell_inset_px pixels' footprint plus cell_inset_mm: the depth stage's blocks and tile planes blur each edge over a few pixels.")
 OPTION(localizer.refinement.edge_spacing_mm,
-       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
+       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (later_round_edge_search_px from the second round on, near the refined edges) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
 OPTION(localizer.refinement.edge_search_px,
-       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
+       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (later_round_edge_search_px from the second round on, near the refined edges) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
+OPTION(localizer.refinement.later_round_edge_search_px,
+       "")
 OPTION(localizer.refinement.edge_half_length_px,
-       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
+       "")
 OPTION(localizer.refinement.edge_corner_px,
-       "Edge points: one every edge_spacing_mm along each model edge, searched up to edge_search_px across it (2 px from the second round on) on a profile averaged over 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.")
+       "")
 OPTION(localizer.refinement.min_edge_step_grey,
        "The edge's step (the difference of the profile's averages on its two sides, 8-bit grey levels) must be at least this.")
 OPTION(localizer.refinement.min_edge_step_sigmas,
@@ -233,6 +253,8 @@ OPTION(localizer.refinement.min_edge_points,
        "Fewer face cells than min_plane_cells (or, from the edge-aligned pose, fewer right-image edge points than min_right_edge_points) leave the depth unmeasured, and fewer than min_edge_points on the vertical or on the horizontal edges x or y: the pose stays coarse.")
 OPTION(localizer.refinement.rounds,
        "edge search and solve, repeated from the refined pose")
+OPTION(localizer.refinement.round_sigma_floor_share,
+       "Between rounds, the observations' sigma is the last round's RMS residual, but not below this share of plane_sigma_px / edge_sigma_px (a round that fits too well must not make the next one's weights extreme).")
 OPTION(localizer.refinement.max_iterations,
        "")
 OPTION(localizer.refinement.sigma_floor_lateral_mm,
@@ -363,12 +385,16 @@ OPTION(localizer.outside_envelope_sigma_floor_mm,
        "Added in quadrature to an outside_envelope pose's position 1-sigma: the refinement's floors were measured inside the envelope; 60-150 mm beyond it (fault_table, docs/RESULTS.md) the face is seen from another angle (the deck's top from above, the blocks' sides) and errors of up to 0.5 mm were measured.")
 OPTION(localizer.min_found_score,
        "found needs a score of at least min_found_score and 1-sigma position errors of at most max_sigma_mm; otherwise low_confidence. The score: the square root of the face's score (the template's, or where every pocket edge is present in both images at the refined pose and that is higher, the share of the face's edges present there) times 1.5 times the share of the refinement's edge candidates it observed (at most 1).")
+OPTION(localizer.score_edge_share_weight,
+       "The score's edge term: this times the share of the edge candidates observed, at most 1 (so 2/3 of the edges found count as all of them).")
 OPTION(localizer.max_sigma_mm,
        "")
 OPTION(localizer.min_mean_grey,
        "Exposure: a window that shows no pallet but is underexposed (mean grey level below min_mean_grey on the 8-bit scale) or overexposed (more than max_saturated_share of its pixels saturated) is bad_input, not no_pallet: such a frame cannot tell an empty slot from a pallet whose texture is lost (docs/RESULTS.md, lighting groups). 16-bit input is read on the scale of the smallest 2^n - 1 (n = 10 ... 16) that holds its window.")
 OPTION(localizer.max_saturated_share,
        "")
+OPTION(localizer.saturation_share_of_full_scale,
+       "A pixel at or above this share of the input's full scale is saturated (a sensor's clipped pixels read a little below it after its own corrections).")
 OPTION(localizer.target_mean_grey,
        "The mean grey level (8-bit scale) a CameraHint's exposure factor aims the window at.")
 OPTION(pose_filter.max_frames,

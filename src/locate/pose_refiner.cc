@@ -139,7 +139,8 @@ class Refiner {
     cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
     // (The mask holds each rectangle's index + 1.)
     for (size_t index = 0; index < face_.solid_rects.size() && index < 255; ++index) {
-      const FaceRect r = face_.solid_rects[index].Inset(3 * m_per_px + 0.003);
+      const FaceRect r =
+          face_.solid_rects[index].Inset(o_.cell_inset_px * m_per_px + o_.cell_inset_mm / 1000.0);
       if (r.Width() <= 0 || r.Height() <= 0) continue;
       std::vector<cv::Point> polygon;
       for (const auto& corner :
@@ -426,7 +427,8 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
     const std::vector<PlaneCell> cells = refiner.PlaneCells(pose);
     int candidates = 0;
     // The first round searches from the coarse pose, the later ones near the refined edges.
-    const double search_px = round == 0 ? o.edge_search_px : std::min(o.edge_search_px, 2.0);
+    const double search_px =
+        round == 0 ? o.edge_search_px : std::min(o.edge_search_px, o.later_round_edge_search_px);
     std::vector<EdgePoint> edges = refiner.EdgePoints(pose, search_px, &candidates);
     // Whether the face cells and these edge points fix the pose: the depth (cells, or the right
     // image's points) and x and y (points on vertical and on horizontal edges).
@@ -568,8 +570,8 @@ Refinement RefinePose(const PoseRefinementOptions& o, const PalletFace& face, co
 
     const bool last = round + 1 >= std::max(1, o.rounds);
     if (!last) {
-      plane_sigma = std::max(out.plane_rms_px, 0.2 * o.plane_sigma_px);
-      edge_sigma = std::max(out.edge_rms_px, 0.2 * o.edge_sigma_px);
+      plane_sigma = std::max(out.plane_rms_px, o.round_sigma_floor_share * o.plane_sigma_px);
+      edge_sigma = std::max(out.edge_rms_px, o.round_sigma_floor_share * o.edge_sigma_px);
       continue;
     }
     // The scatter of the groups' mean residuals (in pixels) against the noise of such means:

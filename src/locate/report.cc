@@ -211,7 +211,7 @@ cv::Mat RectifiedLeftImage(const StereoRig& rig, const cv::Mat& left) {
 }
 
 cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
-                    const Rectification& rectification) {
+                    const Rectification& rectification, const EurPalletModel& model) {
   cv::Mat grey = ToGreyFloat(rectified_left);
   double lo = 0, hi = 0;
   cv::minMaxLoc(grey, &lo, &hi);
@@ -228,7 +228,7 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
 
   if (!result.pallets.empty()) {
     const PalletEstimate& p = result.pallets[0];
-    const PalletFace& face = StandardEurPallet().Face(result.side);
+    const PalletFace& face = model.Face(result.side);
     const bool found = result.status == Status::kFound;
     const cv::Scalar face_colour = found ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 160, 255);
     auto draw_rect = [&](const FaceRect& r, const cv::Scalar& colour, int width) {

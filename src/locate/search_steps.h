@@ -57,6 +57,7 @@ class SearchFrame {
   const LocalizerOptions& options;
   const Rectification& rectification;
   PalletSide side;
+  const EurPalletModel& model;  // the options' (SearchWindowOptions::Model)
   const PalletFace& face;
   const Camera camera;
   const StereoResult& stereo;
@@ -118,8 +119,9 @@ Refinement RefineDetected(SearchFrame& f, const FaceMatch& match);
 
 // The score of a refined face: the square root of its face term (the template's score, or
 // `face_score` where that is higher) times 1.5 times the share of the refinement's edge
-// candidates observed (at most 1).
-double FoundScore(const FaceMatch& match, const Refinement& r, double face_score = -1.0);
+// candidates observed (at most 1; LocalizerOptions::score_edge_share_weight).
+double FoundScore(const LocalizerOptions& o, const FaceMatch& match, const Refinement& r,
+                  double face_score = -1.0);
 
 // FoundScore, and where that is low, with the share of the face's edges present in the images at
 // the refined pose (estimate.cc).

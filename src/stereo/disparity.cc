@@ -170,7 +170,8 @@ void MatchWithOpenCv(const DisparityOptions& o, const cv::Mat& left_strip,
         bm->setDisp12MaxDiff(o.left_right_max_diff_px);
         bm->compute(left8(rows), right8(rows), part);
       } else {
-        const int p1 = 8 * o.block_size_px * o.block_size_px, p2 = 4 * p1;
+        const int area = o.block_size_px * o.block_size_px;
+        const int p1 = o.sgbm_p1_per_block_px * area, p2 = o.sgbm_p2_per_block_px * area;
         cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
             min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px, 63,
             o.uniqueness_ratio_percent, o.speckle_window_px,
@@ -345,6 +346,16 @@ void DisparityOptions::Check() const {
   Require(min_window_stddev >= 0, kDisparity, "min_window_stddev must be >= 0");
   Require(std::isfinite(min_search_window_stddev_grey) && min_search_window_stddev_grey >= 0,
           kDisparity, "min_search_window_stddev_grey must be >= 0");
+  Require(std::isfinite(min_search_window_mean_grey) && min_search_window_mean_grey >= 0 &&
+              min_search_window_mean_grey < 255,
+          kDisparity, "min_search_window_mean_grey must be in [0, 255)");
+  Require(std::isfinite(refine_huber_grey) && refine_huber_grey > 0, kDisparity,
+          "refine_huber_grey must be > 0");
+  Require(std::isfinite(blend_agreement_px) && blend_agreement_px > 0, kDisparity,
+          "blend_agreement_px must be > 0");
+  Require(sgbm_p1_per_block_px >= 0 && sgbm_p2_per_block_px > sgbm_p1_per_block_px &&
+              sgbm_p2_per_block_px <= 1000,
+          kDisparity, "sgbm_p1_per_block_px must be >= 0 and below sgbm_p2_per_block_px (<= 1000)");
   Require(coarse_levels >= 0 && coarse_levels <= 3, kDisparity, "coarse_levels must be 0..3");
   Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0, kDisparity,
           "coarse_agreement_px and coarse_smoothness_px must be > 0");
@@ -377,7 +388,7 @@ bool ComputeDisparity(const DisparityOptions& o, const cv::Mat& left, const cv::
   const double top = std::max(window_stats.max, band_stats.max);
   const double scale = EightBitScale(top);
   const double mean = window_stats.mean, stddev = window_stats.stddev;
-  if (mean * scale < 2.0) {
+  if (mean * scale < o.min_search_window_mean_grey) {
     message << "the search window is black (mean grey level " << mean * scale << " of 255)";
     *error = message.str();
     return false;

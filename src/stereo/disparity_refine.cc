@@ -208,7 +208,7 @@ TilePlane FitPlane(const TilePixels& pixels, double x0, double y0, double inlier
 // disparities.
 void RefinePlane(const DisparityOptions& o, const WorkArea& area, const TilePixels& pixels,
                  TilePlane* plane) {
-  constexpr double kHuberGrey = 6.0;
+  const double huber_grey = o.refine_huber_grey;
   double gain = 1.0, offset = 0.0;
   const float right_limit = static_cast<float>(area.right.cols - 4);
   for (int iteration = 0; iteration < o.refine_iterations; ++iteration) {
@@ -230,7 +230,7 @@ void RefinePlane(const DisparityOptions& o, const WorkArea& area, const TilePixe
       const double residual = row[p.x] - (gain * r_value + offset);
       const double dx = p.x - plane->x0, dy = p.y - plane->y0;
       const double j0 = gain * g_value, j1 = j0 * dx, j2 = j0 * dy, j3 = -r_value;
-      const double w = std::abs(residual) < kHuberGrey ? 1.0 : kHuberGrey / std::abs(residual);
+      const double w = std::abs(residual) < huber_grey ? 1.0 : huber_grey / std::abs(residual);
       const double wj0 = w * j0, wj1 = w * j1, wj2 = w * j2, wj3 = w * j3;
       h00 += wj0 * j0;
       h10 += wj1 * j0;
@@ -310,11 +310,11 @@ void BlendSegment(const BlendPlane* planes, int count, int x_begin, int x_end, f
 
 // Blends each pixel's disparity over the planes of the four tiles whose centres surround it, with
 // bilinear weights times the planes' pixel counts, among the planes that agree with its own
-// within kAgreePx: the field becomes continuous across tile borders, the planes' noise averages
+// within agreement_px: the field becomes continuous across tile borders, the planes' noise averages
 // down, a plane fitted on a thin sliver of a tile defers to its full neighbours, and planes
 // across a depth edge (which disagree) stay apart.
-void BlendTilePlanes(const TileGrid& grid, const cv::Mat& valid, cv::Mat* disparity) {
-  constexpr float kAgreePx = 0.3f;
+void BlendTilePlanes(const TileGrid& grid, const cv::Mat& valid, float agreement_px,
+                     cv::Mat* disparity) {
   const int tiles_y = static_cast<int>(grid.planes.size()) / grid.tiles_x;
   const double size = grid.size;
   cv::parallel_for_(cv::Range(0, disparity->rows), [&](const cv::Range& rows) {
@@ -351,7 +351,7 @@ void BlendTilePlanes(const TileGrid& grid, const cv::Mat& valid, cv::Mat* dispar
             }
           }
         }
-        BlendSegment(planes, count, x_begin, x_end, kAgreePx, v, d);
+        BlendSegment(planes, count, x_begin, x_end, agreement_px, v, d);
       }
     }
   });
@@ -420,7 +420,7 @@ TileGrid RefineByTilePlanes(const DisparityOptions& o, const WorkArea& area, cv:
       }
     }
   });
-  BlendTilePlanes(grid, valid, disparity);
+  BlendTilePlanes(grid, valid, static_cast<float>(o.blend_agreement_px), disparity);
   return grid;
 }
 

@@ -9,7 +9,15 @@
 
 namespace pallet {
 
+// The nearest depth a search window may reach: nearer, the window reaches into the camera itself
+// (a ZED's own nearest depth is 0.1-0.3 m); an expected face there is a mistake in its position.
+constexpr double kNearestDepthM = 0.1;
+// A window narrower or lower than this holds no face of the envelope (the long side at its
+// farthest spans hundreds of pixels) and leaves the matcher's blocks and tiles no room.
+constexpr int kMinWindowSidePx = 16;
+
 void SearchWindowOptions::Check() const {
+  envelope.Check();
   if (!(std::isfinite(margin_mm) && margin_mm >= 0) ||
       !(std::isfinite(depth_margin_mm) && depth_margin_mm >= 0)) {
     throw std::invalid_argument("search window: the margins must be finite and not negative");
@@ -47,7 +55,7 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
     *error = "the expected face centre is not finite";
     return false;
   }
-  const PalletFace& face = StandardEurPallet().Face(side);
+  const PalletFace& face = options.Model().Face(side);
   const EnvelopeOptions& e = options.envelope;
   const double half_width = face.width_m / 2 + (e.MaxLateralMm() + options.margin_mm) / 1000.0;
   const double half_height = face.height_m / 2 + (e.MaxVerticalMm() + options.margin_mm) / 1000.0;
@@ -56,7 +64,7 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
   const double depth_range = (e.MaxDepthMm() + options.depth_margin_mm) / 1000.0 + yaw_depth;
   window->min_depth_m = expected.z() - depth_range;
   window->max_depth_m = expected.z() + depth_range;
-  if (!(window->min_depth_m > 0.1)) {
+  if (!(window->min_depth_m > kNearestDepthM)) {
     message << "the expected face at z = " << expected.z() * 1000.0
             << " mm leaves a search window that reaches behind the camera (nearest depth "
             << window->min_depth_m * 1000.0 << " mm)";
@@ -99,8 +107,8 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
   // Most of the window must be in the image; a face half outside cannot be localised. (Areas in
   // double: a window's may not fit an int.)
   const double full_area = static_cast<double>(full_roi.width) * full_roi.height;
-  if (static_cast<double>(roi.width) * roi.height < full_area / 2 || roi.width < 16 ||
-      roi.height < 16) {
+  if (static_cast<double>(roi.width) * roi.height < full_area / 2 || roi.width < kMinWindowSidePx ||
+      roi.height < kMinWindowSidePx) {
     message << "the search window [x " << full_roi.x << ", y " << full_roi.y << ", "
             << full_roi.width << " x " << full_roi.height << " px] lies outside the "
             << image_size.width << "x" << image_size.height << " image";

@@ -33,6 +33,8 @@ struct EnvelopeOptions {
   double MaxDepthMm() const { return misplacement_depth_mm + truck_travel_mm; }
   // The face's largest yaw seen from the camera: the pallet's own and the truck's rotation.
   double MaxYawDeg() const { return pallet_yaw_deg + truck_rotation_deg; }
+  // Distances positive, offsets and the yaw not negative, all finite (std::invalid_argument).
+  void Check() const;
 };
 
 }  // namespace pallet

@@ -23,6 +23,9 @@ struct FacePlaneOptions {
   // Fewer points on the plane than this share of the face's expected area (in pixels) means
   // nothing there is a face.
   double min_face_share = 0.25;
+  // Where the plane crosses the optical axis must lie within the search window's depths, widened
+  // by this (a face yawed in the envelope crosses the axis a little beyond the window's range).
+  double depth_tolerance_mm = 100.0;
   void Check() const;
 };
 

@@ -66,6 +66,9 @@ struct PocketDetectionOptions {
   // envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its
   // coarse pose, never fitted. Its template score and fills must pass the same limits.
   bool report_second_pallet = true;
+  // How far from the expected face's centre, each way on the plane, the grid reaches to hold a
+  // second face (the window's own edges permitting).
+  double second_pallet_reach_mm = 2000.0;
   // Where the depth stage's cloud (and the block evidence) shows no face, the template is matched
   // once more with the photo-consistency of the two images through the face plane for the pixels
   // the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the

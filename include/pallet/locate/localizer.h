@@ -66,6 +66,9 @@ struct LocalizerOptions {
   // that is higher, the share of the face's edges present there) times 1.5 times the share of
   // the refinement's edge candidates it observed (at most 1).
   double min_found_score = 0.5;
+  // The score's edge term: this times the share of the edge candidates observed, at most 1 (so
+  // 2/3 of the edges found count as all of them).
+  double score_edge_share_weight = 1.5;
   double max_sigma_mm = 2.0;
   // Exposure: a window that shows no pallet but is underexposed (mean grey level below
   // min_mean_grey on the 8-bit scale) or overexposed (more than max_saturated_share of its
@@ -74,6 +77,9 @@ struct LocalizerOptions {
   // scale of the smallest 2^n - 1 (n = 10 ... 16) that holds its window.
   double min_mean_grey = 16.0;
   double max_saturated_share = 0.02;
+  // A pixel at or above this share of the input's full scale is saturated (a sensor's clipped
+  // pixels read a little below it after its own corrections).
+  double saturation_share_of_full_scale = 0.995;
   // The mean grey level (8-bit scale) a CameraHint's exposure factor aims the window at.
   double target_mean_grey = 110.0;
   // The camera's pose on the truck (ForkAdjustment's truck frame; `pallet locate

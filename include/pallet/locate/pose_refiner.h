@@ -26,11 +26,17 @@ struct PoseRefinementOptions {
   // Face cells of about this size on the face (so the long side at HD1080 has as many as the
   // short side at HD720).
   double plane_cell_mm = 16.0;
+  // The face cells lie inside the solid parts, inset by cell_inset_px pixels' footprint plus
+  // cell_inset_mm: the depth stage's blocks and tile planes blur each edge over a few pixels.
+  double cell_inset_px = 3.0;
+  double cell_inset_mm = 3.0;
   // Edge points: one every edge_spacing_mm along each model edge, searched up to
-  // edge_search_px across it (2 px from the second round on) on a profile averaged over
+  // edge_search_px across it (later_round_edge_search_px from the second round on, near the
+  // refined edges) on a profile averaged over
   // 2 * edge_half_length_px + 1 pixels along it; none nearer a corner than edge_corner_px.
   double edge_spacing_mm = 7.0;
   double edge_search_px = 4.0;
+  double later_round_edge_search_px = 2.0;
   int edge_half_length_px = 3;
   double edge_corner_px = 4.0;
   // The edge's step (the difference of the profile's averages on its two sides, 8-bit grey
@@ -53,6 +59,10 @@ struct PoseRefinementOptions {
   int min_right_edge_points = 8;
   int min_edge_points = 4;
   int rounds = 2;  // edge search and solve, repeated from the refined pose
+  // Between rounds, the observations' sigma is the last round's RMS residual, but not below this
+  // share of plane_sigma_px / edge_sigma_px (a round that fits too well must not make the next
+  // one's weights extreme).
+  double round_sigma_floor_share = 0.2;
   int max_iterations = 15;
   // Errors that do not average out over the observations (the disparity's residual bias, the
   // edge profiles that the pockets' inner surfaces shape): added in quadrature to the

@@ -40,8 +40,10 @@ cv::Mat RectifiedLeftImage(const StereoRig& rig, const cv::Mat& left);
 
 // The overlay picture (8-bit BGR): the search window, the face and its parts, the pockets (red
 // when blocked), the pose's axes, the refinement's edge points, a status line and an inset of the
-// window's disparity, drawn on the rectified left image.
+// window's disparity, drawn on the rectified left image. `model`: the pallet the localizer
+// searched (SearchWindowOptions::Model).
 cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
-                    const Rectification& rectification);
+                    const Rectification& rectification,
+                    const EurPalletModel& model = StandardEurPallet());
 
 }  // namespace pallet

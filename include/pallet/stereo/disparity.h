@@ -105,6 +105,21 @@ struct DisparityOptions {
   // bad input (textureless: a uniform image, a lens cap). The darkest frames of the appearance
   // bench with a pallet in view (mean grey 5) have about 2.8, and their outline is found.
   double min_search_window_stddev_grey = 1.5;
+  // A search window whose mean grey level (8-bit scale) is below this is black: bad input, the
+  // depth stage does not run. (The localizer's exposure check, LocalizerOptions::min_mean_grey,
+  // calls a window up to 16 underexposed; between the two the depth stage still runs, so a dim
+  // face's outline can be found.)
+  double min_search_window_mean_grey = 2.0;
+  // The tile planes' photometric fit weighs a residual beyond this many grey levels (8-bit
+  // scale) down (Huber): a glint or an occluding edge inside a tile does not pull its plane.
+  double refine_huber_grey = 6.0;
+  // A pixel's disparity is blended over the planes of the four tiles around it that agree with
+  // its own within this (planes across a depth edge stay apart).
+  double blend_agreement_px = 0.3;
+  // kSemiGlobal: OpenCV's smoothness penalties P1 and P2, per pixel of the block (P1 = this
+  // times block_size_px squared; OpenCV's documented choice is 8 and 32 per channel).
+  int sgbm_p1_per_block_px = 8;
+  int sgbm_p2_per_block_px = 32;
   // The last step, where enabled (it is not by default): unmeasured pixels of segments whose
   // measured pixels lie on a plane take that plane's disparity where the images agree
   // (segment_completion.h).

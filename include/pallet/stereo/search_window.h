@@ -1,5 +1,7 @@
 #pragma once
 
+#include <memory>
+
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
@@ -14,6 +16,11 @@ namespace pallet {
 // image that can hold the face and the disparities it can have. Both can be overridden.
 struct SearchWindowOptions {
   EnvelopeOptions envelope;
+  // The pallet the window is sized for and the localizer searches, the same for every stage:
+  // null is StandardEurPallet(); a pallet of the same layout with other dimensions is another
+  // model (EurPalletModel(EpalDimensions)), not a change of code.
+  std::shared_ptr<const EurPalletModel> model;
+  const EurPalletModel& Model() const { return model ? *model : StandardEurPallet(); }
   // Added around the envelope, on the face (lateral, vertical) and in depth.
   double margin_mm = 20.0;
   double depth_margin_mm = 20.0;
