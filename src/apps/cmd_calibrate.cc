@@ -19,12 +19,12 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../core/json_writer.h"
 #include "args.h"
 #include "commands.h"
 #include "pallet/calib/stereo_calibration.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
 
 namespace pallet::apps {

@@ -17,14 +17,15 @@
 
 #include <opencv2/core.hpp>
 
+#include "../core/json_writer.h"
 #include "../core/statistics.h"
+#include "../core/steady_clock.h"
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
 #include "frame_sequence.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/live/capture.h"
 #include "pallet/locate/config.h"

@@ -6,9 +6,9 @@
 
 #include <Eigen/Geometry>
 
+#include "../core/json_writer.h"
 #include "args.h"
 #include "commands.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/model/eur_pallet.h"
 
 namespace pallet::apps {

@@ -11,12 +11,12 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/json_writer.h"
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
 #include "frame_sequence.h"
 #include "pallet/core/error.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/report.h"
 #include "pallet/rack/beam.h"

@@ -19,12 +19,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../core/grey_scale.h"
+#include "../core/json_writer.h"
 #include "args.h"
 #include "commands.h"
 #include "frame_input.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/stereo/point_cloud.h"

@@ -8,10 +8,10 @@
 #include <map>
 #include <memory>
 
+#include "../core/json_writer.h"
 #include "frame_input.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/live/capture.h"
 
 namespace pallet::apps {

@@ -1,4 +1,4 @@
-#include "pallet/core/json_writer.h"
+#include "json_writer.h"
 
 #include <cmath>
 #include <cstdio>

@@ -8,10 +8,10 @@
 #include <set>
 #include <sstream>
 
+#include "../core/json_writer.h"
 #include "../core/text.h"
 #include "eval_internal.h"
 #include "pallet/core/error.h"
-#include "pallet/core/json_writer.h"
 #include "pallet/eval/evaluation.h"
 
 namespace pallet {

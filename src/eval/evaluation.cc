@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "../core/statistics.h"
+#include "../core/steady_clock.h"
 #include "pallet/synth/renderer.h"
 
 namespace pallet {

@@ -6,6 +6,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "../core/steady_clock.h"
 #include "pallet/core/error.h"
 
 namespace pallet {

@@ -9,9 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "../core/json_writer.h"
 #include "../core/yaml_reader.h"
 #include "pallet/core/error.h"
-#include "pallet/core/json_writer.h"
 
 namespace pallet {
 namespace {

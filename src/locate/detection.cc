@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <sstream>
 
+#include "../core/steady_clock.h"
 #include "pallet/locate/window_check.h"
 #include "pallet/stereo/point_cloud.h"
 #include "search_steps.h"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "../core/steady_clock.h"
 #include "search_steps.h"
 
 namespace pallet::locate {

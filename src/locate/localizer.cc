@@ -13,6 +13,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "../core/require.h"
+#include "../core/steady_clock.h"
 #include "pallet/core/error.h"
 #include "pallet/stereo/point_cloud.h"
 #include "search_steps.h"

@@ -4,6 +4,7 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "../core/steady_clock.h"
 #include "search_steps.h"
 
 namespace pallet::locate {

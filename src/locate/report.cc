@@ -9,9 +9,9 @@
 
 #include "../core/file_storage.h"
 #include "../core/grey_scale.h"
+#include "../core/json_writer.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 
 namespace pallet {
 namespace {

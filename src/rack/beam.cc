@@ -18,6 +18,7 @@
 
 #include "../core/grey_scale.h"
 #include "../core/require.h"
+#include "../core/steady_clock.h"
 #include "../core/text.h"
 #include "beam_internal.h"
 

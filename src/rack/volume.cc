@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../core/require.h"
+#include "../core/steady_clock.h"
 #include "../core/text.h"
 #include "pallet/core/rectified_camera.h"
 #include "pallet/stereo/image_noise.h"

@@ -19,6 +19,7 @@
 #include "../core/grey_scale.h"
 #include "../core/require.h"
 #include "../core/side_by_side.h"
+#include "../core/steady_clock.h"
 #include "../core/vector_clones.h"
 #include "disparity_stages.h"
 #include "pallet/stereo/image_noise.h"

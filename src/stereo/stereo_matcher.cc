@@ -10,6 +10,7 @@
 #include "pallet/core/image_io.h"
 
 #include "../core/side_by_side.h"
+#include "../core/steady_clock.h"
 
 namespace pallet {
 

@@ -8,10 +8,10 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../core/json_writer.h"
 #include "../core/yaml_reader.h"
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
-#include "pallet/core/json_writer.h"
 #include "scene_geometry.h"
 
 namespace pallet {

@@ -11,6 +11,7 @@
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <chrono>
 
 #include <algorithm>
 #include <cmath>
@@ -32,6 +33,12 @@
 
 namespace {
 
+using SteadyClock = std::chrono::steady_clock;
+
+double MsSince(SteadyClock::time_point start) {
+  return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
+}
+
 double Number(const std::string& line, const std::string& key) {
   const size_t at = line.find("\"" + key + "\": ");
   if (at == std::string::npos) return NAN;
@@ -52,7 +59,7 @@ struct Child {
 };
 
 Child Run(const std::vector<std::string>& argv) {
-  const auto start = pallet::SteadyClock::now();
+  const auto start = SteadyClock::now();
   const pid_t pid = fork();
   if (pid == 0) {
     std::vector<char*> args;
@@ -67,7 +74,7 @@ Child Run(const std::vector<std::string>& argv) {
   Child c;
   c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   c.peak_rss_mb = usage.ru_maxrss / 1024.0;
-  c.wall_s = pallet::MsSince(start) / 1000.0;
+  c.wall_s = MsSince(start) / 1000.0;
   return c;
 }
 
@@ -134,13 +141,13 @@ int main(int argc, char** argv) {
   std::vector<double> sgbm_ms;
   cv::Mat frame, grey, left, right, disparity;
   for (int i = 0; i < 12 && video.read(frame); ++i) {
-    const auto start = pallet::SteadyClock::now();
+    const auto start = SteadyClock::now();
     cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
     const int w = grey.cols / 2;
     cv::remap(grey.colRange(0, w), left, lx, ly, cv::INTER_LINEAR);
     cv::remap(grey.colRange(w, 2 * w), right, rx, ry, cv::INTER_LINEAR);
     sgbm->compute(left, right, disparity);
-    if (i >= 2) sgbm_ms.push_back(pallet::MsSince(start));
+    if (i >= 2) sgbm_ms.push_back(MsSince(start));
   }
 
   const double fps = cv::VideoCapture(dir + "/video.avi").get(cv::CAP_PROP_FPS);

@@ -21,6 +21,11 @@ namespace {
 
 using namespace pallet;
 using namespace std::chrono_literals;
+using SteadyClock = std::chrono::steady_clock;
+
+double MsSince(SteadyClock::time_point start) {
+  return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
+}
 
 CapturedFrame Numbered(int index) {
   CapturedFrame f;

@@ -1,6 +1,5 @@
 #pragma once
 
-#include <chrono>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,13 +22,6 @@ enum class Status {
 // "found", "no_pallet", "pocket_blocked", "outside_envelope", "low_confidence", "bad_input", "ok",
 // "no_rack".
 const char* ToString(Status status);
-
-using SteadyClock = std::chrono::steady_clock;
-
-// Wall-clock milliseconds since `start`, for StageTimings.
-inline double MsSince(SteadyClock::time_point start) {
-  return std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
-}
 
 // Wall-clock milliseconds per named stage, in the order they ran.
 struct StageTimings {

@@ -21,9 +21,9 @@ namespace pallet {
 
 // A frame as it reached the program (decoded, before any processing).
 struct CapturedFrame {
-  cv::Mat image;                    // as the source gives it: side by side, colour or grey
-  int index = 0;                    // the source's frame number from 0, dropped frames included
-  SteadyClock::time_point arrival;  // for latency
+  cv::Mat image;  // as the source gives it: side by side, colour or grey
+  int index = 0;  // the source's frame number from 0, dropped frames included
+  std::chrono::steady_clock::time_point arrival;      // for latency
   std::chrono::system_clock::time_point arrival_utc;  // for the record
 };
 
