@@ -470,7 +470,8 @@ int RunOnce(const LocateArgs& args) {
   }
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,
-               DrawOverlay(RectifiedLeftImage(rig, left), result, localizer.rectification()));
+               DrawOverlay(localizer.RectifiedLeft(left), result, localizer.rectification(),
+                           options.stereo.window.Model()));
   }
   if (result.status == Status::kBadInput) {
     std::cerr << "pallet locate: bad input: " << result.message << "\n";

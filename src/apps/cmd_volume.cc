@@ -254,7 +254,7 @@ int Run(const VolumeArgs& args) {
   const VolumeResult result = CheckFrame(args, checker, left, right);
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,
-               VolumeOverlay(RectifiedLeftImage(rig, left), result, checker.rectification()));
+               VolumeOverlay(checker.RectifiedLeft(left), result, checker.rectification()));
   }
   if (!args.json_path.empty()) WriteText(args.json_path, VolumeJson(result));
   if (result.status == VolumeStatus::kBadInput) {

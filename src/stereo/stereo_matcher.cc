@@ -65,6 +65,13 @@ std::vector<cv::Rect> StereoMatcher::SourceRects(const cv::Mat& map_x, const cv:
   return rects;
 }
 
+cv::Mat StereoMatcher::RectifiedLeft(const cv::Mat& left) const {
+  if (!needs_remap_) return left.clone();
+  cv::Mat out;
+  cv::remap(left, out, map_left_x_, map_left_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  return out;
+}
+
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                 const Eigen::Vector3d& expected) const {
   return Run(left, right, side, expected, options_.window);

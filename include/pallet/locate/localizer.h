@@ -172,6 +172,8 @@ class Localizer {
   const LocalizerOptions& options() const { return options_; }
   const Rectification& rectification() const { return stereo_.rectification(); }
   const StereoRig& rig() const { return stereo_.rig(); }
+  // The whole rectified left image of a frame (StereoMatcher::RectifiedLeft), for DrawOverlay.
+  cv::Mat RectifiedLeft(const cv::Mat& left) const { return stereo_.RectifiedLeft(left); }
 
   // `left` and `right` are the rig's images (raw for a raw rig). Never throws for a bad frame:
   // the status says bad_input and the message why.

@@ -163,6 +163,8 @@ class BeamLocator {
 
   const BeamOptions& options() const { return options_; }
   const Rectification& rectification() const { return stereo_.rectification(); }
+  // The whole rectified left image of a frame (StereoMatcher::RectifiedLeft), for BeamOverlay.
+  cv::Mat RectifiedLeft(const cv::Mat& left) const { return stereo_.RectifiedLeft(left); }
 
   // `left` and `right` are the rig's images (raw for a raw rig), grey or colour, 8 or 16 bit.
   BeamResult Locate(const cv::Mat& left, const cv::Mat& right) const;

@@ -186,6 +186,8 @@ class VolumeChecker {
 
   const VolumeOptions& options() const { return options_; }
   const Rectification& rectification() const { return beam_.rectification(); }
+  // The whole rectified left image of a frame (StereoMatcher::RectifiedLeft), for VolumeOverlay.
+  cv::Mat RectifiedLeft(const cv::Mat& left) const { return stereo_.RectifiedLeft(left); }
 
   // A box of `size_m` (width along the beam, height, depth into the rack) standing on the beam
   // whose top front edge is expected at `expected_edge_m` (camera frame, metres): the beam is

@@ -62,6 +62,10 @@ class StereoMatcher {
   bool Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows, cv::Mat* left_grey,
                cv::Mat* right_grey, std::string* error) const;
 
+  // The whole rectified left image in `left`'s own pixel type and channels (for pictures: the
+  // overlay), with the matcher's maps; a copy of `left` for a rectified rig.
+  cv::Mat RectifiedLeft(const cv::Mat& left) const;
+
  private:
   StereoRig rig_;
   StereoOptions options_;
