@@ -16,6 +16,7 @@
 
 #include "../core/require.h"
 #include "locate_internal.h"
+#include "pocket_edge_probe.h"
 
 namespace pallet {
 namespace {
@@ -86,145 +87,6 @@ Match MatchBlock(const WindowCheckOptions& o, const cv::Mat& left, const cv::Mat
   m.row_offset_px = (y0 + at.y + dv) - block.y;
   return m;
 }
-
-// The pockets' edges of a face placed at the expected centre plus (dx, dy) metres on the face
-// plane, looked for in the left image (see WindowCheckOptions::use_pocket_edges).
-class PocketEdgeProbe {
- public:
-  // `mean_grey`: the left window's mean on the 8-bit scale.
-  PocketEdgeProbe(const WindowCheckOptions& o, const cv::Mat& left, cv::Range rows, double scale,
-                  double mean_grey, const PalletFace& face, const Eigen::Vector2d& focal_px,
-                  const Eigen::Vector2d& centre_px, const Eigen::Vector3d& expected)
-      : o_(o),
-        left_(left),
-        rows_(rows),
-        scale_(scale),
-        face_(face),
-        f_(focal_px),
-        c_(centre_px),
-        e_(expected) {
-    const double rounding_px = 0.5 * o.placement_step_mm / 1000.0 * f_.maxCoeff() / e_.z();
-    slack_px_ = static_cast<int>(std::ceil(rounding_px)) + o.pocket_edge_slack_px;
-    // A dim window's edges are as faint as its grey levels.
-    min_step_grey_ =
-        std::min(o.min_pocket_edge_step_grey, o.min_pocket_edge_step_share_of_mean * mean_grey);
-  }
-
-  // How many of the pockets' six edges (top, bottom and the side towards the face's centre: a
-  // pocket's outer side edge is where a neighbour's silhouette or an upright often stands) the
-  // image shows; -1 when one of them leaves the rows read.
-  int Seen(double dx, double dy) const {
-    int seen = 0;
-    // The face's extent along each edge: the continuations stay on the face.
-    const double fu0 = U(face_.bounds.x_min + dx), fu1 = U(face_.bounds.x_max + dx);
-    const double fv0 = V(face_.bounds.y_min + dy), fv1 = V(face_.bounds.y_max + dy);
-    const double centre_u = U(face_.bounds.Center().x() + dx);
-    for (const FaceRect& p : face_.pockets) {
-      const double u0 = U(p.x_min + dx), u1 = U(p.x_max + dx);
-      const double v0 = V(p.y_min + dy), v1 = V(p.y_max + dy);
-      const double du = 0.5 * (1.0 - o_.pocket_edge_span_share) * (u1 - u0);
-      const double dv = 0.5 * (1.0 - o_.pocket_edge_span_share) * (v1 - v0);
-      const double inner_u = std::abs(u0 - centre_u) < std::abs(u1 - centre_u) ? u0 : u1;
-      const double steps[3] = {Step(true, v0, u0, u1, du, fu0, fu1),
-                               Step(true, v1, u0, u1, du, fu0, fu1),
-                               Step(false, inner_u, v0, v1, dv, fv0, fv1)};
-      for (double s : steps) {
-        if (s < 0) return -1;
-        seen += s >= min_step_grey_ ? 1 : 0;
-      }
-    }
-    return seen;
-  }
-
- private:
-  double U(double x) const { return c_.x() + f_.x() * (x + e_.x()) / e_.z(); }
-  double V(double y) const { return c_.y() + f_.y() * (y + e_.y()) / e_.z(); }
-
-  // The step (8-bit grey) of a pocket's edge at `at` (a row when `horizontal`, else a column)
-  // between the pocket's corners `from` and `to`: of the mean across the edge over the span less
-  // `margin` at both ends, cut in kChunks pieces, the weakest piece's largest step over the
-  // slack, less the largest step at any offset on the edge's continuations beyond the corners
-  // (on the face, within [face_from, face_to]), where a pocket's edge ends but a beam's runs on
-  // and where the surface's own texture shows what its steps are; at least 0, and -1 when the
-  // edge leaves the rows read.
-  double Step(bool horizontal, double at, double from, double to, double margin, double face_from,
-              double face_to) const {
-    const int centre = static_cast<int>(std::lround(at));
-    const int a = static_cast<int>(std::ceil(from + margin));
-    const int b = static_cast<int>(std::floor(to - margin));
-    const int lo = centre - slack_px_ - kSide, hi = centre + slack_px_ + kSide;
-    const int along_start = horizontal ? 0 : rows_.start;
-    const int along_end = (horizontal ? left_.cols : rows_.end) - 1;
-    if (b - a < 4 * kChunks) return -1;
-    if (horizontal ? (lo < rows_.start || hi >= rows_.end) : (lo < 0 || hi >= left_.cols)) {
-      return -1;
-    }
-    if (a < along_start || b > along_end) return -1;
-    const int length = std::max(3, static_cast<int>(kContinuation * (b - a)));
-    const int l1 = static_cast<int>(std::floor(from)) - kCornerGapPx;
-    const int l0 = std::max({along_start, l1 - length, static_cast<int>(std::ceil(face_from)) + 2});
-    const int r0 = static_cast<int>(std::ceil(to)) + kCornerGapPx;
-    const int r1 = std::min({along_end, r0 + length, static_cast<int>(std::floor(face_to)) - 2});
-    const std::vector<double> before = Profile(horizontal, lo, hi, l0, l1);
-    const std::vector<double> after = Profile(horizontal, lo, hi, r0, r1);
-    double outside = 0.0;
-    for (int k = kSide; k + kSide <= hi - lo + 1; ++k) {  // the edge between k - 1 and k
-      outside = std::max({outside, std::abs(StepAt(before, k)), std::abs(StepAt(after, k))});
-    }
-    // Each piece must show the edge: a neighbour's or an upright's edge that reaches into the
-    // span's end is no pocket edge.
-    double weakest = std::numeric_limits<double>::infinity();
-    for (int c = 0; c < kChunks; ++c) {
-      const int c0 = a + (b - a + 1) * c / kChunks, c1 = a + (b - a + 1) * (c + 1) / kChunks - 1;
-      const std::vector<double> inside = Profile(horizontal, lo, hi, c0, c1);
-      double best = 0.0;
-      for (int k = kSide; k + kSide <= hi - lo + 1; ++k)
-        best = std::max(best, std::abs(StepAt(inside, k)));
-      weakest = std::min(weakest, best);
-    }
-    return std::max(0.0, weakest - outside) * scale_;
-  }
-
-  // The mean over [a0, a1] along the edge, for each row (or column) lo..hi across it; zeros
-  // for an empty range.
-  std::vector<double> Profile(bool horizontal, int lo, int hi, int a0, int a1) const {
-    std::vector<double> profile(hi - lo + 1, 0.0);
-    if (a1 < a0) return profile;
-    for (int k = lo; k <= hi; ++k) {
-      double sum = 0.0;
-      for (int t = a0; t <= a1; ++t)
-        sum += horizontal ? left_.at<float>(k, t) : left_.at<float>(t, k);
-      profile[k - lo] = sum / (a1 - a0 + 1);
-    }
-    return profile;
-  }
-
-  static double StepAt(const std::vector<double>& profile, int k) {
-    double before = 0.0, after = 0.0;
-    for (int j = 1; j <= kSide; ++j) {
-      before += profile[k - j];
-      after += profile[k + j - 1];
-    }
-    return (after - before) / kSide;
-  }
-
-  static constexpr int kSide = 3;    // rows (or columns) averaged on either side of the edge
-  static constexpr int kChunks = 4;  // pieces of an edge's span, each looked at alone
-  // The continuation's length on each side, a share of the span inside the pocket.
-  static constexpr double kContinuation = 0.3;
-  // Pixels left out beyond a corner, where the lens blur still carries the pocket's edge.
-  static constexpr int kCornerGapPx = 3;
-
-  const WindowCheckOptions& o_;
-  const cv::Mat& left_;
-  cv::Range rows_;
-  double scale_;
-  const PalletFace& face_;
-  Eigen::Vector2d f_, c_;
-  Eigen::Vector3d e_;
-  int slack_px_ = 0;
-  double min_step_grey_ = 0.0;
-};
 
 std::string Percent(double share) {
   std::ostringstream s;
@@ -334,59 +196,33 @@ cv::Mat BlockMatchedDisparity(const WindowCheckOptions& o, const cv::Mat& left,
   return filled;
 }
 
-WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
-                              const cv::Mat& right, cv::Range rows, double grey_to_8bit,
-                              const SearchWindow& window, const cv::Mat& disparity_px,
-                              const PalletFace& face, const EnvelopeOptions& envelope,
-                              const Eigen::Vector2d& focal_px, const Eigen::Vector2d& centre_px,
-                              const Eigen::Vector3d& expected) {
-  WindowCheckResult r;
+namespace {
+
+// The map's grid: blocks inside the window whose rows (with the row search) have been read, each
+// dense where the depth stage measured it, textured, and where neither dense nor flat matched
+// along the row (from the far background up to a quarter nearer than the window's nearest
+// depth).
+std::vector<Sample> MapSamples(const WindowCheckOptions& o, const cv::Mat& left,
+                               const cv::Mat& right, cv::Range rows, double grey_to_8bit,
+                               const SearchWindow& window, const cv::Mat& disparity_px) {
   const cv::Rect roi = window.roi_px;
-  if (!o.enabled || roi.area() <= 0 || left.type() != CV_32F || right.type() != CV_32F ||
-      disparity_px.size() != roi.size() || !(expected.z() > 0)) {
-    return r;
-  }
   const int half = o.block_px / 2;
-  const int rows_pm = o.search_rows_px;
-  const int max_d = static_cast<int>(
-      std::ceil(std::max(o.min_search_disparity_px, 2.0 * window.max_disparity_px)));
-
-  // Both cameras' windows: the right one where the window's disparities put it.
-  const int row0 = std::max(roi.y, rows.start), row1 = std::min(roi.y + roi.height, rows.end);
-  if (row1 <= row0) return r;
-  r.ran = true;
-  const int right_x0 = std::max(0, roi.x - static_cast<int>(std::ceil(window.max_disparity_px)));
-  const int right_x1 = std::min(
-      right.cols, roi.x + roi.width - static_cast<int>(std::floor(window.min_disparity_px)));
-  cv::Scalar mean, stddev;
-  if (right_x1 > right_x0) {
-    cv::meanStdDev(right(cv::Rect(right_x0, row0, right_x1 - right_x0, row1 - row0)), mean, stddev);
-    r.right_mean_grey = mean[0] * grey_to_8bit;
-    r.right_stddev_grey = stddev[0] * grey_to_8bit;
-  }
-  cv::meanStdDev(left(cv::Rect(roi.x, row0, roi.width, row1 - row0)), mean, stddev);
-  const double left_stddev = stddev[0] * grey_to_8bit;
-  const double left_mean = mean[0] * grey_to_8bit;
-
-  // The map's grid: blocks inside the window whose rows (with the row search) have been read.
   const int step = std::max(
       o.block_px,
       static_cast<int>(std::ceil(std::sqrt(static_cast<double>(roi.area()) / o.max_map_samples))));
   std::vector<Sample> samples;
   for (int v = roi.y + half; v + half < roi.y + roi.height; v += step) {
-    if (v - half - rows_pm < rows.start || v + half + rows_pm >= rows.end) continue;
+    if (v - half - o.search_rows_px < rows.start || v + half + o.search_rows_px >= rows.end) {
+      continue;
+    }
     for (int u = roi.x + half; u + half < roi.x + roi.width; u += step) {
       Sample s;
       s.centre = {u, v};
       samples.push_back(s);
     }
   }
-  r.samples = static_cast<int>(samples.size());
-
-  // The map: what the depth stage measured, and where it did not, a search along the row (from
-  // the far background up to a quarter nearer than the window's nearest depth).
   const int map_max_d = static_cast<int>(std::ceil(1.25 * window.max_disparity_px)) + 2;
-  cv::parallel_for_(cv::Range(0, r.samples), [&](const cv::Range& range) {
+  cv::parallel_for_(cv::Range(0, static_cast<int>(samples.size())), [&](const cv::Range& range) {
     cv::Mat scores;
     for (int i = range.start; i < range.end; ++i) {
       Sample& s = samples[i];
@@ -407,28 +243,35 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
       s.disparity_px = m.disparity_px;
     }
   });
+  return samples;
+}
 
-  // The faults: textured blocks spread over the window, searched in two dimensions on images of
-  // half the size (the rows read, halved: a quarter of the work per block, half the range), the
-  // block a little larger than half the map's (9 px for 15) so that its chance matches stay low.
+// The faults: textured blocks spread over the window, searched in two dimensions on images of
+// half the size (the rows read, halved: a quarter of the work per block, half the range), the
+// block a little larger than half the map's (9 px for 15) so that its chance matches stay low.
+// Fills r's fault counts and row offset; returns the row offsets of the sharp matches.
+std::vector<double> SearchFaults(const WindowCheckOptions& o, const cv::Mat& left,
+                                 const cv::Mat& right, cv::Range rows, int max_d,
+                                 const std::vector<Sample>& samples, WindowCheckResult* r) {
   std::vector<int> textured;
-  for (int i = 0; i < r.samples; ++i) {
+  for (int i = 0; i < r->samples; ++i) {
     if (samples[i].textured) textured.push_back(i);
   }
-  r.textured = static_cast<int>(textured.size());
-  const int searched = std::min<int>(o.fault_samples, r.textured);
+  r->textured = static_cast<int>(textured.size());
+  const int searched = std::min<int>(o.fault_samples, r->textured);
   const cv::Rect band(0, rows.start, left.cols, rows.size());
   cv::Mat left_half, right_half;
   cv::pyrDown(left(band), left_half);
   cv::pyrDown(right(band), right_half);
   int half_block = o.block_px / 2 + 2;
   if (half_block % 2 == 0) ++half_block;
-  const int half_rows = (rows_pm + 1) / 2, half_d = (max_d + 1) / 2;
+  const int half_rows = (o.search_rows_px + 1) / 2, half_d = (max_d + 1) / 2;
   std::vector<Match> faults(searched);
+  const int n_textured = r->textured;
   cv::parallel_for_(cv::Range(0, searched), [&](const cv::Range& range) {
     cv::Mat scores;
     for (int k = range.start; k < range.end; ++k) {
-      const Sample& s = samples[textured[static_cast<size_t>(k) * r.textured / searched]];
+      const Sample& s = samples[textured[static_cast<size_t>(k) * n_textured / searched]];
       const cv::Rect block(s.centre.x / 2 - half_block / 2,
                            (s.centre.y - rows.start) / 2 - half_block / 2, half_block, half_block);
       if (block.x < 0 || block.x + block.width > left_half.cols || block.y - half_rows < 0 ||
@@ -441,50 +284,62 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
       faults[k] = m;
     }
   });
-  r.fault_searched = searched;
+  r->fault_searched = searched;
   std::vector<double> offsets;
   for (const Match& m : faults) {
-    r.identical += m.identical ? 1 : 0;
+    r->identical += m.identical ? 1 : 0;
     if (!m.confident) continue;
-    ++r.fault_matched;
-    r.fault_negative += m.disparity_px < -0.5 ? 1 : 0;
+    ++r->fault_matched;
+    r->fault_negative += m.disparity_px < -0.5 ? 1 : 0;
     if (m.row_sharp) offsets.push_back(m.row_offset_px);
   }
   if (!offsets.empty()) {
-    std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 2, offsets.end());
-    r.row_offset_px = offsets[offsets.size() / 2];
+    std::vector<double> sorted = offsets;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    r->row_offset_px = sorted[sorted.size() / 2];
   }
+  return offsets;
+}
 
-  // Measured: by the depth stage, or matched at a depth outside the window's.
+// Which samples were measured: by the depth stage, or matched at a depth outside the window's
+// (counted in r).
+std::vector<uint8_t> MeasuredSamples(const std::vector<Sample>& samples, const SearchWindow& window,
+                                     WindowCheckResult* r) {
   std::vector<uint8_t> measured(samples.size(), 0);
   for (size_t i = 0; i < samples.size(); ++i) {
     const Sample& s = samples[i];
-    r.dense_valid += s.dense ? 1 : 0;
+    r->dense_valid += s.dense ? 1 : 0;
     if (s.dense) {
       measured[i] = 1;
     } else if (s.matched) {
       if (s.disparity_px < window.min_disparity_px - 1.0) {
-        ++r.matched_farther;
-        r.outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
+        ++r->matched_farther;
+        r->outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
         measured[i] = 1;
       } else if (s.disparity_px > window.max_disparity_px + 1.0) {
-        ++r.matched_nearer;
-        r.outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
+        ++r->matched_nearer;
+        r->outside_disparities_px.push_back(static_cast<float>(s.disparity_px));
         measured[i] = 1;
       } else {
-        ++r.lost_in_range;
+        ++r->lost_in_range;
       }
     }
   }
-  // The worst placement of the face within the envelope: the share of the blocks on its solid
-  // parts that were measured.
+  return measured;
+}
+
+// The worst placement of the face within the envelope: the share of the blocks on its solid parts
+// that were measured (into r). False when no placement holds a sample.
+bool WorstPlacement(const WindowCheckOptions& o, const std::vector<Sample>& samples,
+                    const std::vector<uint8_t>& measured, const locate::PocketEdgeProbe& edges,
+                    const PalletFace& face, const EnvelopeOptions& envelope,
+                    const Eigen::Vector2d& focal_px, const Eigen::Vector2d& centre_px,
+                    const Eigen::Vector3d& expected, WindowCheckResult* r) {
   const double z = expected.z();
   const double lateral = envelope.MaxLateralMm() / 1000.0;
   const double vertical = envelope.MaxVerticalMm() / 1000.0;
   const double place_step = o.placement_step_mm / 1000.0;
   bool any_placement = false;
-  const PocketEdgeProbe edges(o, left, rows, grey_to_8bit, left_mean, face, focal_px, centre_px,
-                              expected);
   for (double dy = -vertical; dy <= vertical + 1e-9; dy += place_step) {
     for (double dx = -lateral; dx <= lateral + 1e-9; dx += place_step) {
       int on_solid = 0, solid_measured = 0, solid_textureless = 0;
@@ -508,28 +363,32 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
           by_edges = true;
         }
       }
-      if (!any_placement || share < r.measured_share) {
-        r.measured_share = share;
-        r.textureless_share = static_cast<double>(solid_textureless) / on_solid;
-        r.pocket_edges_seen = edges_seen;
-        r.ruled_out_by_edges = by_edges;
+      if (!any_placement || share < r->measured_share) {
+        r->measured_share = share;
+        r->textureless_share = static_cast<double>(solid_textureless) / on_solid;
+        r->pocket_edges_seen = edges_seen;
+        r->ruled_out_by_edges = by_edges;
       }
       any_placement = true;
     }
   }
+  return any_placement;
+}
 
-  // The verdict, cameras first, then the scene.
+// The verdict, cameras first, then the scene; r unchanged (kOk) when the window can show that
+// the slot is empty.
+void JudgeWindow(const WindowCheckOptions& o, double left_stddev, int max_d,
+                 const std::vector<double>& offsets, bool any_placement, WindowCheckResult* r) {
   std::ostringstream why;
   why.setf(std::ios::fixed);
   why.precision(1);
   auto verdict = [&](Status status) {
-    r.verdict = status;
-    r.reason = why.str();
-    return r;
+    r->verdict = status;
+    r->reason = why.str();
   };
-  if (r.right_stddev_grey < o.min_window_stddev_grey) {
-    why << "the right image is blank in the search window (mean grey " << r.right_mean_grey
-        << ", standard deviation " << r.right_stddev_grey
+  if (r->right_stddev_grey < o.min_window_stddev_grey) {
+    why << "the right image is blank in the search window (mean grey " << r->right_mean_grey
+        << ", standard deviation " << r->right_stddev_grey
         << "): a dead, covered or disconnected right camera";
     return verdict(Status::kBadInput);
   }
@@ -538,50 +397,96 @@ WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
         << "): a dead, covered or disconnected left camera";
     return verdict(Status::kBadInput);
   }
-  if (r.fault_searched >= o.min_fault_matches) {
-    if (r.identical >= o.min_identical_share * r.fault_searched) {
-      why << "the left and right images are the same image (" << r.identical << " of "
-          << r.fault_searched << " blocks match at zero shift): one camera given twice";
+  if (r->fault_searched >= o.min_fault_matches) {
+    if (r->identical >= o.min_identical_share * r->fault_searched) {
+      why << "the left and right images are the same image (" << r->identical << " of "
+          << r->fault_searched << " blocks match at zero shift): one camera given twice";
       return verdict(Status::kBadInput);
     }
-    if (r.fault_matched < o.min_matched_share * r.fault_searched) {
-      why << "the right image does not show what the left one shows: " << r.fault_matched << " of "
-          << r.fault_searched << " textured blocks of the window match within +-" << max_d
-          << " px and +-" << rows_pm
+    if (r->fault_matched < o.min_matched_share * r->fault_searched) {
+      why << "the right image does not show what the left one shows: " << r->fault_matched << " of "
+          << r->fault_searched << " textured blocks of the window match within +-" << max_d
+          << " px and +-" << o.search_rows_px
           << " rows (a dead, covered or blurred right camera, or images of different moments)";
       return verdict(Status::kBadInput);
     }
   }
-  if (r.fault_matched >= o.min_fault_matches) {
-    if (r.fault_negative >= o.max_negative_share * r.fault_matched) {
-      why << "the left and right images look swapped: " << r.fault_negative << " of "
-          << r.fault_matched << " matched blocks lie at negative disparities";
+  if (r->fault_matched >= o.min_fault_matches) {
+    if (r->fault_negative >= o.max_negative_share * r->fault_matched) {
+      why << "the left and right images look swapped: " << r->fault_negative << " of "
+          << r->fault_matched << " matched blocks lie at negative disparities";
       return verdict(Status::kBadInput);
     }
     if (static_cast<int>(offsets.size()) >= o.min_fault_matches &&
-        std::abs(r.row_offset_px) >= o.max_row_offset_px) {
+        std::abs(r->row_offset_px) >= o.max_row_offset_px) {
       why.precision(2);
-      why << "the right image is " << std::abs(r.row_offset_px) << " px "
-          << (r.row_offset_px > 0 ? "below" : "above") << " the left one in the search window "
+      why << "the right image is " << std::abs(r->row_offset_px) << " px "
+          << (r->row_offset_px > 0 ? "below" : "above") << " the left one in the search window "
           << "(median of " << offsets.size() << " blocks; at most " << o.max_row_offset_px
           << " px): the rig's rectification no longer fits the cameras, recalibrate";
       return verdict(Status::kBadInput);
     }
   }
-  if (!any_placement || r.measured_share < o.min_measured_share) {
+  if (!any_placement || r->measured_share < o.min_measured_share) {
     why << "cannot tell whether a pallet is there: where the face's boards and blocks could be, "
-        << "the depth stage measured only " << Percent(r.measured_share) << " (at least "
-        << Percent(o.min_measured_share) << " needed; " << Percent(r.textureless_share)
+        << "the depth stage measured only " << Percent(r->measured_share) << " (at least "
+        << Percent(o.min_measured_share) << " needed; " << Percent(r->textureless_share)
         << " too faint to match";
-    if (r.lost_in_range > 0) {
-      why << "; " << r.lost_in_range << " blocks match at the face's depth but were not measured";
+    if (r->lost_in_range > 0) {
+      why << "; " << r->lost_in_range << " blocks match at the face's depth but were not measured";
     }
-    if (r.pocket_edges_seen >= 0) {
-      why << "; the image shows " << r.pocket_edges_seen << " of the pockets' 6 edges there";
+    if (r->pocket_edges_seen >= 0) {
+      why << "; the image shows " << r->pocket_edges_seen << " of the pockets' 6 edges there";
     }
     why << ")";
     return verdict(Status::kLowConfidence);
   }
+}
+
+}  // namespace
+
+WindowCheckResult CheckWindow(const WindowCheckOptions& o, const cv::Mat& left,
+                              const cv::Mat& right, cv::Range rows, double grey_to_8bit,
+                              const SearchWindow& window, const cv::Mat& disparity_px,
+                              const PalletFace& face, const EnvelopeOptions& envelope,
+                              const Eigen::Vector2d& focal_px, const Eigen::Vector2d& centre_px,
+                              const Eigen::Vector3d& expected) {
+  WindowCheckResult r;
+  const cv::Rect roi = window.roi_px;
+  if (!o.enabled || roi.area() <= 0 || left.type() != CV_32F || right.type() != CV_32F ||
+      disparity_px.size() != roi.size() || !(expected.z() > 0)) {
+    return r;
+  }
+  const int max_d = static_cast<int>(
+      std::ceil(std::max(o.min_search_disparity_px, 2.0 * window.max_disparity_px)));
+
+  // Both cameras' windows: the right one where the window's disparities put it.
+  const int row0 = std::max(roi.y, rows.start), row1 = std::min(roi.y + roi.height, rows.end);
+  if (row1 <= row0) return r;
+  r.ran = true;
+  const int right_x0 = std::max(0, roi.x - static_cast<int>(std::ceil(window.max_disparity_px)));
+  const int right_x1 = std::min(
+      right.cols, roi.x + roi.width - static_cast<int>(std::floor(window.min_disparity_px)));
+  cv::Scalar mean, stddev;
+  if (right_x1 > right_x0) {
+    cv::meanStdDev(right(cv::Rect(right_x0, row0, right_x1 - right_x0, row1 - row0)), mean, stddev);
+    r.right_mean_grey = mean[0] * grey_to_8bit;
+    r.right_stddev_grey = stddev[0] * grey_to_8bit;
+  }
+  cv::meanStdDev(left(cv::Rect(roi.x, row0, roi.width, row1 - row0)), mean, stddev);
+  const double left_stddev = stddev[0] * grey_to_8bit;
+  const double left_mean = mean[0] * grey_to_8bit;
+
+  const std::vector<Sample> samples =
+      MapSamples(o, left, right, rows, grey_to_8bit, window, disparity_px);
+  r.samples = static_cast<int>(samples.size());
+  const std::vector<double> offsets = SearchFaults(o, left, right, rows, max_d, samples, &r);
+  const std::vector<uint8_t> measured = MeasuredSamples(samples, window, &r);
+  const locate::PocketEdgeProbe edges(o, left, rows, grey_to_8bit, left_mean, face, focal_px,
+                                      centre_px, expected);
+  const bool any_placement = WorstPlacement(o, samples, measured, edges, face, envelope, focal_px,
+                                            centre_px, expected, &r);
+  JudgeWindow(o, left_stddev, max_d, offsets, any_placement, &r);
   return r;
 }
 
