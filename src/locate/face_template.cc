@@ -257,6 +257,92 @@ FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
   return placement;
 }
 
+// The correlation on cells twice as large (coarse to fine): its scores over the grid, and each
+// coarse position's centre (grid metres).
+struct CoarseMatch {
+  cv::Mat scores;  // CV_32F; empty where the template does not fit the grid
+  int kx2 = 0, ky2 = 0;
+  double cell = 0.0, half_width_m = 0.0, half_height_m = 0.0;
+  cv::Point2d Position(int i2, int j2) const {
+    return cv::Point2d((i2 + kx2 + 0.5) * 2 * cell - half_width_m,
+                       (j2 + ky2 + 0.5) * 2 * cell - half_height_m);
+  }
+};
+
+CoarseMatch MatchCoarse(const PalletFace& face, const Occupancy& occ, const cv::Mat& signed_occ) {
+  CoarseMatch c;
+  c.cell = occ.cell_m;
+  c.half_width_m = occ.half_width_m;
+  c.half_height_m = occ.half_height_m;
+  const cv::Mat& templ2 = CachedFaceTemplate(face, 2 * c.cell, &c.kx2, &c.ky2);
+  cv::Mat occ2;
+  const cv::Rect even(0, 0, signed_occ.cols & ~1, signed_occ.rows & ~1);
+  cv::resize(signed_occ(even), occ2, cv::Size(even.width / 2, even.height / 2), 0, 0,
+             cv::INTER_AREA);
+  if (templ2.cols <= occ2.cols && templ2.rows <= occ2.rows) {
+    cv::matchTemplate(occ2, templ2, c.scores, cv::TM_CCORR);
+  }
+  return c;
+}
+
+// The coarse peak within the search range (+-range_x, +-range_y about the grid's centre), grid
+// metres; (0, 0) where there is none.
+cv::Point2d CoarsePeak(const CoarseMatch& c, double range_x, double range_y) {
+  if (c.scores.empty()) return cv::Point2d(0.0, 0.0);
+  // The same range at the coarse cells.
+  auto coarse_index = [&](double centre_m, double half_m, int k) {
+    return (centre_m + half_m) / (2 * c.cell) - 0.5 - k;
+  };
+  const int ci_lo =
+      std::max(0, static_cast<int>(std::ceil(coarse_index(-range_x, c.half_width_m, c.kx2))));
+  const int ci_hi =
+      std::min(c.scores.cols - 1,
+               static_cast<int>(std::floor(coarse_index(range_x, c.half_width_m, c.kx2))));
+  const int cj_lo =
+      std::max(0, static_cast<int>(std::ceil(coarse_index(-range_y, c.half_height_m, c.ky2))));
+  const int cj_hi =
+      std::min(c.scores.rows - 1,
+               static_cast<int>(std::floor(coarse_index(range_y, c.half_height_m, c.ky2))));
+  if (ci_hi < ci_lo || cj_hi < cj_lo) return cv::Point2d(0.0, 0.0);
+  cv::Point peak2;
+  cv::minMaxLoc(c.scores(cv::Rect(ci_lo, cj_lo, ci_hi - ci_lo + 1, cj_hi - cj_lo + 1)), nullptr,
+                nullptr, nullptr, &peak2);
+  return c.Position(peak2.x + ci_lo, peak2.y + cj_lo);
+}
+
+// A second face of the same side: the best coarse position whose face does not overlap the
+// first's, placed on the fine cells, that passes the same limits as a face.
+bool SecondFace(const PocketDetectionOptions& o, const PalletFace& face, const Occupancy& occ,
+                const cv::Mat& signed_occ, const cv::Mat& templ, int kx, int ky,
+                const CoarseMatch& coarse, const FacePlacement& first, FacePlacement* second) {
+  const double cell = occ.cell_m;
+  double best = 0.0;
+  cv::Point best_at(-1, -1);
+  for (int j2 = 0; j2 < coarse.scores.rows; ++j2) {
+    for (int i2 = 0; i2 < coarse.scores.cols; ++i2) {
+      const cv::Point2d c = coarse.Position(i2, j2);
+      if (std::abs(c.x - first.center.x) < face.width_m - 2 * cell &&
+          std::abs(c.y - first.center.y) < face.height_m - 2 * cell) {
+        continue;
+      }
+      const double value = coarse.scores.at<float>(j2, i2);
+      if (value > best) {
+        best = value;
+        best_at = {i2, j2};
+      }
+    }
+  }
+  if (best_at.x < 0) return false;
+  const int n_i = signed_occ.cols - templ.cols + 1, n_j = signed_occ.rows - templ.rows + 1;
+  *second = PlaceFace(o, face, occ, signed_occ, templ, kx, ky,
+                      coarse.Position(best_at.x, best_at.y), 0, n_i - 1, 0, n_j - 1);
+  const bool overlaps = std::abs(second->center.x - first.center.x) < face.width_m - cell &&
+                        std::abs(second->center.y - first.center.y) < face.height_m - cell;
+  return !overlaps && second->score >= o.min_match_score && second->block_fill >= o.min_part_fill &&
+         second->solid_fill >= o.min_part_fill && second->pocket_fill[0] <= o.max_pocket_fill &&
+         second->pocket_fill[1] <= o.max_pocket_fill;
+}
+
 }  // namespace
 
 FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
@@ -319,42 +405,8 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   }
   // Coarse to fine: the correlation on cells twice as large over the whole range, then on the
   // cells themselves within kFineSearchCells of the coarse peak.
-  int kx2 = 0, ky2 = 0;
-  const cv::Mat& templ2 = CachedFaceTemplate(face, 2 * cell, &kx2, &ky2);
-  cv::Mat occ2;
-  const cv::Rect even(0, 0, signed_occ.cols & ~1, signed_occ.rows & ~1);
-  cv::resize(signed_occ(even), occ2, cv::Size(even.width / 2, even.height / 2), 0, 0,
-             cv::INTER_AREA);
-  cv::Point2d coarse_center(0.0, 0.0);  // relative to the grid's origin, metres
-  cv::Mat coarse;
-  // A coarse position's centre: (i2 + kx2 + 0.5) * 2 cell - half width.
-  auto coarse_position = [&](int i2, int j2) {
-    return cv::Point2d((i2 + kx2 + 0.5) * 2 * cell - occ.half_width_m,
-                       (j2 + ky2 + 0.5) * 2 * cell - occ.half_height_m);
-  };
-  if (templ2.cols <= occ2.cols && templ2.rows <= occ2.rows) {
-    cv::matchTemplate(occ2, templ2, coarse, cv::TM_CCORR);
-    // The same range at the coarse cells.
-    auto coarse_index = [&](double centre_m, double half_m, int k) {
-      return (centre_m + half_m) / (2 * cell) - 0.5 - k;
-    };
-    const int ci_lo =
-        std::max(0, static_cast<int>(std::ceil(coarse_index(-range_x, occ.half_width_m, kx2))));
-    const int ci_hi =
-        std::min(coarse.cols - 1,
-                 static_cast<int>(std::floor(coarse_index(range_x, occ.half_width_m, kx2))));
-    const int cj_lo =
-        std::max(0, static_cast<int>(std::ceil(coarse_index(-range_y, occ.half_height_m, ky2))));
-    const int cj_hi =
-        std::min(coarse.rows - 1,
-                 static_cast<int>(std::floor(coarse_index(range_y, occ.half_height_m, ky2))));
-    if (ci_hi >= ci_lo && cj_hi >= cj_lo) {
-      cv::Point peak2;
-      cv::minMaxLoc(coarse(cv::Rect(ci_lo, cj_lo, ci_hi - ci_lo + 1, cj_hi - cj_lo + 1)), nullptr,
-                    nullptr, nullptr, &peak2);
-      coarse_center = coarse_position(peak2.x + ci_lo, peak2.y + cj_lo);
-    }
-  }
+  const CoarseMatch coarse = MatchCoarse(face, occ, signed_occ);
+  const cv::Point2d coarse_center = CoarsePeak(coarse, range_x, range_y);
   const FacePlacement first =
       PlaceFace(o, face, occ, signed_occ, templ, kx, ky, coarse_center, i_lo, i_hi, j_lo, j_hi);
   match.score = first.score;
@@ -380,36 +432,12 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
       std::abs(first.center.x) >= range_x - cell || std::abs(first.center.y) >= range_y - cell;
 
   // A second face: the best coarse position whose face does not overlap the first's.
-  if (o.report_second_pallet && !coarse.empty()) {
-    double best = 0.0;
-    cv::Point best_at(-1, -1);
-    for (int j2 = 0; j2 < coarse.rows; ++j2) {
-      for (int i2 = 0; i2 < coarse.cols; ++i2) {
-        const cv::Point2d c = coarse_position(i2, j2);
-        if (std::abs(c.x - first.center.x) < face.width_m - 2 * cell &&
-            std::abs(c.y - first.center.y) < face.height_m - 2 * cell) {
-          continue;
-        }
-        const double value = coarse.at<float>(j2, i2);
-        if (value > best) {
-          best = value;
-          best_at = {i2, j2};
-        }
-      }
-    }
-    if (best_at.x >= 0) {
-      const FacePlacement second =
-          PlaceFace(o, face, occ, signed_occ, templ, kx, ky, coarse_position(best_at.x, best_at.y),
-                    0, n_i - 1, 0, n_j - 1);
-      const bool overlaps = std::abs(second.center.x - first.center.x) < face.width_m - cell &&
-                            std::abs(second.center.y - first.center.y) < face.height_m - cell;
-      if (!overlaps && second.score >= o.min_match_score && second.block_fill >= o.min_part_fill &&
-          second.solid_fill >= o.min_part_fill && second.pocket_fill[0] <= o.max_pocket_fill &&
-          second.pocket_fill[1] <= o.max_pocket_fill) {
-        match.second_found = true;
-        match.second_score = second.score;
-        match.second_camera_from_pallet = pose_at(second.center);
-      }
+  if (o.report_second_pallet && !coarse.scores.empty()) {
+    FacePlacement second;
+    if (SecondFace(o, face, occ, signed_occ, templ, kx, ky, coarse, first, &second)) {
+      match.second_found = true;
+      match.second_score = second.score;
+      match.second_camera_from_pallet = pose_at(second.center);
     }
   }
   return match;

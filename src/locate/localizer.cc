@@ -333,12 +333,12 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
   try {
     const StereoResult stereo = stereo_.Run(left, right, side, expected, window_options);
     result.timings = stereo.timings;
-    result.window = stereo.window;
+    result.diagnostics.window = stereo.window;
     // (A window too dark for the depth stage has its exposure checked too.)
     exposure = locate::CheckExposure(options_, stereo.left_rectified_roi, left.depth(),
                                      stereo.window.roi_px);
     if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
-    result.disparity_px = stereo.disparity.disparity_px;
+    result.diagnostics.disparity_px = stereo.disparity.disparity_px;
     measured = &stereo;
     const LocalizerOptions& o = options_;
     locate::SearchFrame frame(o, stereo_.rectification(), side, stereo, exposure.full_scale,
@@ -365,7 +365,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
         frame, refined.ok ? refined.camera_from_pallet : match.camera_from_pallet);
     if (voids.verdict.decided) return decided(voids.verdict);
     PalletEstimate estimate = locate::MakeEstimate(o, frame.face, match, refined, judged);
-    if (refined.ok) result.edge_points_px = refined.edge_points_px;
+    if (refined.ok) result.diagnostics.edge_points_px = refined.edge_points_px;
     const std::vector<std::string> blocked =
         locate::ProbePockets(frame, detection, voids, &estimate);
     estimate.score = locate::ScoreEstimate(frame, match, refined);

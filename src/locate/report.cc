@@ -223,7 +223,7 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
     return cv::Point2d(cx + f * p.x() / p.z(), cy + fy * p.y() / p.z());
   };
   const int thick = std::max(1, picture.cols / 640);
-  const cv::Rect window = result.window.roi_px;
+  const cv::Rect window = result.diagnostics.window.roi_px;
   if (window.area() > 0) cv::rectangle(picture, window, cv::Scalar(255, 255, 255), thick);
 
   if (!result.pallets.empty()) {
@@ -250,7 +250,7 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
       draw_rect(face.pockets[k],
                 p.pockets[k].blocked ? cv::Scalar(0, 0, 255) : cv::Scalar(255, 255, 0), thick + 1);
     }
-    for (const cv::Point2f& e : result.edge_points_px) {
+    for (const cv::Point2f& e : result.diagnostics.edge_points_px) {
       cv::circle(picture, e, 1, cv::Scalar(0, 255, 255), cv::FILLED);
     }
     // Axes, 100 mm: x red, y green, z blue.
@@ -267,13 +267,15 @@ cv::Mat DrawOverlay(const cv::Mat& rectified_left, const LocalizeResult& result,
   }
 
   // The window's disparity, colour-mapped, in the top-left corner.
-  if (!result.disparity_px.empty() &&
-      result.window.max_disparity_px > result.window.min_disparity_px) {
-    const double d_lo = result.window.min_disparity_px, d_hi = result.window.max_disparity_px;
+  if (!result.diagnostics.disparity_px.empty() &&
+      result.diagnostics.window.max_disparity_px > result.diagnostics.window.min_disparity_px) {
+    const double d_lo = result.diagnostics.window.min_disparity_px,
+                 d_hi = result.diagnostics.window.max_disparity_px;
     cv::Mat colour;
-    cv::applyColorMap(StretchToEightBit(result.disparity_px, d_lo, d_hi), colour,
+    cv::applyColorMap(StretchToEightBit(result.diagnostics.disparity_px, d_lo, d_hi), colour,
                       cv::COLORMAP_TURBO);
-    colour.setTo(cv::Scalar(0, 0, 0), result.disparity_px != result.disparity_px);
+    colour.setTo(cv::Scalar(0, 0, 0),
+                 result.diagnostics.disparity_px != result.diagnostics.disparity_px);
     const double s = std::min(1.0, 0.4 * picture.cols / colour.cols);
     cv::Mat inset;
     cv::resize(colour, inset, cv::Size(), s, s, cv::INTER_AREA);

@@ -46,8 +46,8 @@ TEST(CameraHint, BrightFrameAsksForLessExposureOnTheWindow) {
   EXPECT_LE(r.camera_hint.exposure_factor, 0.5);
   EXPECT_GT(r.camera_hint.exposure_factor, 0.05);
   EXPECT_GT(r.camera_hint.saturated_share, LocalizerOptions().max_saturated_share);
-  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window.roi_px);
-  EXPECT_GT(r.window.roi_px.area(), 0);
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.diagnostics.window.roi_px);
+  EXPECT_GT(r.diagnostics.window.roi_px.area(), 0);
   const std::string json = LocalizeJson(r, nullptr);
   EXPECT_NE(json.find("\"camera_hint\""), std::string::npos);
   EXPECT_NE(json.find("\"exposure_region_px\""), std::string::npos);
@@ -74,7 +74,7 @@ TEST(CameraHint, WellExposedFrameHasNone) {
   EXPECT_FALSE(r.camera_hint.present);
   EXPECT_EQ(LocalizeJson(r, nullptr).find("camera_hint"), std::string::npos);
   // Its window's exposure is measured all the same (the evaluation records it).
-  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window.roi_px);
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.diagnostics.window.roi_px);
   EXPECT_GE(r.camera_hint.mean_grey, LocalizerOptions().min_mean_grey);
   EXPECT_LE(r.camera_hint.saturated_share, LocalizerOptions().max_saturated_share);
 }

@@ -143,6 +143,14 @@ struct CameraHint {
   std::string advice;            // a sentence for the log
 };
 
+// What a search measured: its window, the depth stage's disparity over it, the refinement's edge
+// points.
+struct LocalizeDiagnostics {
+  SearchWindow window;
+  cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
+  std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
+};
+
 struct LocalizeResult {
   Status status = Status::kBadInput;
   std::string message;
@@ -152,9 +160,8 @@ struct LocalizeResult {
   // pocket_blocked, outside_envelope, low_confidence); pallets[1], when there is one, a second
   // face in the window (coarse_only, named in the message).
   std::vector<PalletEstimate> pallets;
-  SearchWindow window;
-  cv::Mat disparity_px;                     // CV_32F over the window, NaN where invalid
-  std::vector<cv::Point2f> edge_points_px;  // the refinement's edge points, rectified left image
+  // What the search measured, for pictures, logs and debugging (not what a truck acts on).
+  LocalizeDiagnostics diagnostics;
   // The window's exposure (mean_grey, saturated_share over exposure_region_px, empty when no
   // window was read); present, with a factor and the advice, when it is out of range.
   CameraHint camera_hint;
