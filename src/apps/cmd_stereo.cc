@@ -144,7 +144,7 @@ std::string StereoJson(const StereoResult& result, PalletSide side,
   };
   JsonWriter json;
   json.BeginObject();
-  json.Key("status").Value(ToString(result.status));
+  json.Key("status").Value(result.ok ? "ok" : ToString(Status::kBadInput));
   json.Key("message").Value(result.message);
   json.Key("side").Value(ToString(side));
   json.Key("expected_face_center_mm")
@@ -242,7 +242,7 @@ int RunOnce(const StereoArgs& args) {
                               : DefaultExpectedFaceCenter(options.window.envelope, args.frame.side);
   const StereoMatcher matcher(rig, options);
   StereoResult result = matcher.Run(left, right, args.frame.side, expected_m);
-  if (result.status == Status::kBadInput) {
+  if (!result.ok) {
     WriteBadInputJson(args.out + "/stereo.json", result.message, args.frame.side);
     std::cerr << "pallet stereo: " << result.message << "\n";
     return 1;

@@ -16,8 +16,6 @@ const char* ToString(Status status) {
       return "low_confidence";
     case Status::kBadInput:
       return "bad_input";
-    case Status::kOk:
-      return "ok";
     case Status::kNoRack:
       return "no_rack";
   }

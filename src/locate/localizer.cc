@@ -50,8 +50,8 @@ void CheckSlotIsEmpty(const LocalizerOptions& o, const Rectification& rectificat
       255.0 / full_scale, measured.window, matched, face, window_options.envelope,
       Eigen::Vector2d(camera.f, camera.fy), Eigen::Vector2d(camera.cx, camera.cy), expected);
   result->timings.Add("window_check", MsSince(start));
-  if (result->window_check.verdict != Status::kOk) {
-    result->status = result->window_check.verdict;
+  if (result->window_check.verdict) {
+    result->status = *result->window_check.verdict;
     result->message = result->window_check.reason + " (" + result->message + ")";
   }
 }
@@ -337,7 +337,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     // (A window too dark for the depth stage has its exposure checked too.)
     exposure = locate::CheckExposure(options_, stereo.left_rectified_roi, left.depth(),
                                      stereo.window.roi_px);
-    if (stereo.status != Status::kOk) return finish(Status::kBadInput, stereo.message);
+    if (!stereo.ok) return finish(Status::kBadInput, stereo.message);
     result.diagnostics.disparity_px = stereo.disparity.disparity_px;
     measured = &stereo;
     const LocalizerOptions& o = options_;

@@ -126,7 +126,7 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
     // What the frame showed of the window when no pallet face was found (sample blocks).
     const WindowCheckResult& c = result.window_check;
     json.Key("window_check").BeginObject();
-    json.Key("verdict").Value(ToString(c.verdict));
+    json.Key("verdict").Value(c.verdict ? ToString(*c.verdict) : "ok");
     json.Key("samples").Value(c.samples);
     json.Key("measured_share").Value(c.measured_share);
     json.Key("textureless_share").Value(c.textureless_share);

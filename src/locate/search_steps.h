@@ -101,7 +101,7 @@ Detection DetectFace(SearchFrame& f, OrganizedCloud* block_cloud);
 // A search that ends before a pose: its status and message, and what the frame showed.
 struct Verdict {
   bool decided = false;
-  Status status = Status::kOk;
+  Status status = Status::kNoPallet;  // (read only when decided)
   std::string message;
   // The frame shows what stands where the face would be (the pallet's other side, a face whose
   // pockets are measured closed): its no_pallet does not rest on what was not measured.

@@ -375,8 +375,8 @@ bool WorstPlacement(const WindowCheckOptions& o, const std::vector<Sample>& samp
   return any_placement;
 }
 
-// The verdict, cameras first, then the scene; r unchanged (kOk) when the window can show that
-// the slot is empty.
+// The verdict, cameras first, then the scene; none when the window can show that the slot is
+// empty.
 void JudgeWindow(const WindowCheckOptions& o, double left_stddev, int max_d,
                  const std::vector<double>& offsets, bool any_placement, WindowCheckResult* r) {
   std::ostringstream why;

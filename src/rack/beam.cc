@@ -297,7 +297,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   result.timings = stereo.timings;
   result.window = stereo.window;
   result.left_rectified_roi = stereo.left_rectified_roi;
-  if (stereo.status != Status::kOk) {
+  if (!stereo.ok) {
     // A frame that could not be read or rectified is bad input; a window the depth stage could
     // not work on (black, or without any texture: a dark slot) shows nothing either way.
     const bool rectified = !stereo.left_rectified_roi.empty();

@@ -141,7 +141,7 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
                                 const SearchWindowOptions& window_options) const {
   StereoResult result;
   auto fail = [&result](const std::string& message) {
-    result.status = Status::kBadInput;
+    result.ok = false;
     result.message = message;
     return result;
   };
@@ -176,7 +176,7 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   start = SteadyClock::now();
   result.cloud = MakeOrganizedCloud(result.disparity, rectification_);
   result.timings.Add("cloud", MsSince(start));
-  result.status = Status::kOk;
+  result.ok = true;
   return result;
 }
 

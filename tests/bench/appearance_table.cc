@@ -300,7 +300,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
     const StereoMatcher matcher(frame.rig, options.stereo);
     const StereoResult r = matcher.Run(frame.left, frame.right, side, nominal);
     ++s.frames;
-    if (!g_dump_dir.empty() && r.status == Status::kOk) {
+    if (!g_dump_dir.empty() && r.ok) {
       // The window of the left image beside the valid pixels (white), for a look.
       const std::string name = g_dump_dir + "/" + ToString(side) + "_" + std::to_string(i);
       cv::Mat left8, valid8;
@@ -328,7 +328,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
     }
     FrameRow row;
     std::string bound_text;
-    if (r.status == Status::kOk) {
+    if (r.ok) {
       const FaceParts fp = LabelParts(frame, r.window.roi_px);
       row = Measure(frame, r, fp);
       if (g_bound) {
@@ -351,7 +351,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         }
       }
     }
-    std::string status = r.status == Status::kOk ? "-" : "stereo_bad_input";
+    std::string status = r.ok ? "-" : "stereo_bad_input";
     Eigen::Vector3d e = Eigen::Vector3d::Constant(std::nan(""));
     double eyaw = std::nan("");
     if (locate) {
@@ -387,7 +387,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         i, row.mean_grey, row.saturated, row.valid, row.worst_part, row.worst_part_name.c_str(),
         row.rms, row.bias, row.pocket, status.c_str(), e.x(), e.y(), e.z(), eyaw,
         frame.appearance.c_str());
-    if (g_window_check && r.status == Status::kOk) {
+    if (g_window_check && r.ok) {
       const Rectification& rect = frame.rectification;
       const double to_8bit = frame.left.depth() == CV_16U ? 255.0 / 65535.0 : 1.0;
       auto check = [&](bool edges) {
@@ -400,12 +400,13 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
                            Eigen::Vector2d(rect.CxPx(), rect.CyPx()), nominal);
       };
       const WindowCheckResult with = check(true), without = check(false);
-      const bool ok_with = with.verdict == Status::kOk, ok_without = without.verdict == Status::kOk;
+      const bool ok_with = !with.verdict, ok_without = !without.verdict;
       s.check_ok_both += ok_with && ok_without;
       s.check_cleared_by_edges += ok_with && !ok_without;
       s.check_cannot_tell += !ok_with;
       std::printf("       window check: %s with the edges (%d of 6 seen), %s without\n",
-                  ToString(with.verdict), with.pocket_edges_seen, ToString(without.verdict));
+                  (with.verdict ? ToString(*with.verdict) : "ok"), with.pocket_edges_seen,
+                  (without.verdict ? ToString(*without.verdict) : "ok"));
     }
     if (!bound_text.empty()) std::printf("%s\n", bound_text.c_str());
     std::fflush(stdout);

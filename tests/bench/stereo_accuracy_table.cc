@@ -109,7 +109,7 @@ void Sweep(const char* base, PalletSide side, double z0_mm, int poses, double st
     const StereoMatcher matcher(frame.rig, options);
     const StereoResult r = matcher.Run(frame.left, frame.right, side,
                                        DefaultExpectedFaceCenter(EnvelopeOptions(), side));
-    if (r.status != Status::kOk) {
+    if (!r.ok) {
       std::printf("  %.1f: %s\n", z, r.message.c_str());
       continue;
     }

@@ -54,7 +54,7 @@ void DepthStage(benchmark::State& state, const std::string& scene_file, pallet::
     benchmark::DoNotOptimize(result.cloud.points_m.data);
     for (const auto& [stage, ms] : result.timings.stages_ms) stage_ms[stage] += ms;
   }
-  if (result.status != pallet::Status::kOk) state.SkipWithError(result.message.c_str());
+  if (!result.ok) state.SkipWithError(result.message.c_str());
   // The mean time of each stage over the iterations.
   for (const auto& [stage, ms] : stage_ms) {
     state.counters[stage + "_ms"] = ms / static_cast<double>(state.iterations());

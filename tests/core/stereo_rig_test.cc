@@ -235,7 +235,7 @@ TEST(StereoRigUnits, NameTheLikelyMistake) {
   const StereoMatcher matcher(MakeRectifiedRig(cv::Size(1280, 720), 700.0, 120), StereoOptions());
   const cv::Mat image(720, 1280, CV_8U, cv::Scalar(100));
   const StereoResult r = matcher.Run(image, image, PalletSide::kShort, Eigen::Vector3d(0, 0, 0.95));
-  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("baseline"), std::string::npos) << r.message;
 }
 

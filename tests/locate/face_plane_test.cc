@@ -15,7 +15,7 @@ namespace {
 TEST(FacePlane, IsTheFaceOfTheTruth) {
   for (const char* scene : {"short_nominal.yaml", "long_nominal.yaml", "short_yaw_m3.yaml"}) {
     const testing::StageFrame s = testing::MakeStageFrame(scene);
-    ASSERT_EQ(s.stereo.status, Status::kOk) << scene << ": " << s.stereo.message;
+    ASSERT_TRUE(s.stereo.ok) << scene << ": " << s.stereo.message;
     locate::Plane plane;
     std::string why;
     ASSERT_TRUE(locate::FitFacePlane(FacePlaneOptions(), s.stereo.cloud, s.stereo.window,
@@ -34,7 +34,7 @@ TEST(FacePlane, IsTheFaceOfTheTruth) {
 
 TEST(FacePlane, NoFaceInAnEmptySlot) {
   const testing::StageFrame s = testing::MakeStageFrame("short_empty_slot.yaml");
-  ASSERT_EQ(s.stereo.status, Status::kOk) << s.stereo.message;
+  ASSERT_TRUE(s.stereo.ok) << s.stereo.message;
   locate::Plane plane;
   std::string why;
   EXPECT_FALSE(locate::FitFacePlane(FacePlaneOptions(), s.stereo.cloud, s.stereo.window,

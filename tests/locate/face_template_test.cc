@@ -28,7 +28,7 @@ TEST(FaceTemplate, CoarsePoseWithinACellOfTheTruth) {
   for (const char* scene : {"short_nominal.yaml", "long_nominal.yaml", "short_corner_ppp.yaml",
                             "long_corner_mmm.yaml"}) {
     const testing::StageFrame s = testing::MakeStageFrame(scene);
-    ASSERT_EQ(s.stereo.status, Status::kOk) << scene << ": " << s.stereo.message;
+    ASSERT_TRUE(s.stereo.ok) << scene << ": " << s.stereo.message;
     const locate::FaceMatch m = Match(s, s.Face());
     ASSERT_TRUE(m.matched) << scene << ": " << m.why;
     EXPECT_GT(m.score, 0.9) << scene;

@@ -35,7 +35,7 @@ locate::Refinement Refine(const testing::StageFrame& s, const Pose& coarse,
 TEST(PoseRefiner, FromACoarsePoseToTheTruth) {
   for (const char* scene : {"short_nominal.yaml", "long_nominal.yaml", "short_yaw_m3.yaml"}) {
     const testing::StageFrame s = testing::MakeStageFrame(scene);
-    ASSERT_EQ(s.stereo.status, Status::kOk) << scene << ": " << s.stereo.message;
+    ASSERT_TRUE(s.stereo.ok) << scene << ": " << s.stereo.message;
     const Pose& truth = s.frame.camera_from_pallet;
     for (const Eigen::Vector3d shift :
          {Eigen::Vector3d(3.0, -2.0, 4.0), Eigen::Vector3d(-2.5, 2.0, -3.0)}) {

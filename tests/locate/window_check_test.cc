@@ -173,7 +173,7 @@ TEST(WindowCheck, BlockEvidenceFillsLostBlocksWithTheirTrueDisparity) {
   const StereoResult s =
       matcher.Run(f.left, f.right, PalletSide::kShort,
                   DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort));
-  ASSERT_EQ(s.status, Status::kOk) << s.message;
+  ASSERT_TRUE(s.ok) << s.message;
   // Lose the depth stage's disparities on the left block's face (as a faint texture would).
   cv::Mat lost = s.disparity.disparity_px.clone();
   const cv::Rect roi = s.window.roi_px;

@@ -86,7 +86,7 @@ TEST(StereoMatcher, FaceDisparityIsValidAccurateAndUnbiasedOverFractionalDispari
     const RenderedFrame frame =
         Render(std::string("base: short_nominal.yaml\npallet: {position_mm: ") + position + "}\n");
     const StereoResult r = Match(frame, PalletSide::kShort);
-    ASSERT_EQ(r.status, Status::kOk) << r.message;
+    ASSERT_TRUE(r.ok) << r.message;
     const FaceStats s = Measure(frame, r);
     ASSERT_GT(s.face, 30000);
     EXPECT_GE(s.valid, 0.98 * s.face);
@@ -102,7 +102,7 @@ TEST(StereoMatcher, LongSideAtHd1080) {
   const RenderedFrame frame =
       Render("base: long_nominal.yaml\npallet: {position_mm: [10, -6, 1357]}\n");
   const StereoResult r = Match(frame, PalletSide::kLong);
-  ASSERT_EQ(r.status, Status::kOk) << r.message;
+  ASSERT_TRUE(r.ok) << r.message;
   const FaceStats s = Measure(frame, r);
   EXPECT_GE(s.valid, 0.98 * s.face);
   EXPECT_GE(s.within_1px, 0.99 * s.valid);
@@ -130,8 +130,8 @@ TEST(StereoMatcher, PlaneCompletionAddsFacePixelsNotPockets) {
     StereoOptions on;
     on.disparity.completion.enabled = true;
     const StereoResult measured = Match(frame, side), completed = Match(frame, side, on);
-    ASSERT_EQ(measured.status, Status::kOk) << measured.message;
-    ASSERT_EQ(completed.status, Status::kOk) << completed.message;
+    ASSERT_TRUE(measured.ok) << measured.message;
+    ASSERT_TRUE(completed.ok) << completed.message;
     const FaceStats before = Measure(frame, measured), after = Measure(frame, completed);
     const cv::Mat& marks = completed.disparity.completed;
     ASSERT_EQ(marks.size(), completed.disparity.valid.size());
@@ -183,7 +183,7 @@ TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
   EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);  // not for kGradientSad
   options.disparity.matcher = DisparityOptions::Matcher::kBlockMatching;
   const StereoResult r = Match(frame, PalletSide::kShort, options);
-  ASSERT_EQ(r.status, Status::kOk) << r.message;
+  ASSERT_TRUE(r.ok) << r.message;
   const FaceStats s = Measure(frame, r);
   ASSERT_GT(s.face, 30000);
   EXPECT_GE(s.valid, 0.98 * s.face);
@@ -219,7 +219,7 @@ TEST(StereoMatcher, RawDistortedColourAnd16BitInput) {
   const RenderedFrame raw = Render("base: short_raw_distorted.yaml\n");
   ASSERT_FALSE(raw.rig.IsRectified());
   const StereoResult r = Match(raw, PalletSide::kShort);
-  ASSERT_EQ(r.status, Status::kOk) << r.message;
+  ASSERT_TRUE(r.ok) << r.message;
   FaceStats s = Measure(raw, r);
   EXPECT_GE(s.valid, 0.95 * s.face);
   EXPECT_LE(std::abs(s.bias), 0.05);
@@ -321,7 +321,7 @@ TEST(StereoMatcher, BadInputGetsASpecificStatus) {
   const Eigen::Vector3d expected(0, 0, 0.95);
   auto message = [&](const cv::Mat& l, const cv::Mat& r, const Eigen::Vector3d& e) {
     const StereoResult result = matcher.Run(l, r, PalletSide::kShort, e);
-    EXPECT_EQ(result.status, Status::kBadInput);
+    EXPECT_FALSE(result.ok);
     return result.message;
   };
   cv::Mat small;
@@ -343,7 +343,7 @@ TEST(StereoMatcher, BadInputGetsASpecificStatus) {
   narrow.window.max_disparity_override_px = 70;
   const StereoMatcher narrow_matcher(frame.rig, narrow);
   const StereoResult r = narrow_matcher.Run(frame.left, frame.right, PalletSide::kShort, expected);
-  EXPECT_EQ(r.status, Status::kBadInput);
+  EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("cannot hold the expected depth"), std::string::npos) << r.message;
 }
 

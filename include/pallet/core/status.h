@@ -15,11 +15,10 @@ enum class Status {
   kOutsideEnvelope,  // a pallet, but beyond the operating envelope
   kLowConfidence,    // an estimate too uncertain to act on
   kBadInput,         // the input cannot be used (sizes, calibration, files, non-finite values)
-  kOk,               // a stage that succeeded (stages before the pallet is known)
   kNoRack,           // `pallet rack`: no beam face where the rack's front beam is looked for
 };
 
-// "found", "no_pallet", "pocket_blocked", "outside_envelope", "low_confidence", "bad_input", "ok",
+// "found", "no_pallet", "pocket_blocked", "outside_envelope", "low_confidence", "bad_input",
 // "no_rack".
 const char* ToString(Status status);
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -129,9 +130,9 @@ struct WindowCheckResult {
   double row_offset_px = 0.0;  // median of the fault search's row offsets (right - left)
   double right_stddev_grey = 0.0;
   double right_mean_grey = 0.0;
-  // kOk when the frame can tell; otherwise kBadInput (the cameras or the rig) or kLowConfidence
-  // (the scene), with the reason.
-  Status verdict = Status::kOk;
+  // Empty when the frame can tell; otherwise kBadInput (the cameras or the rig) or
+  // kLowConfidence (the scene), with the reason.
+  std::optional<Status> verdict;
   std::string reason;
 };
 

@@ -23,7 +23,7 @@ struct StereoOptions {
 };
 
 struct StereoResult {
-  Status status = Status::kBadInput;  // kOk or kBadInput
+  bool ok = false;  // false: the frame cannot be used (bad input; the message says why)
   std::string message;
   SearchWindow window;
   DisparityMap disparity;
