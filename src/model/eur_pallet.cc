@@ -1,6 +1,7 @@
 #include "pallet/model/eur_pallet.h"
 
 #include <algorithm>
+#include <array>
 #include <functional>
 #include <stdexcept>
 
@@ -134,6 +135,65 @@ double EurPalletModel::DepthM(PalletSide side) const {
   return (side == PalletSide::kShort ? dimensions_.length_mm : dimensions_.width_mm) * kMetresPerMm;
 }
 
+namespace {
+
+// The face's pockets, left then right: the connected voids of the grid (cell edges xs, ys; cells
+// `solid` row by row) that reach into the block layer (between block_y_min and block_y_max).
+// Throws std::logic_error unless there are exactly two, each a rectangle.
+std::array<FaceRect, 2> FindPockets(const std::vector<double>& xs, const std::vector<double>& ys,
+                                    const std::vector<char>& solid, double block_y_min,
+                                    double block_y_max) {
+  const int nx = static_cast<int>(xs.size()) - 1;
+  const int ny = static_cast<int>(ys.size()) - 1;
+  std::vector<int> component(nx * ny, -1);
+  std::vector<FaceRect> pockets;
+  for (int start = 0; start < nx * ny; ++start) {
+    if (solid[start] || component[start] >= 0) continue;
+    const int id = static_cast<int>(pockets.size());
+    FaceRect extent{1e9, 1e9, -1e9, -1e9};
+    bool in_block_layer = false;
+    double area = 0.0;
+    std::vector<int> stack{start};
+    component[start] = id;
+    while (!stack.empty()) {
+      const int cell = stack.back();
+      stack.pop_back();
+      const int i = cell % nx, j = cell / nx;
+      extent = {std::min(extent.x_min, xs[i]), std::min(extent.y_min, ys[j]),
+                std::max(extent.x_max, xs[i + 1]), std::max(extent.y_max, ys[j + 1])};
+      area += (xs[i + 1] - xs[i]) * (ys[j + 1] - ys[j]);
+      const double cy = (ys[j] + ys[j + 1]) / 2;
+      in_block_layer |= cy > block_y_min && cy < block_y_max;
+      const int neighbours[4][2] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
+      for (const auto& n : neighbours) {
+        if (n[0] < 0 || n[1] < 0 || n[0] >= nx || n[1] >= ny) continue;
+        const int next = n[1] * nx + n[0];
+        if (!solid[next] && component[next] < 0) {
+          component[next] = id;
+          stack.push_back(next);
+        }
+      }
+    }
+    pockets.push_back(extent);
+    if (!in_block_layer) {
+      pockets.back().x_min = pockets.back().x_max;  // not a pocket: mark empty
+    } else if (std::abs(area - extent.Width() * extent.Height()) > 1e-12) {
+      throw std::logic_error("EPAL model: a pocket of the face is not a rectangle");
+    }
+  }
+  pockets.erase(std::remove_if(pockets.begin(), pockets.end(),
+                               [](const FaceRect& r) { return r.Width() <= 0.0; }),
+                pockets.end());
+  if (pockets.size() != 2) {
+    throw std::logic_error("EPAL model: a face must have exactly two pockets");
+  }
+  std::sort(pockets.begin(), pockets.end(),
+            [](const FaceRect& a, const FaceRect& b) { return a.x_min < b.x_min; });
+  return {pockets[0], pockets[1]};
+}
+
+}  // namespace
+
 PalletFace EurPalletModel::BuildFace(PalletSide side) const {
   PalletFace face;
   face.side = side;
@@ -182,51 +242,7 @@ PalletFace EurPalletModel::BuildFace(PalletSide side) const {
   };
 
   // Pockets: the connected voids that reach into the block layer.
-  std::vector<int> component(nx * ny, -1);
-  std::vector<FaceRect> pockets;
-  for (int start = 0; start < nx * ny; ++start) {
-    if (solid[start] || component[start] >= 0) continue;
-    const int id = static_cast<int>(pockets.size());
-    FaceRect extent{1e9, 1e9, -1e9, -1e9};
-    bool in_block_layer = false;
-    double area = 0.0;
-    std::vector<int> stack{start};
-    component[start] = id;
-    while (!stack.empty()) {
-      const int cell = stack.back();
-      stack.pop_back();
-      const int i = cell % nx, j = cell / nx;
-      extent = {std::min(extent.x_min, xs[i]), std::min(extent.y_min, ys[j]),
-                std::max(extent.x_max, xs[i + 1]), std::max(extent.y_max, ys[j + 1])};
-      area += (xs[i + 1] - xs[i]) * (ys[j + 1] - ys[j]);
-      const double cy = (ys[j] + ys[j + 1]) / 2;
-      in_block_layer |= cy > block_y_min && cy < block_y_max;
-      const int neighbours[4][2] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
-      for (const auto& n : neighbours) {
-        if (n[0] < 0 || n[1] < 0 || n[0] >= nx || n[1] >= ny) continue;
-        const int next = n[1] * nx + n[0];
-        if (!solid[next] && component[next] < 0) {
-          component[next] = id;
-          stack.push_back(next);
-        }
-      }
-    }
-    pockets.push_back(extent);
-    if (!in_block_layer) {
-      pockets.back().x_min = pockets.back().x_max;  // not a pocket: mark empty
-    } else if (std::abs(area - extent.Width() * extent.Height()) > 1e-12) {
-      throw std::logic_error("EPAL model: a pocket of the face is not a rectangle");
-    }
-  }
-  pockets.erase(std::remove_if(pockets.begin(), pockets.end(),
-                               [](const FaceRect& r) { return r.Width() <= 0.0; }),
-                pockets.end());
-  if (pockets.size() != 2) {
-    throw std::logic_error("EPAL model: a face must have exactly two pockets");
-  }
-  std::sort(pockets.begin(), pockets.end(),
-            [](const FaceRect& a, const FaceRect& b) { return a.x_min < b.x_min; });
-  face.pockets = {pockets[0], pockets[1]};
+  face.pockets = FindPockets(xs, ys, solid, block_y_min, block_y_max);
 
   // Edges: cell boundaries with solid on exactly one side, merged along their line.
   auto add_edge = [&face](Eigen::Vector2d a, Eigen::Vector2d b, Eigen::Vector2d solid_side) {

@@ -239,6 +239,53 @@ std::string Mm(double metres) {
   return text.str();
 }
 
+// The verdict of a window without the beam's outline: cannot tell where the edge is (a face
+// below a step seen in too few columns), no rack (the window measured, no plane at the beam's
+// depths) or cannot tell whether a beam is there.
+void NoOutline(const BeamOptions& o, const OutlineSearch& search, size_t candidates,
+               double measured, bool seed, int roi_width, BeamResult* result_in) {
+  BeamResult& result = *result_in;
+  std::ostringstream message;
+  if (!search.outline && search.most_edge_columns > 0) {
+    message << "cannot tell where the beam's top edge is: a face is below a step across the "
+            << "window, but only " << search.most_edge_columns << " of " << roi_width
+            << " columns show the step on one line";
+    result.status = Status::kLowConfidence;
+    result.message = message.str();
+    return;
+  }
+  if (!search.outline) {
+    message.precision(3);
+    const std::string what = candidates == 0 ? "no step across the window that could be its outline"
+                                             : "no step across the window with a face below it (" +
+                                                   std::to_string(candidates) + " tried)";
+    // No rack only where the depth stage measured the window and found no plane facing the
+    // camera at the beam's depths: a plane there is something a frame cannot call "no beam".
+    if (measured >= o.min_measured_share_for_no_rack && !seed) {
+      result.status = Status::kNoRack;
+      message << "no rack beam: " << what << " (the depth stage measured " << measured * 100.0
+              << "% of the window)";
+    } else {
+      result.status = Status::kLowConfidence;
+      message << "cannot tell whether a beam is there: " << what
+              << "; the depth stage measured only " << measured * 100.0
+              << "% of the window and the best face below a step matched " << search.best_seen
+              << " (a face without texture cannot be measured)";
+    }
+    result.message = message.str();
+    return;
+  }
+}
+
+// `image`'s rows `rows` smoothed for the photometric fit (the other rows left unset: only the
+// rows read are filled and read, as in the rectified images).
+cv::Mat SmoothedRows(const cv::Mat& image, cv::Range rows, const BeamOptions& o) {
+  cv::Mat out(image.size(), CV_32F);
+  cv::GaussianBlur(image.rowRange(rows), out.rowRange(rows), cv::Size(), o.smoothing_sigma_px,
+                   o.smoothing_sigma_px, cv::BORDER_REPLICATE);
+  return out;
+}
+
 }  // namespace
 
 BeamLocator::BeamLocator(const StereoRig& rig, const BeamOptions& options)
@@ -310,16 +357,8 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   const cv::Rect roi = stereo.disparity.roi_px;
   double lo = 0, hi = 0;
   cv::minMaxLoc(stereo.left_rectified_roi, &lo, &hi);
-  // (Only the rows read are filled and read, as in the rectified images.)
-  cv::Mat photo_left(stereo.left_rectified.size(), CV_32F);
-  cv::Mat photo_right(stereo.right_rectified.size(), CV_32F);
-  {
-    const cv::Range rows = stereo.rows_read;
-    cv::GaussianBlur(stereo.left_rectified.rowRange(rows), photo_left.rowRange(rows), cv::Size(),
-                     o.smoothing_sigma_px, o.smoothing_sigma_px, cv::BORDER_REPLICATE);
-    cv::GaussianBlur(stereo.right_rectified.rowRange(rows), photo_right.rowRange(rows), cv::Size(),
-                     o.smoothing_sigma_px, o.smoothing_sigma_px, cv::BORDER_REPLICATE);
-  }
+  const cv::Mat photo_left = SmoothedRows(stereo.left_rectified, stereo.rows_read, o);
+  const cv::Mat photo_right = SmoothedRows(stereo.right_rectified, stereo.rows_read, o);
   const BeamFrame f{cam,
                     roi,
                     stereo.left_rectified,
@@ -346,34 +385,8 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   const OutlineSearch search = FindOutline(o, f, candidates, seed, expected.z(), result.window);
   result.timings.Add("beam_outline", MsSince(start));
   start = SteadyClock::now();
-  if (!search.outline && search.most_edge_columns > 0) {
-    message << "cannot tell where the beam's top edge is: a face is below a step across the "
-            << "window, but only " << search.most_edge_columns << " of " << roi.width
-            << " columns show the step on one line";
-    result.status = Status::kLowConfidence;
-    result.message = message.str();
-    return result;
-  }
   if (!search.outline) {
-    message.precision(3);
-    const std::string what = candidates.empty()
-                                 ? "no step across the window that could be its outline"
-                                 : "no step across the window with a face below it (" +
-                                       std::to_string(candidates.size()) + " tried)";
-    // No rack only where the depth stage measured the window and found no plane facing the
-    // camera at the beam's depths: a plane there is something a frame cannot call "no beam".
-    if (measured >= o.min_measured_share_for_no_rack && !seed) {
-      result.status = Status::kNoRack;
-      message << "no rack beam: " << what << " (the depth stage measured " << measured * 100.0
-              << "% of the window)";
-    } else {
-      result.status = Status::kLowConfidence;
-      message << "cannot tell whether a beam is there: " << what
-              << "; the depth stage measured only " << measured * 100.0
-              << "% of the window and the best face below a step matched " << search.best_seen
-              << " (a face without texture cannot be measured)";
-    }
-    result.message = message.str();
+    NoOutline(o, search, candidates.size(), measured, seed.has_value(), roi.width, &result);
     return result;
   }
   const Outline& outline = *search.outline;
