@@ -227,6 +227,132 @@ void ReadRack(const Reader& r, const YAML::Node& map, Scene* scene, SceneFields*
     ReadMaterial(r, n, "rack.floor_material", &k.floor_material);
 }
 
+void ReadCamera(const Reader& r, const YAML::Node& map, Scene* scene) {
+  r.CheckKeys(map, "camera", {"supersampling", "lens_blur_sigma_px", "raw_distorted"});
+  if (const YAML::Node n = map["supersampling"]) {
+    scene->camera.supersampling = r.Integer(n, "camera.supersampling");
+    if (scene->camera.supersampling < 1 || scene->camera.supersampling > 8) {
+      r.Fail(n, "camera.supersampling", "must be between 1 and 8 samples per axis");
+    }
+  }
+  if (const YAML::Node n = map["lens_blur_sigma_px"])
+    scene->camera.lens_blur_sigma_px = r.NonNegative(n, "camera.lens_blur_sigma_px");
+  ReadBool(r, map, "camera", "raw_distorted", &scene->camera.raw_distorted);
+}
+
+// `appearance: random`, or a map of AppearanceSpec's fields.
+void ReadAppearance(const Reader& r, const YAML::Node& n, AppearanceSpec* spec) {
+  AppearanceSpec& a = *spec;
+  if (n.IsScalar()) {
+    if (r.String(n, "appearance") != "random")
+      r.Fail(n, "appearance", "expected 'random' or a map of the draw's settings");
+    a.random = true;
+  } else {
+    r.CheckKeys(n, "appearance",
+                {"random", "min_exposure_factor", "max_exposure_factor", "painted_share",
+                 "plastic_share", "wrapped_load_share", "rack_random", "any_wall_share",
+                 "min_light_factor", "max_light_factor"});
+    ReadBool(r, n, "appearance", "random", &a.random);
+    ReadBool(r, n, "appearance", "rack_random", &a.rack_random);
+    if (const YAML::Node v = n["min_light_factor"])
+      a.min_light_factor = r.Positive(v, "appearance.min_light_factor");
+    if (const YAML::Node v = n["max_light_factor"])
+      a.max_light_factor = r.Positive(v, "appearance.max_light_factor");
+    if (const YAML::Node v = n["min_exposure_factor"])
+      a.min_exposure_factor = r.Positive(v, "appearance.min_exposure_factor");
+    if (const YAML::Node v = n["max_exposure_factor"])
+      a.max_exposure_factor = r.Positive(v, "appearance.max_exposure_factor");
+    for (auto [name, field] : {std::pair<const char*, double*>{"painted_share", &a.painted_share},
+                               {"plastic_share", &a.plastic_share},
+                               {"wrapped_load_share", &a.wrapped_load_share},
+                               {"any_wall_share", &a.any_wall_share}}) {
+      if (const YAML::Node v = n[name]) {
+        *field = r.Number(v, std::string("appearance.") + name);
+        if (*field < 0 || *field > 1)
+          r.Fail(v, std::string("appearance.") + name, "must be in [0, 1]");
+      }
+    }
+  }
+}
+
+void ReadSensor(const Reader& r, const YAML::Node& map, SensorOptions* sensor) {
+  r.CheckKeys(map, "sensor",
+              {"quantum_efficiency", "system_gain_dn_per_e", "dark_noise_e", "dark_signal_e",
+               "saturation_capacity_e", "bit_depth", "exposure_ms", "noise"});
+  SensorOptions& s = *sensor;
+  if (const YAML::Node n = map["quantum_efficiency"]) {
+    s.quantum_efficiency = r.Positive(n, "sensor.quantum_efficiency");
+    if (s.quantum_efficiency > 1) r.Fail(n, "sensor.quantum_efficiency", "must be at most 1");
+  }
+  if (const YAML::Node n = map["system_gain_dn_per_e"])
+    s.system_gain_dn_per_e = r.Positive(n, "sensor.system_gain_dn_per_e");
+  if (const YAML::Node n = map["dark_noise_e"])
+    s.dark_noise_e = r.NonNegative(n, "sensor.dark_noise_e");
+  if (const YAML::Node n = map["dark_signal_e"])
+    s.dark_signal_e = r.NonNegative(n, "sensor.dark_signal_e");
+  if (const YAML::Node n = map["saturation_capacity_e"])
+    s.saturation_capacity_e = r.Positive(n, "sensor.saturation_capacity_e");
+  if (const YAML::Node n = map["bit_depth"]) {
+    s.bit_depth = r.Integer(n, "sensor.bit_depth");
+    if (s.bit_depth < 8 || s.bit_depth > 16)
+      r.Fail(n, "sensor.bit_depth", "must be between 8 and 16");
+  }
+  if (const YAML::Node n = map["exposure_ms"]) s.exposure_ms = r.Positive(n, "sensor.exposure_ms");
+  ReadBool(r, map, "sensor", "noise", &s.noise);
+}
+
+void ReadLights(const Reader& r, const YAML::Node& list, Scene* scene) {
+  if (!list.IsSequence()) r.Fail(list, "lights", "expected a list of lights");
+  scene->lights.clear();
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string key = "lights[" + std::to_string(i) + "]";
+    const YAML::Node map = list[i];
+    r.CheckKeys(map, key, {"name", "position_mm", "intensity", "shadows"});
+    LightSpec light;
+    if (const YAML::Node n = map["name"]) light.name = r.String(n, key + ".name");
+    if (!map["position_mm"]) r.Missing(map, key + ".position_mm");
+    light.position_m = r.Vector3(map["position_mm"], key + ".position_mm") / 1000.0;
+    if (!map["intensity"]) r.Missing(map, key + ".intensity");
+    light.intensity = r.NonNegative(map["intensity"], key + ".intensity");
+    ReadBool(r, map, key, "shadows", &light.shadows);
+    scene->lights.push_back(light);
+  }
+}
+
+void ReadBoxes(const Reader& r, const YAML::Node& list, Scene* scene) {
+  if (!list.IsSequence()) r.Fail(list, "boxes", "expected a list of boxes");
+  scene->boxes.clear();
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string key = "boxes[" + std::to_string(i) + "]";
+    const YAML::Node map = list[i];
+    r.CheckKeys(map, key,
+                {"name", "frame", "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "size_mm",
+                 "material"});
+    SceneBox box;
+    if (const YAML::Node n = map["name"]) box.name = r.String(n, key + ".name");
+    if (const YAML::Node n = map["frame"]) {
+      const std::string frame = r.String(n, key + ".frame");
+      if (frame == "camera") {
+        box.frame = SceneFrame::kCamera;
+      } else if (frame == "rack") {
+        box.frame = SceneFrame::kRack;
+      } else if (frame == "pallet") {
+        box.frame = SceneFrame::kPallet;
+      } else {
+        r.Fail(n, key + ".frame", "expected 'camera', 'rack' or 'pallet', got '" + frame + "'");
+      }
+    }
+    if (!map["position_mm"]) r.Missing(map, key + ".position_mm");
+    ReadPose(r, map, key, &box.frame_from_box, nullptr);
+    if (!map["size_mm"]) r.Missing(map, key + ".size_mm");
+    box.size_m = r.Vector3(map["size_mm"], key + ".size_mm") / 1000.0;
+    if (box.size_m.minCoeff() <= 0)
+      r.Fail(map["size_mm"], key + ".size_mm", "sizes must be positive");
+    if (const YAML::Node n = map["material"]) ReadMaterial(r, n, key + ".material", &box.material);
+    scene->boxes.push_back(box);
+  }
+}
+
 void ReadSceneFile(const std::string& path, Scene* scene, SceneFields* fields, int depth);
 
 void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneFields* fields,
@@ -255,78 +381,9 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
     if (seed < 0) r.Fail(n, "texture_seed", "must not be negative");
     scene->texture_seed = static_cast<uint64_t>(seed);
   }
-  if (const YAML::Node map = root["camera"]) {
-    r.CheckKeys(map, "camera", {"supersampling", "lens_blur_sigma_px", "raw_distorted"});
-    if (const YAML::Node n = map["supersampling"]) {
-      scene->camera.supersampling = r.Integer(n, "camera.supersampling");
-      if (scene->camera.supersampling < 1 || scene->camera.supersampling > 8) {
-        r.Fail(n, "camera.supersampling", "must be between 1 and 8 samples per axis");
-      }
-    }
-    if (const YAML::Node n = map["lens_blur_sigma_px"])
-      scene->camera.lens_blur_sigma_px = r.NonNegative(n, "camera.lens_blur_sigma_px");
-    ReadBool(r, map, "camera", "raw_distorted", &scene->camera.raw_distorted);
-  }
-  if (const YAML::Node n = root["appearance"]) {
-    // `appearance: random`, or a map of AppearanceSpec's fields.
-    AppearanceSpec& a = scene->appearance;
-    if (n.IsScalar()) {
-      if (r.String(n, "appearance") != "random")
-        r.Fail(n, "appearance", "expected 'random' or a map of the draw's settings");
-      a.random = true;
-    } else {
-      r.CheckKeys(n, "appearance",
-                  {"random", "min_exposure_factor", "max_exposure_factor", "painted_share",
-                   "plastic_share", "wrapped_load_share", "rack_random", "any_wall_share",
-                   "min_light_factor", "max_light_factor"});
-      ReadBool(r, n, "appearance", "random", &a.random);
-      ReadBool(r, n, "appearance", "rack_random", &a.rack_random);
-      if (const YAML::Node v = n["min_light_factor"])
-        a.min_light_factor = r.Positive(v, "appearance.min_light_factor");
-      if (const YAML::Node v = n["max_light_factor"])
-        a.max_light_factor = r.Positive(v, "appearance.max_light_factor");
-      if (const YAML::Node v = n["min_exposure_factor"])
-        a.min_exposure_factor = r.Positive(v, "appearance.min_exposure_factor");
-      if (const YAML::Node v = n["max_exposure_factor"])
-        a.max_exposure_factor = r.Positive(v, "appearance.max_exposure_factor");
-      for (auto [name, field] : {std::pair<const char*, double*>{"painted_share", &a.painted_share},
-                                 {"plastic_share", &a.plastic_share},
-                                 {"wrapped_load_share", &a.wrapped_load_share},
-                                 {"any_wall_share", &a.any_wall_share}}) {
-        if (const YAML::Node v = n[name]) {
-          *field = r.Number(v, std::string("appearance.") + name);
-          if (*field < 0 || *field > 1)
-            r.Fail(v, std::string("appearance.") + name, "must be in [0, 1]");
-        }
-      }
-    }
-  }
-  if (const YAML::Node map = root["sensor"]) {
-    r.CheckKeys(map, "sensor",
-                {"quantum_efficiency", "system_gain_dn_per_e", "dark_noise_e", "dark_signal_e",
-                 "saturation_capacity_e", "bit_depth", "exposure_ms", "noise"});
-    SensorOptions& s = scene->sensor;
-    if (const YAML::Node n = map["quantum_efficiency"]) {
-      s.quantum_efficiency = r.Positive(n, "sensor.quantum_efficiency");
-      if (s.quantum_efficiency > 1) r.Fail(n, "sensor.quantum_efficiency", "must be at most 1");
-    }
-    if (const YAML::Node n = map["system_gain_dn_per_e"])
-      s.system_gain_dn_per_e = r.Positive(n, "sensor.system_gain_dn_per_e");
-    if (const YAML::Node n = map["dark_noise_e"])
-      s.dark_noise_e = r.NonNegative(n, "sensor.dark_noise_e");
-    if (const YAML::Node n = map["dark_signal_e"])
-      s.dark_signal_e = r.NonNegative(n, "sensor.dark_signal_e");
-    if (const YAML::Node n = map["saturation_capacity_e"])
-      s.saturation_capacity_e = r.Positive(n, "sensor.saturation_capacity_e");
-    if (const YAML::Node n = map["bit_depth"]) {
-      s.bit_depth = r.Integer(n, "sensor.bit_depth");
-      if (s.bit_depth < 8 || s.bit_depth > 16)
-        r.Fail(n, "sensor.bit_depth", "must be between 8 and 16");
-    }
-    if (const YAML::Node n = map["exposure_ms"])
-      s.exposure_ms = r.Positive(n, "sensor.exposure_ms");
-    ReadBool(r, map, "sensor", "noise", &s.noise);
-  }
+  if (const YAML::Node map = root["camera"]) ReadCamera(r, map, scene);
+  if (const YAML::Node n = root["appearance"]) ReadAppearance(r, n, &scene->appearance);
+  if (const YAML::Node map = root["sensor"]) ReadSensor(r, map, &scene->sensor);
   if (const YAML::Node map = root["pallet"]) ReadPallet(r, map, scene, fields);
   if (const YAML::Node map = root["load"]) {
     r.CheckKeys(map, "load", {"present", "size_mm", "setback_mm", "material"});
@@ -374,59 +431,10 @@ void ReadSceneNode(const Reader& r, const YAML::Node& root, Scene* scene, SceneF
     ReadMm(r, map, "forks", "length_mm", &f.length_m);
     if (const YAML::Node n = map["material"]) ReadMaterial(r, n, "forks.material", &f.material);
   }
-  if (const YAML::Node list = root["lights"]) {
-    if (!list.IsSequence()) r.Fail(list, "lights", "expected a list of lights");
-    scene->lights.clear();
-    for (size_t i = 0; i < list.size(); ++i) {
-      const std::string key = "lights[" + std::to_string(i) + "]";
-      const YAML::Node map = list[i];
-      r.CheckKeys(map, key, {"name", "position_mm", "intensity", "shadows"});
-      LightSpec light;
-      if (const YAML::Node n = map["name"]) light.name = r.String(n, key + ".name");
-      if (!map["position_mm"]) r.Missing(map, key + ".position_mm");
-      light.position_m = r.Vector3(map["position_mm"], key + ".position_mm") / 1000.0;
-      if (!map["intensity"]) r.Missing(map, key + ".intensity");
-      light.intensity = r.NonNegative(map["intensity"], key + ".intensity");
-      ReadBool(r, map, key, "shadows", &light.shadows);
-      scene->lights.push_back(light);
-    }
-  }
+  if (const YAML::Node list = root["lights"]) ReadLights(r, list, scene);
   if (const YAML::Node n = root["ambient"]) scene->ambient = r.NonNegative(n, "ambient");
   if (const YAML::Node n = root["background"]) scene->background = r.NonNegative(n, "background");
-  if (const YAML::Node list = root["boxes"]) {
-    if (!list.IsSequence()) r.Fail(list, "boxes", "expected a list of boxes");
-    scene->boxes.clear();
-    for (size_t i = 0; i < list.size(); ++i) {
-      const std::string key = "boxes[" + std::to_string(i) + "]";
-      const YAML::Node map = list[i];
-      r.CheckKeys(map, key,
-                  {"name", "frame", "position_mm", "yaw_deg", "pitch_deg", "roll_deg", "size_mm",
-                   "material"});
-      SceneBox box;
-      if (const YAML::Node n = map["name"]) box.name = r.String(n, key + ".name");
-      if (const YAML::Node n = map["frame"]) {
-        const std::string frame = r.String(n, key + ".frame");
-        if (frame == "camera") {
-          box.frame = SceneFrame::kCamera;
-        } else if (frame == "rack") {
-          box.frame = SceneFrame::kRack;
-        } else if (frame == "pallet") {
-          box.frame = SceneFrame::kPallet;
-        } else {
-          r.Fail(n, key + ".frame", "expected 'camera', 'rack' or 'pallet', got '" + frame + "'");
-        }
-      }
-      if (!map["position_mm"]) r.Missing(map, key + ".position_mm");
-      ReadPose(r, map, key, &box.frame_from_box, nullptr);
-      if (!map["size_mm"]) r.Missing(map, key + ".size_mm");
-      box.size_m = r.Vector3(map["size_mm"], key + ".size_mm") / 1000.0;
-      if (box.size_m.minCoeff() <= 0)
-        r.Fail(map["size_mm"], key + ".size_mm", "sizes must be positive");
-      if (const YAML::Node n = map["material"])
-        ReadMaterial(r, n, key + ".material", &box.material);
-      scene->boxes.push_back(box);
-    }
-  }
+  if (const YAML::Node list = root["boxes"]) ReadBoxes(r, list, scene);
 }
 
 void ReadSceneFile(const std::string& path, Scene* scene, SceneFields* fields, int depth) {
