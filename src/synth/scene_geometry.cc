@@ -51,109 +51,132 @@ int AddBox(SceneGeometry* g, const Pose& camera_from_box, const Eigen::Vector3d&
   return static_cast<int>(g->primitives.size()) - 1;
 }
 
-SceneGeometry BuildSceneGeometry(const Scene& scene) {
-  SceneGeometry g;
-  uint32_t seed = static_cast<uint32_t>(scene.texture_seed * 7919u);
-  auto next_seed = [&seed]() { return seed = Hash32(seed + 0x9e3779b9U); };
+namespace {
 
+// The shaders' seeds, drawn in the order the scene's surfaces are added.
+struct SeedStream {
+  uint32_t seed;
+  uint32_t Next() { return seed = Hash32(seed + 0x9e3779b9U); }
+};
+
+// The pallet and what is in or on it: a fake face's closed pockets, the blockers in its pockets,
+// a load, a collar.
+void AddPalletWithLoad(const Scene& scene, SeedStream* seeds, SceneGeometry* g_out) {
+  SceneGeometry& g = *g_out;
   const PalletSpec& pallet = scene.pallet;
   const PalletFace& face = StandardEurPallet().Face(pallet.side);
   const double depth = StandardEurPallet().DepthM(pallet.side);
   const double top_y = face.bounds.y_min;
-  const double under_y = face.bounds.y_max;
-  if (pallet.present) {
-    const Pose& camera_from_pallet = pallet.camera_from_pallet;
-    AddPallet(&g, camera_from_pallet, pallet.side, pallet.material, next_seed(),
-              SurfaceLabel::kPalletOther, true);
-    const double board = StandardEurPallet().dimensions().board_thickness_mm * 1e-3;
-    if (pallet.fake_face) {
-      for (const FaceRect& r : face.pockets) {
-        AddExtent(&g, camera_from_pallet, {r.x_min, r.y_min, 0.0}, {r.x_max, r.y_max, board},
-                  pallet.material, next_seed(), SurfaceLabel::kLoad);
-      }
-    }
-    for (int pocket : pallet.blocked_pockets) {
-      const FaceRect& r = face.pockets[pocket];
-      constexpr double kClearance = 0.001;
-      AddExtent(&g, camera_from_pallet,
-                {r.x_min + kClearance, r.y_min + kClearance, pallet.blocked_depth_m},
-                {r.x_max - kClearance, r.y_max - kClearance, pallet.blocked_depth_m + 0.2},
-                pallet.blocker_material, next_seed(), SurfaceLabel::kLoad);
-    }
-    const LoadSpec& load = scene.load;
-    if (load.present) {
-      AddExtent(&g, camera_from_pallet,
-                {-load.size_m.x() / 2, top_y - load.size_m.y(), load.setback_m},
-                {load.size_m.x() / 2, top_y, load.setback_m + load.size_m.z()}, load.material,
-                next_seed(), SurfaceLabel::kLoad);
-    }
-    const CollarSpec& collar = scene.collar;
-    if (collar.present) {
-      const double w = face.width_m / 2, t = collar.wall_thickness_m;
-      const double z0 = collar.flush ? 0.0 : collar.setback_m;
-      const double z1 = depth - z0;
-      const double y0 = top_y - collar.height_m, y1 = top_y;
-      AddExtent(&g, camera_from_pallet, {-w, y0, z0}, {w, y1, z0 + t}, collar.material, next_seed(),
-                SurfaceLabel::kLoad);
-      AddExtent(&g, camera_from_pallet, {-w, y0, z1 - t}, {w, y1, z1}, collar.material, next_seed(),
-                SurfaceLabel::kLoad);
-      AddExtent(&g, camera_from_pallet, {-w, y0, z0 + t}, {-w + t, y1, z1 - t}, collar.material,
-                next_seed(), SurfaceLabel::kLoad);
-      AddExtent(&g, camera_from_pallet, {w - t, y0, z0 + t}, {w, y1, z1 - t}, collar.material,
-                next_seed(), SurfaceLabel::kLoad);
+  const Pose& camera_from_pallet = pallet.camera_from_pallet;
+  AddPallet(&g, camera_from_pallet, pallet.side, pallet.material, seeds->Next(),
+            SurfaceLabel::kPalletOther, true);
+  const double board = StandardEurPallet().dimensions().board_thickness_mm * 1e-3;
+  if (pallet.fake_face) {
+    for (const FaceRect& r : face.pockets) {
+      AddExtent(&g, camera_from_pallet, {r.x_min, r.y_min, 0.0}, {r.x_max, r.y_max, board},
+                pallet.material, seeds->Next(), SurfaceLabel::kLoad);
     }
   }
+  for (int pocket : pallet.blocked_pockets) {
+    const FaceRect& r = face.pockets[pocket];
+    constexpr double kClearance = 0.001;
+    AddExtent(&g, camera_from_pallet,
+              {r.x_min + kClearance, r.y_min + kClearance, pallet.blocked_depth_m},
+              {r.x_max - kClearance, r.y_max - kClearance, pallet.blocked_depth_m + 0.2},
+              pallet.blocker_material, seeds->Next(), SurfaceLabel::kLoad);
+  }
+  const LoadSpec& load = scene.load;
+  if (load.present) {
+    AddExtent(&g, camera_from_pallet,
+              {-load.size_m.x() / 2, top_y - load.size_m.y(), load.setback_m},
+              {load.size_m.x() / 2, top_y, load.setback_m + load.size_m.z()}, load.material,
+              seeds->Next(), SurfaceLabel::kLoad);
+  }
+  const CollarSpec& collar = scene.collar;
+  if (collar.present) {
+    const double w = face.width_m / 2, t = collar.wall_thickness_m;
+    const double z0 = collar.flush ? 0.0 : collar.setback_m;
+    const double z1 = depth - z0;
+    const double y0 = top_y - collar.height_m, y1 = top_y;
+    AddExtent(&g, camera_from_pallet, {-w, y0, z0}, {w, y1, z0 + t}, collar.material, seeds->Next(),
+              SurfaceLabel::kLoad);
+    AddExtent(&g, camera_from_pallet, {-w, y0, z1 - t}, {w, y1, z1}, collar.material, seeds->Next(),
+              SurfaceLabel::kLoad);
+    AddExtent(&g, camera_from_pallet, {-w, y0, z0 + t}, {-w + t, y1, z1 - t}, collar.material,
+              seeds->Next(), SurfaceLabel::kLoad);
+    AddExtent(&g, camera_from_pallet, {w - t, y0, z0 + t}, {w, y1, z1 - t}, collar.material,
+              seeds->Next(), SurfaceLabel::kLoad);
+  }
+}
 
+// The rack: the bay's beams (front and rear, two levels), its uprights, the floor, and behind the
+// slot a wall or a pallet in the slot behind with its beams and a wall.
+void AddRack(const Scene& scene, SeedStream* seeds, SceneGeometry* g_out) {
+  SceneGeometry& g = *g_out;
+  const PalletSpec& pallet = scene.pallet;
+  const double depth = StandardEurPallet().DepthM(pallet.side);
+  const double under_y = StandardEurPallet().Face(pallet.side).bounds.y_max;
   const RackSpec& rack = scene.rack;
   const Pose& camera_from_rack = rack.camera_from_rack;
-  if (rack.present) {
-    const double half_bay = rack.bay_width_m / 2;
-    const double beam_top = under_y;
-    const double front_z = rack.beam_setback_m;
-    const double rear_z = depth - rack.beam_setback_m - rack.beam_depth_m;
-    for (double level_top : {beam_top, beam_top - rack.level_height_m - rack.beam_height_m}) {
-      for (double z : {front_z, rear_z}) {
-        AddExtent(&g, camera_from_rack, {-half_bay, level_top, z},
-                  {half_bay, level_top + rack.beam_height_m, z + rack.beam_depth_m},
-                  rack.beam_material, next_seed(), SurfaceLabel::kRack);
-      }
-    }
-    const double floor_y = rack.floor_below_beam_m > 0 ? beam_top + rack.floor_below_beam_m : 10.0;
-    const double post_top = beam_top - 2 * rack.level_height_m;
-    for (double side : {-1.0, 1.0}) {
-      const double x0 = side * half_bay, x1 = side * (half_bay + rack.upright_width_m);
-      for (double z : {front_z, rear_z}) {
-        AddExtent(&g, camera_from_rack, {std::min(x0, x1), post_top, z - 0.02},
-                  {std::max(x0, x1), floor_y, z + rack.beam_depth_m + 0.02}, rack.upright_material,
-                  next_seed(), SurfaceLabel::kRack);
-      }
-    }
-    if (rack.floor_below_beam_m > 0) {
-      AddExtent(&g, camera_from_rack, {-30.0, floor_y, -10.0}, {30.0, floor_y + 0.2, 30.0},
-                rack.floor_material, next_seed(), SurfaceLabel::kFloor);
-    }
-    if (rack.back == RackSpec::Back::kWall) {
-      AddExtent(&g, camera_from_rack, {-30.0, -20.0, rack.back_distance_m},
-                {30.0, floor_y, rack.back_distance_m + 0.2}, rack.wall_material, next_seed(),
-                SurfaceLabel::kBack);
-    } else if (rack.back == RackSpec::Back::kPallet) {
-      // The pallet in the slot behind, on its own beams, and the wall behind both.
-      const double behind = rack.back_distance_m;
-      AddPallet(&g, camera_from_rack * Translation({0.0, 0.0, behind}), pallet.side,
-                MaterialPreset(MaterialKind::kWoodDirty), next_seed(), SurfaceLabel::kBack, false);
-      for (double z : {behind + front_z, behind + rear_z}) {
-        AddExtent(&g, camera_from_rack, {-half_bay, beam_top, z},
-                  {half_bay, beam_top + rack.beam_height_m, z + rack.beam_depth_m},
-                  rack.beam_material, next_seed(), SurfaceLabel::kRack);
-      }
-      const double wall_z = behind + depth + 0.3;
-      AddExtent(&g, camera_from_rack, {-30.0, -20.0, wall_z}, {30.0, floor_y, wall_z + 0.2},
-                rack.wall_material, next_seed(), SurfaceLabel::kBack);
+  const double half_bay = rack.bay_width_m / 2;
+  const double beam_top = under_y;
+  const double front_z = rack.beam_setback_m;
+  const double rear_z = depth - rack.beam_setback_m - rack.beam_depth_m;
+  for (double level_top : {beam_top, beam_top - rack.level_height_m - rack.beam_height_m}) {
+    for (double z : {front_z, rear_z}) {
+      AddExtent(&g, camera_from_rack, {-half_bay, level_top, z},
+                {half_bay, level_top + rack.beam_height_m, z + rack.beam_depth_m},
+                rack.beam_material, seeds->Next(), SurfaceLabel::kRack);
     }
   }
+  const double floor_y = rack.floor_below_beam_m > 0 ? beam_top + rack.floor_below_beam_m : 10.0;
+  const double post_top = beam_top - 2 * rack.level_height_m;
+  for (double side : {-1.0, 1.0}) {
+    const double x0 = side * half_bay, x1 = side * (half_bay + rack.upright_width_m);
+    for (double z : {front_z, rear_z}) {
+      AddExtent(&g, camera_from_rack, {std::min(x0, x1), post_top, z - 0.02},
+                {std::max(x0, x1), floor_y, z + rack.beam_depth_m + 0.02}, rack.upright_material,
+                seeds->Next(), SurfaceLabel::kRack);
+    }
+  }
+  if (rack.floor_below_beam_m > 0) {
+    AddExtent(&g, camera_from_rack, {-30.0, floor_y, -10.0}, {30.0, floor_y + 0.2, 30.0},
+              rack.floor_material, seeds->Next(), SurfaceLabel::kFloor);
+  }
+  if (rack.back == RackSpec::Back::kWall) {
+    AddExtent(&g, camera_from_rack, {-30.0, -20.0, rack.back_distance_m},
+              {30.0, floor_y, rack.back_distance_m + 0.2}, rack.wall_material, seeds->Next(),
+              SurfaceLabel::kBack);
+  } else if (rack.back == RackSpec::Back::kPallet) {
+    // The pallet in the slot behind, on its own beams, and the wall behind both.
+    const double behind = rack.back_distance_m;
+    AddPallet(&g, camera_from_rack * Translation({0.0, 0.0, behind}), pallet.side,
+              MaterialPreset(MaterialKind::kWoodDirty), seeds->Next(), SurfaceLabel::kBack, false);
+    for (double z : {behind + front_z, behind + rear_z}) {
+      AddExtent(&g, camera_from_rack, {-half_bay, beam_top, z},
+                {half_bay, beam_top + rack.beam_height_m, z + rack.beam_depth_m},
+                rack.beam_material, seeds->Next(), SurfaceLabel::kRack);
+    }
+    const double wall_z = behind + depth + 0.3;
+    AddExtent(&g, camera_from_rack, {-30.0, -20.0, wall_z}, {30.0, floor_y, wall_z + 0.2},
+              rack.wall_material, seeds->Next(), SurfaceLabel::kBack);
+  }
+}
+
+}  // namespace
+
+SceneGeometry BuildSceneGeometry(const Scene& scene) {
+  SceneGeometry g;
+  SeedStream seeds{static_cast<uint32_t>(scene.texture_seed * 7919u)};
+
+  const PalletSpec& pallet = scene.pallet;
+  if (pallet.present) AddPalletWithLoad(scene, &seeds, &g);
+
+  const Pose& camera_from_rack = scene.rack.camera_from_rack;
+  if (scene.rack.present) AddRack(scene, &seeds, &g);
   for (double offset : scene.neighbours.offsets_m) {
     AddPallet(&g, camera_from_rack * Translation({offset, 0.0, 0.0}), pallet.side,
-              scene.neighbours.material, next_seed(), SurfaceLabel::kNeighbour, false);
+              scene.neighbours.material, seeds.Next(), SurfaceLabel::kNeighbour, false);
   }
 
   const ForksSpec& forks = scene.forks;
@@ -164,7 +187,7 @@ SceneGeometry BuildSceneGeometry(const Scene& scene) {
                 {x - forks.width_m / 2, forks.top_below_camera_m, forks.start_m},
                 {x + forks.width_m / 2, forks.top_below_camera_m + forks.thickness_m,
                  forks.start_m + forks.length_m},
-                forks.material, next_seed(), SurfaceLabel::kForks);
+                forks.material, seeds.Next(), SurfaceLabel::kForks);
     }
   }
 
@@ -174,7 +197,7 @@ SceneGeometry BuildSceneGeometry(const Scene& scene) {
     if (box.frame == SceneFrame::kPallet) camera_from_frame = pallet.camera_from_pallet;
     Shader shader;
     shader.material = box.material;
-    AddBox(&g, camera_from_frame * box.frame_from_box, box.size_m, shader, next_seed(),
+    AddBox(&g, camera_from_frame * box.frame_from_box, box.size_m, shader, seeds.Next(),
            SurfaceLabel::kOther);
   }
   return g;
