@@ -229,6 +229,17 @@ Eigen::Vector2d Undistort(const std::vector<double>& d, const Eigen::Vector2d& d
 
 }  // namespace
 
+// The normalised coordinate of each sample along a row (or a column) of `pixels` pixels with
+// `supersampling` samples each, on the regular grid: (sample's pixel coordinate - c) / f.
+std::vector<float> SampleCoordinates(int pixels, int supersampling, double c, double f) {
+  std::vector<float> out(static_cast<size_t>(pixels) * supersampling);
+  for (size_t i = 0; i < out.size(); ++i) {
+    out[i] = static_cast<float>(
+        ((i / supersampling) - 0.5 + ((i % supersampling) + 0.5) / supersampling - c) / f);
+  }
+  return out;
+}
+
 cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shaders,
                       const Lighting& lighting, const ViewCamera& view, int supersampling,
                       double exposure_ms, double lens_blur_sigma_px, SampleGrid sample_grid) {
@@ -251,16 +262,8 @@ cv::Mat RenderPhotons(const RayCaster& caster, const std::vector<Shader>& shader
   // row only (on the regular grid).
   const bool rotated = sample_grid == SampleGrid::kRotated;
   const bool pinhole = use_grid && !distorted && !rotated;
-  std::vector<float> column_x(static_cast<size_t>(view.size.width) * supersampling);
-  std::vector<float> row_y(static_cast<size_t>(view.size.height) * supersampling);
-  for (size_t i = 0; i < column_x.size(); ++i) {
-    column_x[i] = static_cast<float>(
-        ((i / supersampling) - 0.5 + ((i % supersampling) + 0.5) / supersampling - cx) / fx);
-  }
-  for (size_t i = 0; i < row_y.size(); ++i) {
-    row_y[i] = static_cast<float>(
-        ((i / supersampling) - 0.5 + ((i % supersampling) + 0.5) / supersampling - cy) / fy);
-  }
+  const std::vector<float> column_x = SampleCoordinates(view.size.width, supersampling, cx, fx);
+  const std::vector<float> row_y = SampleCoordinates(view.size.height, supersampling, cy, fy);
   std::vector<LightGrids> light_grids;
   for (const LightSpec& light : lighting.lights) {
     light_grids.emplace_back(prims, light.position_m.cast<float>());
