@@ -12,6 +12,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -157,7 +158,7 @@ LocateArgs ParseArgs(const Args& args) {
   return parsed;
 }
 
-void PrintSummary(const LocalizeResult& r, const Pose* truck) {
+void PrintSummary(const LocalizeResult& r) {
   char line[512];
   std::printf("status: %s\n%s\n", ToString(r.status), r.message.c_str());
   if (r.camera_hint.present) std::printf("camera hint: %s\n", r.camera_hint.advice.c_str());
@@ -180,9 +181,8 @@ void PrintSummary(const LocalizeResult& r, const Pose* truck) {
                   pocket.center_m.z() * 1e3, pocket.width_m * 1e3, pocket.height_m * 1e3,
                   pocket.blocked ? ", BLOCKED" : "");
     }
-    if (p.fork_adjustment || truck) {
-      const ForkAdjustment f =
-          p.fork_adjustment ? *p.fork_adjustment : ComputeForkAdjustment(*truck, p);
+    if (p.fork_adjustment) {
+      const ForkAdjustment& f = *p.fork_adjustment;
       std::printf(
           "  fork adjustment: side shift %+.1f mm, lift %+.1f mm, travel %.1f mm, yaw %+.3f deg\n",
           f.side_shift_mm, f.lift_mm, f.travel_mm, f.yaw_deg);
@@ -208,10 +208,8 @@ LocalizeResult BadFrame(const LocateArgs& args, const Eigen::Vector3d& expected,
 // filtered pose and the configuration; the statuses counted.
 class LineWriter {
  public:
-  LineWriter(const LocateArgs& args, const LocateConfig& config, const Pose* truck)
-      : truck_(truck),
-        filter_(config.pose_filter),
-        config_json_(ConfigJson(config, args.config_path)) {
+  LineWriter(const LocateArgs& args, const LocateConfig& config)
+      : filter_(config.pose_filter), config_json_(ConfigJson(config, args.config_path)) {
     if (!args.json_path.empty()) {
       file_.open(args.json_path);
       if (!file_) throw InputError(args.json_path + ": cannot write");
@@ -221,7 +219,7 @@ class LineWriter {
 
   // The frame's line: its result, source, filtered pose and configuration (one JSON object).
   std::string Line(const LocalizeResult& r, const std::string& source) {
-    std::string json = WithSource(LocalizeJson(r, truck_), index_++, source);
+    std::string json = WithSource(LocalizeJson(r), index_++, source);
     json = WithKey(json, "filtered", FilteredPoseJson(filter_.Add(r)));
     ++counts_[ToString(r.status)];
     return WithKey(json, "config", config_json_);
@@ -241,7 +239,6 @@ class LineWriter {
   }
 
  private:
-  const Pose* truck_;
   PoseFilter filter_;
   std::string config_json_;
   std::ofstream file_;
@@ -251,12 +248,12 @@ class LineWriter {
 };
 
 int RunSequence(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
-                const LocateConfig& config, const Eigen::Vector3d& expected, const Pose* truck) {
+                const LocateConfig& config, const Eigen::Vector3d& expected) {
   std::error_code error;
   if (!fs::is_directory(args.sequence, error)) {
     throw InputError(args.sequence + ": no such folder or video file");
   }
-  LineWriter lines(args, config, truck);
+  LineWriter lines(args, config);
   const std::vector<SequenceFrame> frames = ListFolder(args.sequence);
   if (frames.empty()) throw InputError(args.sequence + ": no image files in the folder");
   for (const SequenceFrame& f : frames) {
@@ -297,9 +294,9 @@ std::string UtcText(std::chrono::system_clock::time_point t) {
 // A video or a camera: frames captured on their own thread into a bounded queue, localised as
 // they come; each line with its capture record, a summary line at the end.
 int RunLive(const LocateArgs& args, const StereoRig& rig, const Localizer& localizer,
-            const LocateConfig& config, const Eigen::Vector3d& expected, const Pose* truck,
+            const LocateConfig& config, const Eigen::Vector3d& expected,
             std::unique_ptr<FrameSource> source, FrameQueue::Policy policy) {
-  LineWriter lines(args, config, truck);
+  LineWriter lines(args, config);
   const std::string name = source->name();
   // A live camera keeps at most two frames waiting (the newest wins); a recording read as fast
   // as it is processed waits for the localizer.
@@ -435,28 +432,27 @@ int RunOnce(const LocateArgs& args) {
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
     std::cerr << "pallet locate: warning: " << warning << "\n";
   }
-  std::unique_ptr<Pose> truck;
-  if (!args.truck_path.empty())
-    truck = std::make_unique<Pose>(ReadTruckFromCamera(args.truck_path));
+  // (Every pallet of a result then carries its fork adjustment.)
+  std::optional<Pose> truck;
+  if (!args.truck_path.empty()) truck = ReadTruckFromCamera(args.truck_path);
   const LocateConfig config =
       args.config_path.empty() ? LocateConfig() : ReadLocateConfig(args.config_path);
   LocalizerOptions options = config.localizer;
-  if (truck) options.truck_from_camera = *truck;
+  options.truck_from_camera = truck;
   const Eigen::Vector3d expected =
       args.frame.has_expected
           ? args.frame.expected_m
           : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.frame.side);
   const Localizer localizer(rig, options);
   if (!args.sequence.empty()) {
-    return RunSequence(args, rig, localizer, config, expected, truck.get());
+    return RunSequence(args, rig, localizer, config, expected);
   }
   if (!args.video.empty()) {
-    return RunLive(args, rig, localizer, config, expected, truck.get(),
-                   OpenVideoFile(args.video, args.realtime),
+    return RunLive(args, rig, localizer, config, expected, OpenVideoFile(args.video, args.realtime),
                    args.realtime ? FrameQueue::Policy::kDropOldest : FrameQueue::Policy::kBlock);
   }
   if (!args.camera.empty()) {
-    return RunLive(args, rig, localizer, config, expected, truck.get(),
+    return RunLive(args, rig, localizer, config, expected,
                    OpenCamera(args.camera, args.camera_mode), FrameQueue::Policy::kDropOldest);
   }
 
@@ -464,9 +460,8 @@ int RunOnce(const LocateArgs& args) {
   ReadStereoInput(args.input, rig, &left, &right);
   const LocalizeResult result = localizer.Localize(left, right, args.frame.side, expected);
   if (!args.json_path.empty()) {
-    WriteText(args.json_path, WithKey(LocalizeJson(result, truck.get()), "config",
-                                      ConfigJson(config, args.config_path)) +
-                                  "\n");
+    WriteText(args.json_path,
+              WithKey(LocalizeJson(result), "config", ConfigJson(config, args.config_path)) + "\n");
   }
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path,
@@ -479,7 +474,7 @@ int RunOnce(const LocateArgs& args) {
       std::cerr << "pallet locate: camera hint: " << result.camera_hint.advice << "\n";
     return 1;
   }
-  PrintSummary(result, truck.get());
+  PrintSummary(result);
   return result.status == Status::kFound ? 0 : kExitNotFound;
 }
 

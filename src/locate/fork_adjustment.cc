@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "pallet/locate/localizer.h"
+
 namespace pallet {
 
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const Pose& camera_from_pallet,
@@ -16,6 +18,11 @@ ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const Pose& 
       truck_from_camera.linear() * camera_from_pallet.linear() * Eigen::Vector3d::UnitZ();
   adjustment.yaw_deg = std::atan2(into.y(), into.x()) * 180.0 / M_PI;
   return adjustment;
+}
+
+ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet) {
+  const Eigen::Vector3d entry = (pallet.pockets[0].center_m + pallet.pockets[1].center_m) / 2;
+  return ComputeForkAdjustment(truck_from_camera, pallet.camera_from_pallet, entry);
 }
 
 }  // namespace pallet

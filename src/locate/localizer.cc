@@ -210,9 +210,7 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
   LocalizeResult result = SearchAndWiden(left, right, side, expected);
   if (options_.truck_from_camera) {
     for (PalletEstimate& pallet : result.pallets) {
-      const Eigen::Vector3d entry = (pallet.pockets[0].center_m + pallet.pockets[1].center_m) / 2;
-      pallet.fork_adjustment =
-          ComputeForkAdjustment(*options_.truck_from_camera, pallet.camera_from_pallet, entry);
+      pallet.fork_adjustment = ComputeForkAdjustment(*options_.truck_from_camera, pallet);
     }
   }
   return result;

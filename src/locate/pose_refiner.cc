@@ -176,6 +176,20 @@ ceres::Solver::Options SolverOptions(const PoseRefinementOptions& o) {
 
 using FixesPose = std::function<bool(const EvidenceCount&)>;
 
+// Per group (by `group_of` of each residual's index): the sum of its residuals, clipped at 3
+// `rms_px` (the loss has set the outliers aside), and their count.
+using GroupSums = std::map<int, std::pair<double, int>>;
+GroupSums SumByGroup(const std::vector<double>& residuals, double rms_px,
+                     const std::function<int(size_t)>& group_of) {
+  GroupSums groups;
+  for (size_t i = 0; i < residuals.size(); ++i) {
+    auto& g = groups[group_of(i)];
+    g.first += std::clamp(residuals[i], -3 * rms_px, 3 * rms_px);
+    ++g.second;
+  }
+  return groups;
+}
+
 // A model edge whose points lie off the fitted projection as a whole (its image step is another
 // line: a shadow, the beam's edge, a pocket's inner wall) is set aside, the worst first, and the
 // pose solved again without it (from `start`), while the rest still fixes the pose. False when
@@ -188,12 +202,8 @@ bool RejectEdgeGroups(const PoseRefinementOptions& o, double inflation, double e
   for (int rejected = 0; rejected < o.max_rejected_edge_groups; ++rejected) {
     const std::vector<double> residuals = ResidualsPx(*problem, *edge_ids, edge_sigma);
     const double rms_px = RobustSigma(residuals);
-    std::map<int, std::pair<double, int>> groups;  // sum, count
-    for (size_t i = 0; i < residuals.size(); ++i) {
-      auto& g = groups[GroupOf((*edges)[i])];
-      g.first += std::clamp(residuals[i], -3 * rms_px, 3 * rms_px);
-      ++g.second;
-    }
+    const GroupSums groups =
+        SumByGroup(residuals, rms_px, [&](size_t i) { return GroupOf((*edges)[i]); });
     int worst = -1;
     double worst_sigmas = 0.0;
     for (const auto& [id, g] : groups) {
@@ -236,14 +246,7 @@ double GroupScatter(const PoseRefinementOptions& o, ceres::Problem& problem,
                     double inflation, const std::function<int(size_t)>& group_of) {
   if (!o.group_scatter_inflation || ids.empty() || !(rms_px > 0)) return 1.0;
   const std::vector<double> residuals = ResidualsPx(problem, ids, sigma);
-  std::map<int, std::pair<double, int>> groups;  // sum, count
-  for (size_t i = 0; i < residuals.size(); ++i) {
-    // (Clipped at 3 sigma: the loss has set the outliers aside.)
-    const double r = std::clamp(residuals[i], -3 * rms_px, 3 * rms_px);
-    auto& g = groups[group_of(i)];
-    g.first += r;
-    ++g.second;
-  }
+  const GroupSums groups = SumByGroup(residuals, rms_px, group_of);
   double chi2 = 0.0;
   int used = 0;
   for (const auto& [id, g] : groups) {

@@ -16,10 +16,6 @@
 namespace pallet {
 namespace {
 
-Eigen::Vector3d PocketEntry(const PalletEstimate& pallet) {
-  return (pallet.pockets[0].center_m + pallet.pockets[1].center_m) / 2;
-}
-
 std::vector<double> Mm(const Eigen::Vector3d& metres) {
   return {metres.x() * 1e3, metres.y() * 1e3, metres.z() * 1e3};
 }
@@ -60,10 +56,6 @@ void WriteUncertainty(JsonWriter* json, const Eigen::Matrix<double, 6, 6>& covar
 }
 
 }  // namespace
-
-ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet) {
-  return ComputeForkAdjustment(truck_from_camera, pallet.camera_from_pallet, PocketEntry(pallet));
-}
 
 Pose ReadTruckFromCamera(const std::string& path) {
   constexpr size_t kMaxFileBytes = 1 << 20;  // the file is a few hundred bytes

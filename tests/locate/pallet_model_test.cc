@@ -64,22 +64,17 @@ TEST(PalletModel, LocalizerSearchesTheModelItIsGiven) {
   EXPECT_TRUE(given.pallets[0].camera_from_pallet.isApprox(by_default.pallets[0].camera_from_pallet,
                                                            1e-12));
 
-  // A 1000 mm wide pallet is not what stands there (an 800 mm EPAL): the template on the depth
-  // stage's cloud turns it down. (The detection from the face's edges, for faces the depth stage
-  // did not measure, is off here: its edges line up with this EPAL's outer blocks and the gap
-  // beside them; see docs/RESULTS.md.)
+  // A 1000 mm wide pallet is not what stands there (an 800 mm EPAL): its window is the wider
+  // one, and the template on the depth stage's cloud turns the face down. (The detection from the
+  // face's edges, for faces the depth stage did not measure, is off here: with it this frame is
+  // taken for the wide pallet, docs/RESULTS.md; that is a weakness, not asserted here.)
   options.stereo.window.model = WidePallet();
   options.alignment.detect_from_edges = false;
   const LocalizeResult wide =
       Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kShort);
+  EXPECT_GT(wide.diagnostics.window.roi_px.width, by_default.diagnostics.window.roi_px.width);
   EXPECT_EQ(wide.status, Status::kNoPallet) << wide.message;
   EXPECT_NE(wide.message.find("template score"), std::string::npos) << wide.message;
-  // What is reported of a pallet is the model's: its pockets 327.5 mm wide.
-  options.alignment.detect_from_edges = true;
-  const LocalizeResult by_edges =
-      Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kShort);
-  ASSERT_FALSE(by_edges.pallets.empty()) << by_edges.message;
-  EXPECT_NEAR(by_edges.pallets[0].pockets[0].width_m, 0.3275, 1e-9);
 }
 
 }  // namespace

@@ -37,7 +37,7 @@ TEST(PoseRefiner, FromACoarsePoseToTheTruth) {
     const testing::StageFrame s = testing::MakeStageFrame(scene);
     ASSERT_TRUE(s.stereo.ok) << scene << ": " << s.stereo.message;
     const Pose& truth = s.frame.camera_from_pallet;
-    for (const Eigen::Vector3d shift :
+    for (const Eigen::Vector3d& shift :
          {Eigen::Vector3d(3.0, -2.0, 4.0), Eigen::Vector3d(-2.5, 2.0, -3.0)}) {
       const locate::Refinement r = Refine(s, Perturbed(truth, shift, 0.3));
       ASSERT_TRUE(r.ok) << scene << ": " << r.why;
@@ -52,14 +52,17 @@ TEST(PoseRefiner, FromACoarsePoseToTheTruth) {
       // well: it is 144 mm high) to 0.3 deg.
       EXPECT_LT(std::abs(yaw_error_deg), 0.1) << scene;
       EXPECT_LT(angle_deg, 0.3) << scene;
-      // The covariance is a covariance, and the errors lie within 5 of its sigma (before the
-      // localizer's floors and inflation).
+      // The covariance is a covariance, and the errors lie within 4 of the sigma the localizer
+      // reports from it (with the correlation's inflation and the sigma floors).
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen(r.covariance);
       EXPECT_GT(eigen.eigenvalues().minCoeff(), 0.0) << scene;
+      const PoseRefinementOptions o;
+      const double floors_mm[3] = {o.sigma_floor_lateral_mm, o.sigma_floor_vertical_mm,
+                                   o.sigma_floor_depth_mm};
       for (int i = 0; i < 3; ++i) {
-        const double sigma_mm =
-            std::sqrt(r.covariance(i, i) * r.correlation_inflation) * 1000.0 + 0.05;
-        EXPECT_LT(std::abs(error_mm(i)), 5 * sigma_mm) << scene << " axis " << i;
+        const double sigma_mm = std::hypot(
+            std::sqrt(r.covariance(i, i) * r.correlation_inflation) * 1000.0, floors_mm[i]);
+        EXPECT_LT(std::abs(error_mm(i)), 4 * sigma_mm) << scene << " axis " << i;
       }
       EXPECT_GT(r.plane_observations, PoseRefinementOptions().min_plane_cells);
       EXPECT_GT(r.edge_observations, 4 * PoseRefinementOptions().min_edge_points);

@@ -129,6 +129,10 @@ struct PalletEstimate {
   std::optional<ForkAdjustment> fork_adjustment;
 };
 
+// The fork adjustment to `pallet`'s pocket entry: the point midway between its pockets' centres
+// (fork_adjustment.cc).
+ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
+
 // What the camera should change when the search window is too dark or too bright to decide:
 // the factor on the exposure (time or gain) that brings the window's mean grey level to
 // LocalizerOptions::target_mean_grey (for an overexposed window at most 0.5: the saturated

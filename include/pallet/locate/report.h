@@ -12,9 +12,6 @@
 
 namespace pallet {
 
-// The fork adjustment to `pallet`'s pocket entry (the point midway between its pockets' centres).
-ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
-
 // Reads truck_from_camera from a YAML or JSON file as OpenCV's FileStorage writes them: the key
 // `truck_from_camera`, a 4x4 matrix (metres, row-major, last row 0 0 0 1). XML is not read.
 // Throws InputError naming the file and what is wrong (missing key, wrong size, non-finite
