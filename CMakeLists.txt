@@ -28,7 +28,6 @@ include(GNUInstallDirs)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # float-cast-overflow is not part of GCC's "undefined" (it is of clang's): a double too large for
@@ -57,12 +56,49 @@ find_package(flann 1.9 REQUIRED CONFIG)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
 
-# --- The core library -------------------------------------------------------------------------
-file(GLOB_RECURSE PALLET_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
-list(FILTER PALLET_SOURCES EXCLUDE REGEX "/src/apps/")
+# --- The libraries ----------------------------------------------------------------------------
+# The truck links what it runs. `pallet` is the localizer: core (frames, poses, the rig, images),
+# model (the EPAL pallet), stereo (the depth stage) and locate (the localizer's stages). The
+# drop-off checks (`pallet_rack`), the live camera (`pallet_live`), the renderer (`pallet_synth`),
+# the chessboard calibration (`pallet_calib`) and the evaluation harness (`pallet_eval`) are
+# libraries of their own on top of it. Each is src/<dir>/ with its headers in include/pallet/<dir>/.
 file(GLOB_RECURSE PALLET_HEADERS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/pallet/*.h)
+set(PALLET_LIBRARIES)
+# pallet_library(NAME DIRS dir... [PUBLIC lib...] [PRIVATE lib...])
+function(pallet_library name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "DIRS;PUBLIC;PRIVATE")
+  set(sources)
+  set(headers)
+  foreach(dir ${arg_DIRS})
+    file(GLOB dir_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${dir}/*.cc)
+    file(GLOB dir_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${dir}/*.h
+         ${PROJECT_SOURCE_DIR}/include/pallet/${dir}/*.h)
+    list(APPEND sources ${dir_sources})
+    list(APPEND headers ${dir_headers})
+  endforeach()
+  add_library(${name} ${sources} ${headers})
+  add_library(PalletLocalizer::${name} ALIAS ${name})
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(${name} PUBLIC ${arg_PUBLIC} PRIVATE ${arg_PRIVATE})
+  # Every symbol a library uses is its own or a dependency's: a layer that reached into one it
+  # does not link (the localizer into the renderer) fails to link. (The sanitizers' runtimes are
+  # linked into programs, not libraries.)
+  if(BUILD_SHARED_LIBS AND NOT PALLET_SANITIZE AND NOT PALLET_FUZZ)
+    target_link_options(${name} PRIVATE -Wl,--no-undefined)
+  endif()
+  # Installed, a library finds the ones it depends on beside it, wherever the prefix is.
+  set_target_properties(${name} PROPERTIES VERSION ${PROJECT_VERSION}
+                                           SOVERSION ${PROJECT_VERSION_MAJOR} INSTALL_RPATH "$ORIGIN")
+  set(PALLET_LIBRARIES ${PALLET_LIBRARIES} ${name} PARENT_SCOPE)
+endfunction()
 
-add_library(pallet ${PALLET_SOURCES} ${PALLET_HEADERS})
+pallet_library(pallet DIRS core model stereo locate
+  PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
+  PRIVATE opencv_imgcodecs opencv_calib3d Ceres::ceres ${PCL_SEGMENTATION_LIBRARY} ${PCL_LIBRARIES}
+          yaml-cpp)
+target_include_directories(pallet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # The depth stage's kernels choose between values computed for every pixel (so their loops
 # vectorise): floating-point operations there may run where their result is not used, which
 # -fno-trapping-math allows (no operation's value changes; nothing here uses FP traps).
@@ -70,25 +106,24 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/stereo/disparity_sad.cc
                             ${PROJECT_SOURCE_DIR}/src/stereo/disparity_refine.cc
                             ${PROJECT_SOURCE_DIR}/src/stereo/disparity_validate.cc
                             PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
-add_library(PalletLocalizer::pallet ALIAS pallet)
-target_include_directories(pallet PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(pallet
-  PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
-  PRIVATE opencv_imgcodecs opencv_calib3d opencv_videoio Ceres::ceres ${PCL_SEGMENTATION_LIBRARY} ${PCL_LIBRARIES} yaml-cpp Threads::Threads)
-target_include_directories(pallet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-set_target_properties(pallet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+pallet_library(pallet_rack DIRS rack PUBLIC pallet)
+pallet_library(pallet_live DIRS live PUBLIC pallet PRIVATE opencv_videoio Threads::Threads)
+pallet_library(pallet_synth DIRS synth PUBLIC pallet PRIVATE opencv_imgcodecs yaml-cpp)
+pallet_library(pallet_calib DIRS calib PUBLIC pallet
+  PRIVATE opencv_calib3d opencv_imgcodecs Threads::Threads)
+pallet_library(pallet_eval DIRS eval PUBLIC pallet pallet_rack pallet_synth
+  PRIVATE opencv_imgcodecs yaml-cpp Threads::Threads)
 
 # --- The program ------------------------------------------------------------------------------
 file(GLOB PALLET_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/apps/*.cc)
 add_executable(pallet_cli ${PALLET_APP_SOURCES})
-set_target_properties(pallet_cli PROPERTIES OUTPUT_NAME pallet)
-target_link_libraries(pallet_cli PRIVATE pallet opencv_imgcodecs opencv_videoio)
+set_target_properties(pallet_cli PROPERTIES OUTPUT_NAME pallet
+                                            INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+target_link_libraries(pallet_cli PRIVATE ${PALLET_LIBRARIES} opencv_imgcodecs opencv_videoio)
 
 # --- Install and export as a CMake package ----------------------------------------------------
 include(CMakePackageConfigHelpers)
-install(TARGETS pallet pallet_cli EXPORT PalletLocalizerTargets
+install(TARGETS ${PALLET_LIBRARIES} pallet_cli EXPORT PalletLocalizerTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

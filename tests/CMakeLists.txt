@@ -14,7 +14,7 @@ foreach(test_source ${PALLET_TEST_SOURCES})
   get_filename_component(stage ${test_dir} NAME)
   set(target ${stage}_${test_name})
   add_executable(${target} ${test_source})
-  target_link_libraries(${target} PRIVATE pallet opencv_imgcodecs opencv_calib3d opencv_videoio
+  target_link_libraries(${target} PRIVATE ${PALLET_LIBRARIES} opencv_imgcodecs opencv_calib3d opencv_videoio
     GTest::gtest_main)
   target_compile_definitions(${target} PRIVATE
     PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PALLET_BINARY_DIR="${PROJECT_BINARY_DIR}")

@@ -5,7 +5,7 @@ file(GLOB PALLET_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_b
 foreach(bench_source ${PALLET_BENCH_SOURCES})
   get_filename_component(bench_name ${bench_source} NAME_WE)
   add_executable(${bench_name} ${bench_source})
-  target_link_libraries(${bench_name} PRIVATE pallet opencv_calib3d benchmark::benchmark)
+  target_link_libraries(${bench_name} PRIVATE ${PALLET_LIBRARIES} opencv_calib3d benchmark::benchmark)
   target_compile_definitions(${bench_name} PRIVATE PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 
@@ -14,6 +14,6 @@ file(GLOB PALLET_TABLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_t
 foreach(table_source ${PALLET_TABLE_SOURCES})
   get_filename_component(table_name ${table_source} NAME_WE)
   add_executable(${table_name} ${table_source})
-  target_link_libraries(${table_name} PRIVATE pallet opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_videoio)
+  target_link_libraries(${table_name} PRIVATE ${PALLET_LIBRARIES} opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_videoio)
   target_compile_definitions(${table_name} PRIVATE PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

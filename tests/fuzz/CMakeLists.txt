@@ -6,7 +6,7 @@ file(GLOB PALLET_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_fu
 foreach(fuzz_source ${PALLET_FUZZ_SOURCES})
   get_filename_component(fuzz_name ${fuzz_source} NAME_WE)
   add_executable(${fuzz_name} ${fuzz_source})
-  target_link_libraries(${fuzz_name} PRIVATE pallet opencv_imgcodecs)
+  target_link_libraries(${fuzz_name} PRIVATE ${PALLET_LIBRARIES} opencv_imgcodecs)
   target_link_options(${fuzz_name} PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(${fuzz_name} PRIVATE PALLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

@@ -6,7 +6,8 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install "${BINARY_DIR}" --prefix "${W
 if(rc)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
-foreach(header pallet/core/stereo_rig.h pallet/model/eur_pallet.h)
+foreach(header pallet/core/stereo_rig.h pallet/model/eur_pallet.h pallet/locate/localizer.h
+       pallet/synth/renderer.h)
   if(NOT EXISTS "${WORK_DIR}/prefix/include/${header}")
     message(FATAL_ERROR "header ${header} was not installed")
   endif()
@@ -30,9 +31,16 @@ execute_process(COMMAND ${CMAKE_COMMAND} --build "${WORK_DIR}/consumer" RESULT_V
 if(rc)
   message(FATAL_ERROR "building the consumer failed:\n${out}")
 endif()
-execute_process(COMMAND "${WORK_DIR}/consumer/consumer" "${WORK_DIR}/rig.yaml" RESULT_VARIABLE rc
+# The renderer's program writes a frame; the truck's program, linked to the localizer alone,
+# finds the pallet in it.
+execute_process(COMMAND "${WORK_DIR}/consumer/render_frame" "${WORK_DIR}/frame" RESULT_VARIABLE rc
                 OUTPUT_VARIABLE out ERROR_VARIABLE out)
 if(rc)
-  message(FATAL_ERROR "the consumer failed: ${out}")
+  message(FATAL_ERROR "render_frame failed: ${out}")
+endif()
+execute_process(COMMAND "${WORK_DIR}/consumer/truck" "${WORK_DIR}/frame" RESULT_VARIABLE rc
+                OUTPUT_VARIABLE out ERROR_VARIABLE out)
+if(rc)
+  message(FATAL_ERROR "the truck program failed: ${out}")
 endif()
 message(STATUS "${out}")
