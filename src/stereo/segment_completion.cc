@@ -97,61 +97,18 @@ struct Segment {
   double At(int x, int y) const { return plane[0] + plane[1] * x + plane[2] * y; }
 };
 
-}  // namespace
-
-void SegmentCompletionOptions::Check() const {
-  Require(std::isfinite(edge_smoothing_px) && edge_smoothing_px >= 0.5 && edge_smoothing_px <= 4,
-          kContext, "edge_smoothing_px must be 0.5..4");
-  Require(std::isfinite(edge_noise_sigmas) && edge_noise_sigmas > 0, kContext,
-          "edge_noise_sigmas must be > 0");
-  Require(std::isfinite(min_edge_grey_per_px) && min_edge_grey_per_px >= 0, kContext,
-          "min_edge_grey_per_px must be >= 0");
-  Require(edge_dilation_px >= 0 && edge_dilation_px <= 8, kContext,
-          "edge_dilation_px must be 0..8");
-  Require(std::isfinite(min_grey_to_noise) && min_grey_to_noise >= 0, kContext,
-          "min_grey_to_noise must be >= 0");
-  Require(min_measured_pixels >= 3, "segment completion: min_measured_pixels must be >= 3");
-  Require(std::isfinite(plane_inlier_px) && plane_inlier_px > 0, kContext,
-          "plane_inlier_px must be > 0");
-  Require(std::isfinite(min_inlier_share) && min_inlier_share > 0 && min_inlier_share <= 1,
-          kContext, "min_inlier_share must be in (0, 1]");
-  Require(span_margin_px >= 0, "segment completion: span_margin_px must be >= 0");
-  Require(std::isfinite(max_fill_distance_px) && max_fill_distance_px > 0, kContext,
-          "max_fill_distance_px must be > 0");
-  Require(std::isfinite(grey_margin_sigmas) && grey_margin_sigmas > 0, kContext,
-          "grey_margin_sigmas must be > 0");
-  Require(consistency_window_px >= 3 && consistency_window_px % 2 == 1, kContext,
-          "consistency_window_px must be odd, >= 3");
-  Require(std::isfinite(max_residual_ratio) && max_residual_ratio > 0, kContext,
-          "max_residual_ratio must be > 0");
-}
-
-int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& left,
-                            cv::Point offset, const cv::Mat& right_rows, int right_x0,
-                            const NoiseModel& noise, cv::Mat* disparity, cv::Mat* valid,
-                            cv::Mat* completed) {
-  const int rows = disparity->rows, cols = disparity->cols;
-  *completed = cv::Mat::zeros(rows, cols, CV_8U);
-  if (!o.enabled || rows < 3 || cols < 3) return 0;
-  const cv::Mat l = left(cv::Rect(offset, disparity->size()));
-
-  // Edges against the noise: the smoothed image's gradient beyond what noise alone gives.
-  cv::Mat inside = MarkInside(o, l, noise);  // 255: not an edge
-  if (o.edge_dilation_px > 0) {
-    const int k = 2 * o.edge_dilation_px + 1;
-    cv::erode(inside, inside, cv::getStructuringElement(cv::MORPH_RECT, {k, k}), {-1, -1}, 1,
-              cv::BORDER_REPLICATE);
-  }
-  cv::Mat labels;
-  const int count = cv::connectedComponents(inside, labels, 4, CV_32S);
-  if (count <= 1) return 0;
-
-  // Each segment's plane through its measured pixels, then again through the inliers of that.
+// Each segment's plane through its measured pixels, then again through the inliers of that;
+// accepted where enough pixels are inliers and the segment is bright enough against the noise.
+// `labels`: the segments (0: an edge), `count` of them.
+std::vector<Segment> FitSegments(const SegmentCompletionOptions& o, const cv::Mat& l,
+                                 const cv::Mat& labels, int count, const cv::Mat& disparity,
+                                 const cv::Mat& valid, const NoiseModel& noise) {
+  const int rows = disparity.rows, cols = disparity.cols;
   std::vector<Segment> segments(static_cast<size_t>(count));
   for (int y = 0; y < rows; ++y) {
     const int* label = labels.ptr<int>(y);
-    const float* d = disparity->ptr<float>(y);
-    const uint8_t* v = valid->ptr<uint8_t>(y);
+    const float* d = disparity.ptr<float>(y);
+    const uint8_t* v = valid.ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
       if (label[x] > 0 && v[x] && std::isfinite(d[x])) segments[label[x]].first.Add(x, y, d[x]);
     }
@@ -161,8 +118,8 @@ int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& le
   }
   for (int y = 0; y < rows; ++y) {
     const int* label = labels.ptr<int>(y);
-    const float* d = disparity->ptr<float>(y);
-    const uint8_t* v = valid->ptr<uint8_t>(y);
+    const float* d = disparity.ptr<float>(y);
+    const uint8_t* v = valid.ptr<uint8_t>(y);
     const float* g = l.ptr<float>(y);
     for (int x = 0; x < cols; ++x) {
       if (label[x] <= 0 || !v[x] || !std::isfinite(d[x])) continue;
@@ -185,12 +142,28 @@ int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& le
     s.accepted = mean >= o.min_grey_to_noise * std::sqrt(noise.At(mean));
   }
 
+  return segments;
+}
+
+// The pixels to complete, at their segment's plane's disparity.
+struct Candidates {
+  cv::Mat disparity;  // CV_32F, NaN where no candidate
+  cv::Mat mask;       // CV_32F, 1 at a candidate
+  int count = 0;
+};
+
+// The candidates: unmeasured pixels of an accepted segment near its inlier measurements,
+// inside the span of its measurements and of their grey levels.
+Candidates FindCandidates(const SegmentCompletionOptions& o, const cv::Mat& l,
+                          const cv::Mat& labels, const std::vector<Segment>& segments,
+                          const cv::Mat& disparity, const cv::Mat& valid, const NoiseModel& noise) {
+  const int rows = disparity.rows, cols = disparity.cols;
   // How far each pixel is from the nearest inlier measurement of an accepted segment.
   cv::Mat far_from_inliers(rows, cols, CV_8U, cv::Scalar(255));
   for (int y = 0; y < rows; ++y) {
     const int* label = labels.ptr<int>(y);
-    const float* d = disparity->ptr<float>(y);
-    const uint8_t* v = valid->ptr<uint8_t>(y);
+    const float* d = disparity.ptr<float>(y);
+    const uint8_t* v = valid.ptr<uint8_t>(y);
     uint8_t* f = far_from_inliers.ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
       if (label[x] <= 0 || !v[x] || !std::isfinite(d[x])) continue;
@@ -209,7 +182,7 @@ int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& le
   int candidates = 0;
   for (int y = 0; y < rows; ++y) {
     const int* label = labels.ptr<int>(y);
-    const uint8_t* v = valid->ptr<uint8_t>(y);
+    const uint8_t* v = valid.ptr<uint8_t>(y);
     const float* g = l.ptr<float>(y);
     float* cd = candidate_d.ptr<float>(y);
     float* c = candidate.ptr<float>(y);
@@ -231,8 +204,17 @@ int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& le
       ++candidates;
     }
   }
-  if (candidates == 0) return 0;
+  return {candidate_d, candidate, candidates};
+}
 
+// Completes the candidates whose window is photo-consistent; returns how many.
+int CompleteConsistent(const SegmentCompletionOptions& o, const cv::Mat& l, cv::Point offset,
+                       const cv::Mat& right_rows, int right_x0, const NoiseModel& noise,
+                       const Candidates& candidates, cv::Mat* disparity, cv::Mat* valid,
+                       cv::Mat* completed) {
+  const int rows = disparity->rows, cols = disparity->cols;
+  const cv::Mat& candidate_d = candidates.disparity;
+  const cv::Mat& candidate = candidates.mask;
   // Photo-consistency: left minus the right image warped by the candidates' disparities, its
   // variance over the candidates of each window (over the candidates' bounding box only).
   const cv::Rect box = cv::boundingRect(candidate > 0);
@@ -289,6 +271,62 @@ int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& le
     }
   }
   return done;
+}
+
+}  // namespace
+
+void SegmentCompletionOptions::Check() const {
+  Require(std::isfinite(edge_smoothing_px) && edge_smoothing_px >= 0.5 && edge_smoothing_px <= 4,
+          kContext, "edge_smoothing_px must be 0.5..4");
+  Require(std::isfinite(edge_noise_sigmas) && edge_noise_sigmas > 0, kContext,
+          "edge_noise_sigmas must be > 0");
+  Require(std::isfinite(min_edge_grey_per_px) && min_edge_grey_per_px >= 0, kContext,
+          "min_edge_grey_per_px must be >= 0");
+  Require(edge_dilation_px >= 0 && edge_dilation_px <= 8, kContext,
+          "edge_dilation_px must be 0..8");
+  Require(std::isfinite(min_grey_to_noise) && min_grey_to_noise >= 0, kContext,
+          "min_grey_to_noise must be >= 0");
+  Require(min_measured_pixels >= 3, "segment completion: min_measured_pixels must be >= 3");
+  Require(std::isfinite(plane_inlier_px) && plane_inlier_px > 0, kContext,
+          "plane_inlier_px must be > 0");
+  Require(std::isfinite(min_inlier_share) && min_inlier_share > 0 && min_inlier_share <= 1,
+          kContext, "min_inlier_share must be in (0, 1]");
+  Require(span_margin_px >= 0, "segment completion: span_margin_px must be >= 0");
+  Require(std::isfinite(max_fill_distance_px) && max_fill_distance_px > 0, kContext,
+          "max_fill_distance_px must be > 0");
+  Require(std::isfinite(grey_margin_sigmas) && grey_margin_sigmas > 0, kContext,
+          "grey_margin_sigmas must be > 0");
+  Require(consistency_window_px >= 3 && consistency_window_px % 2 == 1, kContext,
+          "consistency_window_px must be odd, >= 3");
+  Require(std::isfinite(max_residual_ratio) && max_residual_ratio > 0, kContext,
+          "max_residual_ratio must be > 0");
+}
+
+int CompleteBySegmentPlanes(const SegmentCompletionOptions& o, const cv::Mat& left,
+                            cv::Point offset, const cv::Mat& right_rows, int right_x0,
+                            const NoiseModel& noise, cv::Mat* disparity, cv::Mat* valid,
+                            cv::Mat* completed) {
+  const int rows = disparity->rows, cols = disparity->cols;
+  *completed = cv::Mat::zeros(rows, cols, CV_8U);
+  if (!o.enabled || rows < 3 || cols < 3) return 0;
+  const cv::Mat l = left(cv::Rect(offset, disparity->size()));
+
+  // Edges against the noise: the smoothed image's gradient beyond what noise alone gives.
+  cv::Mat inside = MarkInside(o, l, noise);  // 255: not an edge
+  if (o.edge_dilation_px > 0) {
+    const int k = 2 * o.edge_dilation_px + 1;
+    cv::erode(inside, inside, cv::getStructuringElement(cv::MORPH_RECT, {k, k}), {-1, -1}, 1,
+              cv::BORDER_REPLICATE);
+  }
+  cv::Mat labels;
+  const int count = cv::connectedComponents(inside, labels, 4, CV_32S);
+  if (count <= 1) return 0;
+
+  const std::vector<Segment> segments = FitSegments(o, l, labels, count, *disparity, *valid, noise);
+  const Candidates candidates = FindCandidates(o, l, labels, segments, *disparity, *valid, noise);
+  if (candidates.count == 0) return 0;
+  return CompleteConsistent(o, l, offset, right_rows, right_x0, noise, candidates, disparity, valid,
+                            completed);
 }
 
 }  // namespace pallet
