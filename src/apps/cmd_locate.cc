@@ -440,9 +440,8 @@ int RunOnce(const LocateArgs& args) {
   LocalizerOptions options = config.localizer;
   options.truck_from_camera = truck;
   const Eigen::Vector3d expected =
-      args.frame.has_expected
-          ? args.frame.expected_m
-          : DefaultExpectedFaceCenter(options.stereo.window.envelope, args.frame.side);
+      args.frame.has_expected ? args.frame.expected_m
+                              : DefaultExpectedFaceCenter(options.envelope, args.frame.side);
   const Localizer localizer(rig, options);
   if (!args.sequence.empty()) {
     return RunSequence(args, rig, localizer, config, expected);

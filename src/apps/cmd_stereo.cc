@@ -237,10 +237,11 @@ int RunOnce(const StereoArgs& args) {
                   &right);
 
   const StereoOptions options;
-  const Eigen::Vector3d expected_m =
-      args.frame.has_expected ? args.frame.expected_m
-                              : DefaultExpectedFaceCenter(options.window.envelope, args.frame.side);
-  const StereoMatcher matcher(rig, options);
+  const EnvelopeOptions envelope;
+  const Eigen::Vector3d expected_m = args.frame.has_expected
+                                         ? args.frame.expected_m
+                                         : DefaultExpectedFaceCenter(envelope, args.frame.side);
+  const StereoMatcher matcher(rig, options, envelope);
   StereoResult result = matcher.Run(left, right, args.frame.side, expected_m);
   if (!result.ok) {
     WriteBadInputJson(args.out + "/stereo.json", result.message, args.frame.side);

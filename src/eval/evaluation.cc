@@ -193,7 +193,7 @@ Eigen::Vector3d ExpectedEdgeM(const SuiteGroup& group, const EnvelopeOptions& en
 // the locator puts the beam frame's origin.
 void CheckRack(const SuiteGroup& group, const RenderedFrame& frame,
                const EvaluationOptions& options, FrameRecord* record) {
-  const Eigen::Vector3d expected = ExpectedEdgeM(group, options.localizer.stereo.window.envelope);
+  const Eigen::Vector3d expected = ExpectedEdgeM(group, options.localizer.envelope);
   record->truth_present = frame.rack_present;
   if (frame.rack_present) {
     const Pose& beam = frame.camera_from_beam;

@@ -168,7 +168,7 @@ PalletEstimate SecondPallet(const LocalizerOptions& o, PalletSide side, const Fa
 }
 
 std::string OutsideEnvelope(const LocalizerOptions& o, const PalletEstimate& estimate) {
-  const EnvelopeOptions& e = o.stereo.window.envelope;
+  const EnvelopeOptions& e = o.envelope;
   const Eigen::Vector3d off = estimate.offset_from_expected_m * 1000.0;
   const double tol = o.envelope_tolerance_mm;
   std::ostringstream outside;

@@ -29,7 +29,7 @@ bool Share(double v) { return std::isfinite(v) && v >= 0 && v <= 1; }
 // the result into "cannot tell".
 void CheckSlotIsEmpty(const LocalizerOptions& o, const Rectification& rectification,
                       const StereoResult& measured, double full_scale, const PalletFace& face,
-                      const SearchWindowOptions& window_options, const Eigen::Vector3d& expected,
+                      const EnvelopeOptions& envelope, const Eigen::Vector3d& expected,
                       bool face_plane_found, LocalizeResult* result) {
   const auto start = SteadyClock::now();
   const locate::Camera camera(rectification);
@@ -47,7 +47,7 @@ void CheckSlotIsEmpty(const LocalizerOptions& o, const Rectification& rectificat
   check_options.use_pocket_edges = check_options.use_pocket_edges && !face_plane_found;
   result->window_check = CheckWindow(
       check_options, measured.left_rectified, measured.right_rectified, measured.rows_read,
-      255.0 / full_scale, measured.window, matched, face, window_options.envelope,
+      255.0 / full_scale, measured.window, matched, face, envelope,
       Eigen::Vector2d(camera.f, camera.fy), Eigen::Vector2d(camera.cx, camera.cy), expected);
   result->timings.Add("window_check", MsSince(start));
   if (result->window_check.verdict) {
@@ -167,6 +167,7 @@ void WideSearchOptions::Check() const {
 }
 
 void LocalizerOptions::Check() const {
+  envelope.Check();
   stereo.Check();
   plane.Check();
   pockets.Check();
@@ -195,14 +196,13 @@ void LocalizerOptions::Check() const {
 }
 
 Localizer::Localizer(const StereoRig& rig, const LocalizerOptions& options)
-    : options_(options), stereo_(rig, options.stereo) {
+    : options_(options), stereo_(rig, options.stereo, options.envelope) {
   options_.Check();
 }
 
 LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right,
                                    PalletSide side) const {
-  return Localize(left, right, side,
-                  DefaultExpectedFaceCenter(options_.stereo.window.envelope, side));
+  return Localize(left, right, side, DefaultExpectedFaceCenter(options_.envelope, side));
 }
 
 LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, PalletSide side,
@@ -219,8 +219,8 @@ LocalizeResult Localizer::Localize(const cv::Mat& left, const cv::Mat& right, Pa
 LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                          const Eigen::Vector3d& expected) const {
   SearchInfo info;
-  LocalizeResult first =
-      Search(left, right, side, expected, expected, options_.stereo.window, true, &info);
+  LocalizeResult first = Search(left, right, side, expected, expected, options_.stereo.window,
+                                options_.envelope, true, &info);
   const WideSearchOptions& w = options_.wide_search;
   const bool cannot_tell = first.status == Status::kLowConfidence && first.window_check.ran;
   // A pose at the edge of the search range (a face found there, clamped to it).
@@ -241,9 +241,8 @@ LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& rig
   // wider search to find; it is spared that second depth stage.
   if (first.status == Status::kNoPallet && !info.has_plane && first.window_check.ran) {
     const double fb = stereo_.rectification().FocalPx() * stereo_.rectification().BaselineM();
-    const double reach_m =
-        std::max(w.depth_mm, options_.stereo.window.envelope.MaxDepthMm()) / 1000.0 +
-        options_.stereo.window.depth_margin_mm / 1000.0;
+    const double reach_m = std::max(w.depth_mm, options_.envelope.MaxDepthMm()) / 1000.0 +
+                           options_.stereo.window.depth_margin_mm / 1000.0;
     int near_window = 0;
     for (const float d : first.window_check.outside_disparities_px) {
       const double z = d > 0 ? fb / d : 1e9;
@@ -260,16 +259,17 @@ LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& rig
   // The wider search: the same expected centre, a wider envelope for the window and the
   // template; it only looks for a face (no window check, no block evidence).
   SearchWindowOptions wide = options_.stereo.window;
-  const EnvelopeOptions& e = options_.stereo.window.envelope;
-  wide.envelope.misplacement_lateral_mm = std::max(w.lateral_mm, e.MaxLateralMm());
-  wide.envelope.truck_side_shift_mm = 0.0;
-  wide.envelope.misplacement_vertical_mm = std::max(w.vertical_mm, e.MaxVerticalMm());
-  wide.envelope.misplacement_depth_mm = std::max(w.depth_mm, e.MaxDepthMm());
-  wide.envelope.truck_travel_mm = 0.0;
+  const EnvelopeOptions& e = options_.envelope;
+  EnvelopeOptions wide_envelope = e;
+  wide_envelope.misplacement_lateral_mm = std::max(w.lateral_mm, e.MaxLateralMm());
+  wide_envelope.truck_side_shift_mm = 0.0;
+  wide_envelope.misplacement_vertical_mm = std::max(w.vertical_mm, e.MaxVerticalMm());
+  wide_envelope.misplacement_depth_mm = std::max(w.depth_mm, e.MaxDepthMm());
+  wide_envelope.truck_travel_mm = 0.0;
   wide.max_window_px = std::max(wide.max_window_px, w.max_window_px);
   SearchInfo wide_info;
   const LocalizeResult second =
-      Search(left, right, side, expected, expected, wide, false, &wide_info);
+      Search(left, right, side, expected, expected, wide, wide_envelope, false, &wide_info);
   with_timings(&first, second, "wide_");
   if (wide_info.matched && !wide_info.at_edge &&
       wide_info.score >= options_.pockets.min_match_score) {
@@ -277,8 +277,9 @@ LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& rig
     // measures it whole (the wider window may cut it); the status judges the pose against the
     // expected position and the options' envelope.
     SearchInfo centred_info;
-    LocalizeResult centred = Search(left, right, side, wide_info.face_center_m, expected,
-                                    options_.stereo.window, false, &centred_info);
+    LocalizeResult centred =
+        Search(left, right, side, wide_info.face_center_m, expected, options_.stereo.window,
+               options_.envelope, false, &centred_info);
     if (!centred.pallets.empty() && centred.status != Status::kBadInput && !centred_info.at_edge) {
       LocalizeResult r = centred;
       r.timings = first.timings;
@@ -295,7 +296,8 @@ LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& rig
 
 LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                  const Eigen::Vector3d& expected, const Eigen::Vector3d& judged,
-                                 const SearchWindowOptions& window_options, bool check_window,
+                                 const SearchWindowOptions& window_options,
+                                 const EnvelopeOptions& envelope, bool check_window,
                                  SearchInfo* info) const {
   *info = SearchInfo();
   LocalizeResult result;
@@ -316,7 +318,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     } else if (status == Status::kNoPallet && measured != nullptr && check_window &&
                !shown_not_there) {
       CheckSlotIsEmpty(options_, stereo_.rectification(), *measured, exposure.full_scale,
-                       options_.stereo.window.Model().Face(side), window_options, expected,
+                       options_.stereo.window.Model().Face(side), envelope, expected,
                        face_plane_found, &result);
     }
     // The window's exposure goes with every frame whose window was read; what the camera should
@@ -329,7 +331,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     return finish(verdict.status, verdict.message);
   };
   try {
-    const StereoResult stereo = stereo_.Run(left, right, side, expected, window_options);
+    const StereoResult stereo = stereo_.Run(left, right, side, expected, window_options, envelope);
     result.timings = stereo.timings;
     result.diagnostics.window = stereo.window;
     // (A window too dark for the depth stage has its exposure checked too.)
@@ -340,7 +342,7 @@ LocalizeResult Localizer::Search(const cv::Mat& left, const cv::Mat& right, Pall
     measured = &stereo;
     const LocalizerOptions& o = options_;
     locate::SearchFrame frame(o, stereo_.rectification(), side, stereo, exposure.full_scale,
-                              window_options.envelope, expected, check_window, &result.timings);
+                              envelope, expected, check_window, &result.timings);
 
     // Detection: a face plane, the template on it, and the verdict on what was found.
     OrganizedCloud block_cloud;  // the depth stage's cloud with the block evidence, if any

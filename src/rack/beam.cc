@@ -340,7 +340,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   }
   const Camera cam(stereo_.rectification());
   const StereoResult stereo =
-      stereo_.Run(left, right, PalletSide::kShort, expected, Window(expected));
+      stereo_.Run(left, right, PalletSide::kShort, expected, Window(expected), stereo_.envelope());
   result.timings = stereo.timings;
   result.window = stereo.window;
   result.left_rectified_roi = stereo.left_rectified_roi;

@@ -146,7 +146,7 @@ void MatchWithOpenCv(const DisparityOptions& o, const cv::Mat& left_strip,
   right_strip.convertTo(full_right8, CV_8U, scale);
   // Every match_row_step-th row only (views with a longer row step): rectified rows stay
   // epipolar lines, and the refinement after this works on every row.
-  const int row_step = o.match_row_step;
+  const int row_step = o.MatchRowStep();
   const cv::Mat left8(full_left8.rows / row_step, full_left8.cols, CV_8U, full_left8.data,
                       full_left8.step * row_step);
   const cv::Mat right8(full_right8.rows / row_step, full_right8.cols, CV_8U, full_right8.data,
@@ -165,19 +165,20 @@ void MatchWithOpenCv(const DisparityOptions& o, const cv::Mat& left_strip,
         cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(num_d, o.block_size_px);
         bm->setMinDisparity(min_d);
         bm->setUniquenessRatio(o.uniqueness_ratio_percent);
-        bm->setTextureThreshold(static_cast<int>(o.min_texture));
+        bm->setTextureThreshold(o.block_matching.texture_threshold_sum);
         bm->setSpeckleWindowSize(o.speckle_window_px);
-        bm->setSpeckleRange(static_cast<int>(std::lround(16.0 * o.speckle_range_px)));
+        bm->setSpeckleRange(
+            static_cast<int>(std::lround(16.0 * o.block_matching.speckle_range_px)));
         bm->setDisp12MaxDiff(o.left_right_max_diff_px);
         bm->compute(left8(rows), right8(rows), part);
       } else {
         const int area = o.block_size_px * o.block_size_px;
-        const int p1 = o.sgbm_p1_per_block_px * area, p2 = o.sgbm_p2_per_block_px * area;
-        cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
-            min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px, 63,
-            o.uniqueness_ratio_percent, o.speckle_window_px,
-            // SGBM takes whole pixels (it multiplies by 16 itself), StereoBM 1/16 px.
-            static_cast<int>(std::ceil(o.speckle_range_px)), cv::StereoSGBM::MODE_SGBM_3WAY);
+        const int p1 = o.semi_global.p1_per_block_px * area,
+                  p2 = o.semi_global.p2_per_block_px * area;
+        cv::Ptr<cv::StereoSGBM> sgbm =
+            cv::StereoSGBM::create(min_d, num_d, o.block_size_px, p1, p2, o.left_right_max_diff_px,
+                                   63, o.uniqueness_ratio_percent, o.speckle_window_px,
+                                   o.semi_global.speckle_range_px, cv::StereoSGBM::MODE_SGBM_3WAY);
         sgbm->compute(left8(rows), right8(rows), part);
       }
       part(cv::Rect(0, y0 - rows.y, part.cols, y1 - y0))
@@ -320,17 +321,52 @@ cv::Range RowsRead(const DisparityOptions& o, const cv::Rect& roi, int image_row
   return rows;
 }
 
+void GradientSadOptions::Check() const {
+  const char* kContext = "disparity: gradient_sad: ";
+  Require(std::isfinite(min_texture_sobel_per_px) && min_texture_sobel_per_px >= 0, kContext,
+          "min_texture_sobel_per_px must be >= 0");
+  Require(std::isfinite(speckle_range_px) && speckle_range_px >= 0 && speckle_range_px <= 64,
+          kContext, "speckle_range_px must be in [0, 64]");
+}
+
+void BlockMatchingOptions::Check() const {
+  const char* kContext = "disparity: block_matching: ";
+  Require(texture_threshold_sum >= 0, kContext, "texture_threshold_sum must be >= 0");
+  Require(std::isfinite(speckle_range_px) && speckle_range_px >= 0 && speckle_range_px <= 64,
+          kContext, "speckle_range_px must be in [0, 64]");
+  Require(match_row_step == 1 || match_row_step == 2, kContext, "match_row_step must be 1 or 2");
+}
+
+void SemiGlobalOptions::Check() const {
+  const char* kContext = "disparity: semi_global: ";
+  Require(p1_per_block_px >= 0 && p2_per_block_px > p1_per_block_px && p2_per_block_px <= 1000,
+          kContext, "p1_per_block_px must be >= 0 and below p2_per_block_px (<= 1000)");
+  Require(speckle_range_px >= 0 && speckle_range_px <= 64, kContext,
+          "speckle_range_px must be 0..64");
+  Require(match_row_step == 1 || match_row_step == 2, kContext, "match_row_step must be 1 or 2");
+}
+
+int DisparityOptions::MatchRowStep() const {
+  switch (matcher) {
+    case Matcher::kBlockMatching:
+      return block_matching.match_row_step;
+    case Matcher::kSemiGlobal:
+      return semi_global.match_row_step;
+    case Matcher::kGradientSad:
+      break;
+  }
+  return 1;
+}
+
 void DisparityOptions::Check() const {
-  Require(match_row_step == 1 || match_row_step == 2, kDisparity, "match_row_step must be 1 or 2");
-  Require(match_row_step == 1 || matcher != Matcher::kGradientSad, kDisparity,
-          "match_row_step 2 is for the OpenCV matchers (kBlockMatching, kSemiGlobal)");
+  gradient_sad.Check();
+  block_matching.Check();
+  semi_global.Check();
   Require(block_size_px >= 5 && block_size_px <= 21 && block_size_px % 2 == 1, kDisparity,
           "block_size_px must be odd, 5..21");
   Require(uniqueness_ratio_percent >= 0 && uniqueness_ratio_percent <= 100, kDisparity,
           "uniqueness_ratio_percent must be 0..100");
-  Require(min_texture >= 0, kDisparity, "min_texture must be >= 0");
-  Require(speckle_window_px >= 0 && speckle_range_px >= 0, kDisparity,
-          "speckle settings must be >= 0");
+  Require(speckle_window_px >= 0, kDisparity, "speckle_window_px must be >= 0");
   Require(left_right_max_diff_px >= 0 && left_right_max_diff_px <= 16, kDisparity,
           "left_right_max_diff_px must be 0..16");
   Require(refine_window_px >= 3 && refine_window_px % 2 == 1, kDisparity,
@@ -354,9 +390,6 @@ void DisparityOptions::Check() const {
           "refine_huber_grey must be > 0");
   Require(std::isfinite(blend_agreement_px) && blend_agreement_px > 0, kDisparity,
           "blend_agreement_px must be > 0");
-  Require(sgbm_p1_per_block_px >= 0 && sgbm_p2_per_block_px > sgbm_p1_per_block_px &&
-              sgbm_p2_per_block_px <= 1000,
-          kDisparity, "sgbm_p1_per_block_px must be >= 0 and below sgbm_p2_per_block_px (<= 1000)");
   Require(coarse_levels >= 0 && coarse_levels <= 3, kDisparity, "coarse_levels must be 0..3");
   Require(coarse_agreement_px > 0 && coarse_smoothness_px > 0, kDisparity,
           "coarse_agreement_px and coarse_smoothness_px must be > 0");

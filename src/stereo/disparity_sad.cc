@@ -189,10 +189,10 @@ void SadRowWinners(SadBand* band) {
 
 // A row's disparities from its winners (SadRowWinners, the texture sums and the gathered costs
 // beside each winner): winner takes all where the block reaches into the strip, the winner is
-// not at the range's ends, the block has texture (its mean |gradient| at least min_texture), the
-// second best is `uniqueness` times worse and the right pixel's winner agrees within
-// max_left_right; then a parabola through the three costs. NaN and 0 elsewhere. Branch-free, so
-// the loop vectorises.
+// not at the range's ends, the block has texture (its mean |gradient| at least
+// GradientSadOptions::min_texture_sobel_per_px), the second best is `uniqueness` times worse and
+// the right pixel's winner agrees within max_left_right; then a parabola through the three costs.
+// NaN and 0 elsewhere. Branch-free, so the loop vectorises.
 PALLET_VECTOR_CLONES
 void SadRowResult(const SadBand& band, int first_reaching, int min_d, float per_pixel,
                   float min_texture, float uniqueness, int max_left_right,
@@ -311,7 +311,7 @@ void MatchGradientSad(const DisparityOptions& o, const cv::Mat& left, const cv::
   valid->create(out.size(), CV_8U);
   const float uniqueness = 1.0f + o.uniqueness_ratio_percent / 100.0f;
   // The texture: the block's mean |gradient| (prefilter units), from its sum.
-  const float min_texture = static_cast<float>(o.min_texture);
+  const float min_texture = static_cast<float>(o.gradient_sad.min_texture_sobel_per_px);
   const float per_pixel = static_cast<float>(1.0 / (block * block));
   const int max_left_right = o.left_right_max_diff_px;
   // The first column whose block at the largest disparity lies in the strip.

@@ -243,7 +243,8 @@ void KeepInRange(const uint8_t* __restrict__ keep, int n, float lowest, float hi
 }
 
 // Cleans the matcher's output: with `speckles`, removes the connected regions of at most
-// speckle_window_px valid pixels whose neighbours differ by at most speckle_range_px, compared in
+// speckle_window_px valid pixels whose neighbours differ by at most the kGradientSad matcher's
+// speckle_range_px, compared in
 // 1/16 px as StereoBM's filter and cv::filterSpeckles compare (with 1/16 px that also takes out
 // slanted surfaces such as the pockets' side walls, whose pixels would otherwise pull the face's
 // tile planes at the pockets' edges); and every disparity outside [lowest, highest]. The two
@@ -251,7 +252,7 @@ void KeepInRange(const uint8_t* __restrict__ keep, int n, float lowest, float hi
 void CleanMatches(const DisparityOptions& o, bool speckles, float lowest, float highest,
                   cv::Mat* disparity, cv::Mat* valid) {
   speckles = speckles && o.speckle_window_px > 0;
-  const int range = static_cast<int>(std::lround(16.0 * o.speckle_range_px));
+  const int range = static_cast<int>(std::lround(16.0 * o.gradient_sad.speckle_range_px));
   const int halves = disparity->rows >= 64 ? 2 : 1;
   cv::parallel_for_(cv::Range(0, halves), [&](const cv::Range& span) {
     for (int half = span.start; half < span.end; ++half) {

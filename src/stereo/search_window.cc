@@ -17,7 +17,6 @@ constexpr double kNearestDepthM = 0.1;
 constexpr int kMinWindowSidePx = 16;
 
 void SearchWindowOptions::Check() const {
-  envelope.Check();
   if (!(std::isfinite(margin_mm) && margin_mm >= 0) ||
       !(std::isfinite(depth_margin_mm) && depth_margin_mm >= 0)) {
     throw std::invalid_argument("search window: the margins must be finite and not negative");
@@ -46,9 +45,10 @@ Eigen::Vector3d DefaultExpectedFaceCenter(const EnvelopeOptions& envelope, Palle
   return {0.0, 0.0, envelope.NominalDistanceMm(side) / 1000.0};
 }
 
-bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification& rect,
-                         cv::Size image_size, PalletSide side, const Eigen::Vector3d& expected,
-                         SearchWindow* window, std::string* error) {
+bool ComputeSearchWindow(const SearchWindowOptions& options, const EnvelopeOptions& envelope,
+                         const Rectification& rect, cv::Size image_size, PalletSide side,
+                         const Eigen::Vector3d& expected, SearchWindow* window,
+                         std::string* error) {
   options.Check();
   std::ostringstream message;
   if (!expected.allFinite()) {
@@ -56,7 +56,7 @@ bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification
     return false;
   }
   const PalletFace& face = options.Model().Face(side);
-  const EnvelopeOptions& e = options.envelope;
+  const EnvelopeOptions& e = envelope;
   const double half_width = face.width_m / 2 + (e.MaxLateralMm() + options.margin_mm) / 1000.0;
   const double half_height = face.height_m / 2 + (e.MaxVerticalMm() + options.margin_mm) / 1000.0;
   // A yawed face brings one end nearer and takes the other further.

@@ -19,10 +19,12 @@ void StereoOptions::Check() const {
   disparity.Check();
 }
 
-StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options)
-    : rig_(rig), options_(options) {
+StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options,
+                             const EnvelopeOptions& envelope)
+    : rig_(rig), options_(options), envelope_(envelope) {
   rig_.Check();
   options_.Check();
+  envelope_.Check();
   unit_error_ = CheckRigUnits(rig_).error;
   rectification_ = rig_.ComputeRectification();
   needs_remap_ = !rig_.IsRectified();
@@ -74,7 +76,7 @@ cv::Mat StereoMatcher::RectifiedLeft(const cv::Mat& left) const {
 
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                 const Eigen::Vector3d& expected) const {
-  return Run(left, right, side, expected, options_.window);
+  return Run(left, right, side, expected, options_.window, envelope_);
 }
 
 bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows,
@@ -138,7 +140,8 @@ bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range
 
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                 const Eigen::Vector3d& expected,
-                                const SearchWindowOptions& window_options) const {
+                                const SearchWindowOptions& window_options,
+                                const EnvelopeOptions& envelope) const {
   StereoResult result;
   auto fail = [&result](const std::string& message) {
     result.ok = false;
@@ -149,8 +152,8 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   // (The frame's checks first: a frame of the wrong size gets that message, not the window's.)
   cv::Mat left_grey, right_grey;
   if (!Rectify(left, right, cv::Range(0, 0), &left_grey, &right_grey, &error)) return fail(error);
-  if (!ComputeSearchWindow(window_options, rectification_, rig_.image_size, side, expected,
-                           &result.window, &error)) {
+  if (!ComputeSearchWindow(window_options, envelope, rectification_, rig_.image_size, side,
+                           expected, &result.window, &error)) {
     return fail(error);
   }
 

@@ -395,8 +395,7 @@ int Run(PalletSide side, int frames, uint64_t seed, bool locate, const std::stri
         wc.use_pocket_edges = edges;
         return CheckWindow(wc, r.left_rectified, r.right_rectified, r.rows_read, to_8bit, r.window,
                            r.disparity.disparity_px, StandardEurPallet().Face(side),
-                           options.stereo.window.envelope,
-                           Eigen::Vector2d(rect.FocalPx(), rect.FocalPx()),
+                           options.envelope, Eigen::Vector2d(rect.FocalPx(), rect.FocalPx()),
                            Eigen::Vector2d(rect.CxPx(), rect.CyPx()), nominal);
       };
       const WindowCheckResult with = check(true), without = check(false);
@@ -519,7 +518,7 @@ int main(int argc, char** argv) {
     } else if (a == "--verbose") {
       verbose = true;
     } else if (a == "--min-texture") {  // experiments with the matcher's settings
-      options.stereo.disparity.min_texture = std::atof(next().c_str());
+      options.stereo.disparity.gradient_sad.min_texture_sobel_per_px = std::atof(next().c_str());
     } else if (a == "--uniqueness") {
       options.stereo.disparity.uniqueness_ratio_percent = std::atoi(next().c_str());
     } else if (a == "--min-zncc") {

@@ -145,7 +145,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--no-refinement")) {
       options.disparity.subpixel_refinement = false;
     } else if (!std::strcmp(argv[i], "--match-row-step") && i + 1 < argc) {
-      options.disparity.match_row_step = std::atoi(argv[++i]);
+      options.disparity.block_matching.match_row_step = std::atoi(argv[++i]);
+      options.disparity.semi_global.match_row_step =
+          options.disparity.block_matching.match_row_step;
     } else if (!std::strcmp(argv[i], "--coarse-levels") && i + 1 < argc) {
       options.disparity.coarse_levels = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--coarse-agreement-px") && i + 1 < argc) {

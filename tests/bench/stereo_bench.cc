@@ -140,11 +140,11 @@ void BM_DepthStageShortHD720(benchmark::State& s) {
 void BM_DepthStageLongHD1080(benchmark::State& s) {
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong);
 }
-// StereoBM matching every other row (DisparityOptions::match_row_step, off by default).
+// StereoBM matching every other row (BlockMatchingOptions::match_row_step, off by default).
 void BM_DepthStageLongHD1080RowStep2(benchmark::State& s) {
   pallet::DisparityOptions disparity;
   disparity.matcher = pallet::DisparityOptions::Matcher::kBlockMatching;
-  disparity.match_row_step = 2;
+  disparity.block_matching.match_row_step = 2;
   DepthStage(s, "long_nominal.yaml", pallet::PalletSide::kLong, disparity);
 }
 // The same with each matcher (DisparityOptions::matcher).

@@ -123,10 +123,10 @@ pallet::LocalizerOptions MakeOptions(FuzzedDataProvider& input, cv::Size size) {
     default:
       break;
   }
-  // Every other row is for the OpenCV matchers (the constructor refuses it for the default).
-  const bool every_other_row = input.ConsumeBool();
-  if (disparity.matcher != pallet::DisparityOptions::Matcher::kGradientSad && every_other_row) {
-    disparity.match_row_step = 2;
+  // Every other row (the OpenCV matchers' option; the default matcher has none).
+  if (input.ConsumeBool()) {
+    disparity.block_matching.match_row_step = 2;
+    disparity.semi_global.match_row_step = 2;
   }
   disparity.subpixel_refinement = !input.ConsumeBool();
   options.refinement.enabled = !input.ConsumeBool();
@@ -135,8 +135,7 @@ pallet::LocalizerOptions MakeOptions(FuzzedDataProvider& input, cv::Size size) {
 
 Eigen::Vector3d MakeExpected(FuzzedDataProvider& input, const pallet::LocalizerOptions& options,
                              PalletSide side) {
-  Eigen::Vector3d expected =
-      pallet::DefaultExpectedFaceCenter(options.stereo.window.envelope, side);
+  Eigen::Vector3d expected = pallet::DefaultExpectedFaceCenter(options.envelope, side);
   if (input.ConsumeBool()) {
     expected += Eigen::Vector3d(Number(input, -0.3, 0.3), Number(input, -0.3, 0.3),
                                 Number(input, -0.8, 1.5));

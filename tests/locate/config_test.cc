@@ -113,7 +113,7 @@ TEST(ConfigTest, DefaultsFileReadsBackAsTheDefaults) {
 }
 
 // Each option set by its dotted name changes that option and no other (beside the one option an
-// option may need with it, e.g. match_row_step needs an OpenCV matcher), and the whole
+// option may need with it, e.g. a matcher for a setting only it accepts), and the whole
 // configuration written out reads back the same.
 TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
   const std::vector<std::map<std::string, std::string>> companions = {

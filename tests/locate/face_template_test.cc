@@ -17,10 +17,9 @@ locate::FaceMatch Match(const testing::StageFrame& s, const PalletFace& face) {
                                    s.face_pixels, &plane, &why))
       << why;
   const LocalizerOptions o;
-  const Eigen::Vector3d expected =
-      DefaultExpectedFaceCenter(o.stereo.window.envelope, s.frame.side);
-  return locate::MatchFaceTemplate(o.pockets, o.plane, o.stereo.window.envelope, face, s.Camera(),
-                                   s.stereo.cloud, plane, expected);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(o.envelope, s.frame.side);
+  return locate::MatchFaceTemplate(o.pockets, o.plane, o.envelope, face, s.Camera(), s.stereo.cloud,
+                                   plane, expected);
 }
 
 TEST(FaceTemplate, CoarsePoseWithinACellOfTheTruth) {

@@ -38,11 +38,11 @@ TEST(PalletModel, SearchWindowIsSizedForTheModel) {
   wide.model = WidePallet();
   SearchWindow a, b;
   std::string error;
-  ASSERT_TRUE(ComputeSearchWindow(standard, r, frame.rig.image_size, PalletSide::kShort, expected,
-                                  &a, &error))
+  ASSERT_TRUE(ComputeSearchWindow(standard, EnvelopeOptions(), r, frame.rig.image_size,
+                                  PalletSide::kShort, expected, &a, &error))
       << error;
-  ASSERT_TRUE(
-      ComputeSearchWindow(wide, r, frame.rig.image_size, PalletSide::kShort, expected, &b, &error))
+  ASSERT_TRUE(ComputeSearchWindow(wide, EnvelopeOptions(), r, frame.rig.image_size,
+                                  PalletSide::kShort, expected, &b, &error))
       << error;
   // 200 mm wider at 0.95 m: about f * 0.2 / 0.95 pixels (the depth range widens it a little more).
   const double wider_px = r.FocalPx() * 0.2 / 0.95;

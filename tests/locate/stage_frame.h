@@ -26,8 +26,7 @@ inline StageFrame MakeStageFrame(const std::string& scene, uint64_t seed = 3) {
   s.frame = RenderStereoFrame(LoadScene(std::string(PALLET_SOURCE_DIR) + "/scenes/" + scene), seed);
   const LocalizerOptions options;
   const StereoMatcher matcher(s.frame.rig, options.stereo);
-  const Eigen::Vector3d expected =
-      DefaultExpectedFaceCenter(options.stereo.window.envelope, s.frame.side);
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(options.envelope, s.frame.side);
   s.stereo = matcher.Run(s.frame.left, s.frame.right, s.frame.side, expected);
   double solid_area = 0.0;
   for (const FaceRect& r : s.Face().solid_rects) solid_area += r.Width() * r.Height();

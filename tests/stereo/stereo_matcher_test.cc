@@ -179,8 +179,7 @@ TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
   const RenderedFrame frame =
       Render("base: short_nominal.yaml\npallet: {position_mm: [-7, 5, 954]}\n");
   StereoOptions options;
-  options.disparity.match_row_step = 2;
-  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);  // not for kGradientSad
+  options.disparity.block_matching.match_row_step = 2;
   options.disparity.matcher = DisparityOptions::Matcher::kBlockMatching;
   const StereoResult r = Match(frame, PalletSide::kShort, options);
   ASSERT_TRUE(r.ok) << r.message;
@@ -191,7 +190,14 @@ TEST(StereoMatcher, MatchingEveryOtherRowKeepsTheFaceAccurate) {
   EXPECT_LE(std::abs(s.bias), 0.02);
   EXPECT_LE(s.rms, 0.10);
   EXPECT_LE(s.pocket_at_face, 0.015 * s.pocket);
-  options.disparity.match_row_step = 3;
+  options.disparity.block_matching.match_row_step = 3;
+  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
+  // Each matcher's settings are checked whichever matcher runs.
+  options = StereoOptions();
+  options.disparity.semi_global.p2_per_block_px = options.disparity.semi_global.p1_per_block_px;
+  EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
+  options = StereoOptions();
+  options.disparity.gradient_sad.min_texture_sobel_per_px = -1;
   EXPECT_THROW(StereoMatcher(frame.rig, options), std::invalid_argument);
   // The left-right check's tolerance is checked too (a negative one would keep no match).
   options = StereoOptions();
@@ -244,7 +250,7 @@ TEST(StereoMatcher, SearchWindowHoldsEveryEnvelopeCorner) {
   const Rectification rect = rig.ComputeRectification();
   SearchWindow window;
   std::string error;
-  ASSERT_TRUE(ComputeSearchWindow({}, rect, rig.image_size, PalletSide::kShort, {0, 0, 0.95},
+  ASSERT_TRUE(ComputeSearchWindow({}, {}, rect, rig.image_size, PalletSide::kShort, {0, 0, 0.95},
                                   &window, &error))
       << error;
   const PalletFace& face = StandardEurPallet().Face(PalletSide::kShort);
@@ -276,8 +282,9 @@ std::string SearchWindowError(const SearchWindowOptions& options, const StereoRi
                               const Eigen::Vector3d& expected) {
   SearchWindow window;
   std::string error;
-  const bool fits = ComputeSearchWindow(options, rig.ComputeRectification(), rig.image_size,
-                                        PalletSide::kShort, expected, &window, &error);
+  const bool fits =
+      ComputeSearchWindow(options, EnvelopeOptions(), rig.ComputeRectification(), rig.image_size,
+                          PalletSide::kShort, expected, &window, &error);
   EXPECT_EQ(fits, error.empty()) << error;
   return error;
 }

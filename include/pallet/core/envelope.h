@@ -5,8 +5,9 @@
 namespace pallet {
 
 // The operating envelope of SPEC §4 (thesis tables 1.1-1.5): where the pallet's face is expected
-// and how far it and the truck may be off. The search window of the stereo stage and the
-// envelope check of the localizer are computed from it.
+// and how far it and the truck may be off: the pipeline's option (LocalizerOptions::envelope),
+// from which the stereo stage's search window, the template's search, the window check's
+// placements and the localizer's outside_envelope verdict are computed.
 struct EnvelopeOptions {
   double nominal_distance_short_mm = 950.0;
   double nominal_distance_long_mm = 1350.0;

@@ -43,6 +43,10 @@ struct WideSearchOptions {
 };
 
 struct LocalizerOptions {
+  // Where the pallet may be (SPEC §4): sizes the search window, bounds the template's search and
+  // the window check's placements, and judges a pose outside_envelope. The pipeline's, given to
+  // each stage that needs it.
+  EnvelopeOptions envelope;
   StereoOptions stereo;
   FacePlaneOptions plane;
   PocketDetectionOptions pockets;
@@ -51,8 +55,8 @@ struct LocalizerOptions {
   // What a frame without a pallet face must show before it is no_pallet.
   WindowCheckOptions window_check;
   WideSearchOptions wide_search;
-  // A pallet whose offset from the expected pose exceeds the envelope (StereoOptions' window
-  // envelope) by more than this is outside_envelope.
+  // A pallet whose offset from the expected pose exceeds the envelope by more than this is
+  // outside_envelope.
   double envelope_tolerance_mm = 3.0;
   double envelope_tolerance_deg = 0.5;
   // Added in quadrature to an outside_envelope pose's position 1-sigma: the refinement's floors
@@ -207,14 +211,14 @@ class Localizer {
   // one (WideSearchOptions).
   LocalizeResult SearchAndWiden(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                                 const Eigen::Vector3d& expected) const;
-  // One search with the window's options `window` around `expected`; the pose is judged (offset,
-  // envelope) against `judged`. `check_window`: a frame without a face runs the window check
-  // and the block evidence (the first search; the wider ones only look for a face that the
-  // depth stage measured).
+  // One search with the window's options `window` and the envelope `envelope` around
+  // `expected`; the pose is judged (offset, the options' envelope) against `judged`.
+  // `check_window`: a frame without a face runs the window check and the block evidence (the first
+  // search; the wider ones only look for a face that the depth stage measured).
   LocalizeResult Search(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                         const Eigen::Vector3d& expected, const Eigen::Vector3d& judged,
-                        const SearchWindowOptions& window, bool check_window,
-                        SearchInfo* info) const;
+                        const SearchWindowOptions& window, const EnvelopeOptions& envelope,
+                        bool check_window, SearchInfo* info) const;
 
   LocalizerOptions options_;
   StereoMatcher stereo_;

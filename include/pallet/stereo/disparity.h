@@ -8,6 +8,54 @@
 
 namespace pallet {
 
+// The settings of one matcher whose meaning is that matcher's own (the texture measure, the
+// speckle filter's units, the row step): DisparityOptions holds one struct per matcher and uses
+// the one its `matcher` names.
+//
+// kGradientSad: sums of absolute differences of x gradients (StereoBM's prefilter) over the
+// block.
+struct GradientSadOptions {
+  // The block's mean prefiltered |x gradient| (the 3x3 Sobel response: 8 per grey level per
+  // pixel, clamped at 31) below which it has too little texture to match: 2 is 0.25 grey levels
+  // per pixel.
+  double min_texture_sobel_per_px = 2.0;
+  // The speckle filter's range (DisparityOptions::speckle_window_px), compared in 1/16 px as
+  // StereoBM's and cv::filterSpeckles do: 1/16 px also removes slanted surfaces such as the
+  // pockets' side walls, which would otherwise pull the face's tile planes at the pockets' edges.
+  double speckle_range_px = 1.0 / 16.0;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+// kBlockMatching: OpenCV's StereoBM.
+struct BlockMatchingOptions {
+  // StereoBM's textureThreshold: the block's sum of prefiltered |x gradient| below which it is
+  // not matched.
+  int texture_threshold_sum = 2;
+  // StereoBM's speckle range, in 1/16 px as StereoBM compares it.
+  double speckle_range_px = 1.0 / 16.0;
+  // Match every n-th row (1 or 2); the rows between take the mean of their neighbours where
+  // those agree. The refinement and the checks after it work on every row. 2 halves StereoBM's
+  // matching time but lets more of the face's disparity into the pockets (docs/RESULTS.md).
+  int match_row_step = 1;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+// kSemiGlobal: OpenCV's StereoSGBM (3-way).
+struct SemiGlobalOptions {
+  // The smoothness penalties P1 and P2, per pixel of the block (P1 = this times block_size_px
+  // squared; OpenCV's documented choice is 8 and 32 per channel).
+  int p1_per_block_px = 8;
+  int p2_per_block_px = 32;
+  // StereoSGBM's speckle range, in whole pixels (it multiplies by 16 itself).
+  int speckle_range_px = 1;
+  // As BlockMatchingOptions::match_row_step.
+  int match_row_step = 1;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
 // Block matching on the search window, then a sub-pixel refinement that is not pixel-locked:
 // the window is cut into tiles, and in each tile a disparity plane (one or two, where a depth
 // edge crosses it) is fitted to the block-matching result and then refined by photometric
@@ -25,24 +73,15 @@ struct DisparityOptions {
   // OpenCV's StereoBM / StereoSGBM (3-way), run in two row bands side by side, with the same
   // settings. docs/RESULTS.md compares them.
   enum class Matcher { kGradientSad, kBlockMatching, kSemiGlobal } matcher = Matcher::kGradientSad;
+  // Each matcher's own settings (the one `matcher` names is used).
+  GradientSadOptions gradient_sad;
+  BlockMatchingOptions block_matching;
+  SemiGlobalOptions semi_global;
   int block_size_px = 9;
-  // OpenCV matchers only: match every n-th row (1 or 2); the rows between take the mean of
-  // their neighbours where those agree. The refinement and the checks after it work on every
-  // row. 2 halves StereoBM's matching time but lets more of the face's disparity into the
-  // pockets (docs/RESULTS.md).
-  int match_row_step = 1;
   int uniqueness_ratio_percent = 10;
-  // kGradientSad: the block's mean prefiltered |x gradient| (the 3x3 Sobel response, 8 per grey
-  // level per pixel, clamped at 31) below which it has too little texture to match: 2 is
-  // 0.25 grey levels per pixel. StereoBM: its texture threshold (a sum over the block).
-  double min_texture = 2.0;
   // Speckle filter: connected regions of at most speckle_window_px pixels whose neighbours
-  // differ by at most speckle_range_px (compared in 1/16 px) are removed, as StereoBM's and
-  // cv::filterSpeckles do (0: no filter). StereoBM's 1/16 px (its fixed point) also
-  // removes slanted surfaces such as the pockets' side walls, which would otherwise pull the
-  // face's tile planes at the pockets' edges; SGBM rounds it up to whole pixels.
+  // differ by at most the matcher's speckle range are removed (0: no filter).
   int speckle_window_px = 150;
-  double speckle_range_px = 1.0 / 16.0;
   // Left-right check: a match is kept when the right image's best match back lands within this
   // many pixels of it (whole pixels; the OpenCV matchers' disp12MaxDiff).
   int left_right_max_diff_px = 1;
@@ -116,14 +155,13 @@ struct DisparityOptions {
   // A pixel's disparity is blended over the planes of the four tiles around it that agree with
   // its own within this (planes across a depth edge stay apart).
   double blend_agreement_px = 0.3;
-  // kSemiGlobal: OpenCV's smoothness penalties P1 and P2, per pixel of the block (P1 = this
-  // times block_size_px squared; OpenCV's documented choice is 8 and 32 per channel).
-  int sgbm_p1_per_block_px = 8;
-  int sgbm_p2_per_block_px = 32;
   // The last step, where enabled (it is not by default): unmeasured pixels of segments whose
   // measured pixels lie on a plane take that plane's disparity where the images agree
   // (segment_completion.h).
   SegmentCompletionOptions completion;
+
+  // The rows the matcher matches: every one, or every match_row_step-th of an OpenCV matcher.
+  int MatchRowStep() const;
 
   void Check() const;  // throws std::invalid_argument
 };

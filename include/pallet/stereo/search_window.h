@@ -12,10 +12,10 @@
 namespace pallet {
 
 // Where to look: from the expected centre of the face in the camera frame and the operating
-// envelope (pallet misplacement, truck error, yaw, a margin), the region of the rectified left
-// image that can hold the face and the disparities it can have. Both can be overridden.
+// envelope (pallet misplacement, truck error, yaw: EnvelopeOptions, the pipeline's, given to
+// ComputeSearchWindow), with a margin, the region of the rectified left image that can hold the
+// face and the disparities it can have. Both can be overridden.
 struct SearchWindowOptions {
-  EnvelopeOptions envelope;
   // The pallet the window is sized for and the localizer searches, the same for every stage:
   // null is StandardEurPallet(); a pallet of the same layout with other dimensions is another
   // model (EurPalletModel(EpalDimensions)), not a change of code.
@@ -50,8 +50,8 @@ struct SearchWindow {
 // Returns false with a sentence in `*error` when the window does not fit: the expected face is
 // behind the camera, the window lies outside the image, the disparity range cannot hold the
 // expected depth, or the window or its disparity range exceeds the options' limits.
-bool ComputeSearchWindow(const SearchWindowOptions& options, const Rectification& rectification,
-                         cv::Size image_size, PalletSide side,
+bool ComputeSearchWindow(const SearchWindowOptions& options, const EnvelopeOptions& envelope,
+                         const Rectification& rectification, cv::Size image_size, PalletSide side,
                          const Eigen::Vector3d& expected_face_center_m, SearchWindow* window,
                          std::string* error);
 

@@ -42,18 +42,23 @@ struct StereoResult {
 // rectified) and remaps only the part of each frame that the search window needs.
 class StereoMatcher {
  public:
-  StereoMatcher(const StereoRig& rig, const StereoOptions& options);
+  // `envelope`: where the pallet may be (the localizer's LocalizerOptions::envelope), which
+  // sizes the search window.
+  StereoMatcher(const StereoRig& rig, const StereoOptions& options,
+                const EnvelopeOptions& envelope = EnvelopeOptions());
 
   const StereoRig& rig() const { return rig_; }
+  const EnvelopeOptions& envelope() const { return envelope_; }
   const Rectification& rectification() const { return rectification_; }
 
   // `left` and `right` are the raw images of the rig (rectified images for a rectified rig).
   StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                    const Eigen::Vector3d& expected_face_center_m) const;
-  // The same with another search window's options (a wider envelope) than the matcher's.
+  // The same with other search window's options and envelope (a wider one) than the matcher's.
   StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                    const Eigen::Vector3d& expected_face_center_m,
-                   const SearchWindowOptions& window_options) const;
+                   const SearchWindowOptions& window_options,
+                   const EnvelopeOptions& envelope) const;
 
   // The grey float images (CV_32F, full size) of `rows` of the rectified frame, rectified where
   // the rig needs it; the other rows are left unset. Returns false with a sentence in `*error`
@@ -69,6 +74,7 @@ class StereoMatcher {
  private:
   StereoRig rig_;
   StereoOptions options_;
+  EnvelopeOptions envelope_;
   Rectification rectification_;
   bool needs_remap_ = false;
   std::string unit_error_;  // CheckRigUnits' error: every frame is bad_input
