@@ -18,7 +18,8 @@ HEADERS = ['include/pallet/locate/localizer.h', 'include/pallet/locate/face_plan
            'include/pallet/locate/edge_alignment.h', 'include/pallet/stereo/disparity.h',
            'include/pallet/stereo/search_window.h', 'include/pallet/stereo/segment_completion.h',
            'include/pallet/stereo/stereo_matcher.h', 'include/pallet/locate/window_check.h',
-           'include/pallet/core/envelope.h', 'include/pallet/locate/pose_filter.h']
+           'include/pallet/core/envelope.h', 'include/pallet/locate/pose_filter.h',
+           'include/pallet/locate/pocket_probe.h']
 FIELD = re.compile(r'^\s*(?:enum class \w+ \{[^}]*\}|[\w:]+)\s+(\w+)\s*(?:=\s*[^;]+)?;\s*(?://\s*(.*))?$')
 
 

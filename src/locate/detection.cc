@@ -46,7 +46,7 @@ const PhotoEvidence& SearchFrame::Photo() {
   cv::Mat noise_area;
   p.left(noise_roi).convertTo(noise_area, CV_32F, p.scale);
   p.noise = EstimateNoise(noise_area);
-  const PocketDetectionOptions& o = options.pockets;
+  const FaceTemplateOptions& o = options.face_template;
   p.window_px = o.photo_window_px;
   p.min_zncc = o.photo_min_zncc;
   p.max_residual_ratio = o.photo_max_residual_ratio;
@@ -55,7 +55,7 @@ const PhotoEvidence& SearchFrame::Photo() {
   return p;
 }
 
-bool IsFace(const PocketDetectionOptions& o, const Detection& d) {
+bool IsFace(const FaceTemplateOptions& o, const Detection& d) {
   const FaceMatch& m = d.match;
   return m.matched && m.score >= o.min_match_score &&
          !(m.pocket_fill[0] > o.max_pocket_fill && m.pocket_fill[1] > o.max_pocket_fill) &&
@@ -66,7 +66,7 @@ namespace {
 
 // The face plane on `cloud` and the template on it (timed as the two stages named).
 Detection Detect(SearchFrame& f, const OrganizedCloud& cloud, const FacePlaneOptions& plane_options,
-                 const char* plane_stage, const char* pockets_stage, const PhotoEvidence* photo) {
+                 const char* plane_stage, const char* template_stage, const PhotoEvidence* photo) {
   Detection d;
   d.cloud = &cloud;
   auto start = SteadyClock::now();
@@ -75,9 +75,9 @@ Detection Detect(SearchFrame& f, const OrganizedCloud& cloud, const FacePlaneOpt
   f.timings->Add(plane_stage, MsSince(start));
   if (!d.has_plane) return d;
   start = SteadyClock::now();
-  d.match = MatchFaceTemplate(f.options.pockets, f.options.plane, f.envelope, f.face, f.camera,
-                              cloud, d.plane, f.expected, photo);
-  f.timings->Add(pockets_stage, MsSince(start));
+  d.match = MatchFaceTemplate(f.options.face_template, f.options.plane, f.envelope, f.face,
+                              f.camera, cloud, d.plane, f.expected, photo);
+  f.timings->Add(template_stage, MsSince(start));
   return d;
 }
 
@@ -87,8 +87,8 @@ Detection DetectFromEdges(SearchFrame& f) {
   const auto start = SteadyClock::now();
   Detection d;
   EdgeAlignment alignment;
-  d.match = MatchFaceEdges(f.options.alignment, f.options.pockets, f.envelope, f.face, f.camera,
-                           f.Photo(), f.expected, &alignment);
+  d.match = MatchFaceEdges(f.options.alignment, f.options.face_template, f.options.pocket_probe,
+                           f.envelope, f.face, f.camera, f.Photo(), f.expected, &alignment);
   f.timings->Add("edge_detection", MsSince(start));
   if (d.match.matched) {
     const Pose& pose = d.match.camera_from_pallet;
@@ -104,15 +104,15 @@ Detection DetectFromEdges(SearchFrame& f) {
 // this side: then `*verdict` is that frame's no_pallet.
 bool OtherSideSeen(SearchFrame& f, const Detection& d, Verdict* verdict) {
   const LocalizerOptions& o = f.options;
-  if (!o.pockets.recognise_other_side || d.cloud == nullptr) return false;
+  if (!o.face_template.recognise_other_side || d.cloud == nullptr) return false;
   const PalletSide other = f.side == PalletSide::kShort ? PalletSide::kLong : PalletSide::kShort;
   const auto start = SteadyClock::now();
   Detection turned = d;
   turned.match =
-      MatchFaceTemplate(o.pockets, o.plane, f.envelope, f.model.Face(other), f.camera, *d.cloud,
-                        d.plane, f.expected, d.photo_occupancy ? &f.Photo() : nullptr);
+      MatchFaceTemplate(o.face_template, o.plane, f.envelope, f.model.Face(other), f.camera,
+                        *d.cloud, d.plane, f.expected, d.photo_occupancy ? &f.Photo() : nullptr);
   f.timings->Add("other_side", MsSince(start));
-  if (!IsFace(o.pockets, turned) || turned.match.score <= d.match.score) return false;
+  if (!IsFace(o.face_template, turned) || turned.match.score <= d.match.score) return false;
   const char* side_name = ToString(f.side);
   std::ostringstream message;
   message.precision(2);
@@ -143,12 +143,12 @@ Verdict Decided(Status status, const std::string& message, bool shown_not_there 
 Detection DetectFace(SearchFrame& f, OrganizedCloud* block_cloud) {
   const LocalizerOptions& o = f.options;
   const StereoResult& stereo = f.stereo;
-  Detection detection = Detect(f, stereo.cloud, o.plane, "plane", "pockets", nullptr);
+  Detection detection = Detect(f, stereo.cloud, o.plane, "plane", "face_template", nullptr);
   // (The retries run in the first search only: the wider ones look for a face that the depth
   // stage measured, and their windows are large.) A retry's verdict replaces the earlier one
   // only where it finds a face.
   if (!f.check_window) return detection;
-  if (!IsFace(o.pockets, detection) && o.window_check.detection_uses_block_matches) {
+  if (!IsFace(o.face_template, detection) && o.window_check.detection_uses_block_matches) {
     const auto start = SteadyClock::now();
     DisparityMap filled = stereo.disparity;
     int rescued = 0;
@@ -160,30 +160,32 @@ Detection DetectFace(SearchFrame& f, OrganizedCloud* block_cloud) {
       filled.valid = filled.disparity_px == filled.disparity_px;  // not NaN
       *block_cloud = MakeOrganizedCloud(filled, f.rectification);
       Detection on_blocks =
-          Detect(f, *block_cloud, o.plane, "block_plane", "block_pockets", nullptr);
-      if (IsFace(o.pockets, on_blocks)) detection = std::move(on_blocks);
+          Detect(f, *block_cloud, o.plane, "block_plane", "block_face_template", nullptr);
+      if (IsFace(o.face_template, on_blocks)) detection = std::move(on_blocks);
     }
   }
-  if (!IsFace(o.pockets, detection) && o.pockets.photo_consistency_retry) {
+  if (!IsFace(o.face_template, detection) && o.face_template.photo_consistency_retry) {
     // A plane from fewer points than the depth stage's own detection needs (on the block
     // evidence's cloud where there is one): the template's photo-consistency then decides
     // whether it is a face.
     FacePlaneOptions plane_options = o.plane;
-    plane_options.min_face_share = std::min(o.plane.min_face_share, o.pockets.photo_min_face_share);
+    plane_options.min_face_share =
+        std::min(o.plane.min_face_share, o.face_template.photo_min_face_share);
     Detection by_photo = Detect(f, block_cloud->points_m.empty() ? stereo.cloud : *block_cloud,
-                                plane_options, "photo_plane", "photo_pockets", &f.Photo());
+                                plane_options, "photo_plane", "photo_face_template", &f.Photo());
     by_photo.photo_occupancy = true;
-    if (IsFace(o.pockets, by_photo)) detection = std::move(by_photo);
+    if (IsFace(o.face_template, by_photo)) detection = std::move(by_photo);
   }
-  if (!IsFace(o.pockets, detection) && o.alignment.enabled && o.alignment.detect_from_edges) {
+  if (!IsFace(o.face_template, detection) && o.alignment.enabled && o.alignment.detect_from_edges) {
     Detection by_edges = DetectFromEdges(f);
-    if (by_edges.match.matched && IsFace(o.pockets, by_edges)) detection = std::move(by_edges);
+    if (by_edges.match.matched && IsFace(o.face_template, by_edges))
+      detection = std::move(by_edges);
   }
   return detection;
 }
 
 Verdict JudgeDetection(SearchFrame& f, const Detection& d) {
-  const PocketDetectionOptions& o = f.options.pockets;
+  const FaceTemplateOptions& o = f.options.face_template;
   const FaceMatch& match = d.match;
   if (!d.has_plane) return Decided(Status::kNoPallet, "no pallet face: " + d.why);
   if (!match.matched) return Decided(Status::kNoPallet, "no pallet face: " + match.why);

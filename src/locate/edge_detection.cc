@@ -18,12 +18,12 @@ constexpr int kMinPartSamples = 20;
 
 }  // namespace
 
-FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOptions& pockets,
-                         const EnvelopeOptions& envelope, const PalletFace& face,
-                         const Camera& camera, const PhotoEvidence& images,
+FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const FaceTemplateOptions& face_template,
+                         const PocketProbeOptions& pocket_probe, const EnvelopeOptions& envelope,
+                         const PalletFace& face, const Camera& camera, const PhotoEvidence& images,
                          const Eigen::Vector3d& expected_center_m, EdgeAlignment* alignment) {
   FaceMatch match;
-  const double beyond = pockets.search_beyond_envelope_mm / 1000.0;
+  const double beyond = face_template.search_beyond_envelope_mm / 1000.0;
   AlignmentRange range;
   range.lateral_m = envelope.MaxLateralMm() / 1000.0 + beyond;
   range.vertical_m = envelope.MaxVerticalMm() / 1000.0 + beyond;
@@ -78,7 +78,7 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
     }
   };
   // (The pockets' voids are examined for every detection, in the localizer.)
-  const double inset = pockets.pocket_inset_mm / 1000.0;
+  const double inset = face_template.pocket_inset_mm / 1000.0;
   int agree = 0, disagree = 0, judged = 0;
   for (const FaceRect& rect : face.solid_rects) {
     int a_r = 0, d_r = 0, j_r = 0;
@@ -101,8 +101,8 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
   std::vector<double> ratios;
   for (const FaceRect& rect : face.solid_rects) {
     const PlaneResidual r =
-        ResidualThroughPlane(camera, images, pose, rect, inset / 2, pockets.void_sample_px,
-                             pockets.residual_tolerance_px);
+        ResidualThroughPlane(camera, images, pose, rect, inset / 2, pocket_probe.void_sample_px,
+                             pocket_probe.residual_tolerance_px);
     if (r.samples < kMinPartSamples) continue;
     parts.push_back(r);
     ratios.push_back(r.Ratio());
@@ -111,7 +111,7 @@ FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& o, const PocketDetectionOpt
     std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
     const double reference = std::max(1.0, ratios[ratios.size() / 2]);
     for (const PlaneResidual& part : parts) {
-      if (OffPlane(pockets, part, reference)) {
+      if (OffPlane(pocket_probe, part, reference)) {
         why << "a part of the face lies off its plane (the images through it differ "
             << part.Ratio() / reference << " times as much as through the face's parts, "
             << 100 * part.ShareOfUnrelated() << "% of what unrelated pixels do)";

@@ -84,7 +84,7 @@ double ScoreEstimate(SearchFrame& f, const FaceMatch& match, const Refinement& r
 }
 
 Eigen::Matrix<double, 6, 6> CoarseCovariance(const LocalizerOptions& o, const PalletFace& face) {
-  const double cell = o.pockets.cell_mm / 1000.0, depth = o.plane.on_plane_mm / 2000.0;
+  const double cell = o.face_template.cell_mm / 1000.0, depth = o.plane.on_plane_mm / 2000.0;
   const double angle = cell / (face.width_m / 2);
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   covariance.diagonal() << cell * cell, cell * cell, depth * depth, angle * angle, angle * angle,

@@ -44,7 +44,7 @@ struct Occupancy {
   }
 };
 
-Occupancy CastOntoPlane(const PocketDetectionOptions& o, double on_plane_m, const Camera& camera,
+Occupancy CastOntoPlane(const FaceTemplateOptions& o, double on_plane_m, const Camera& camera,
                         const OrganizedCloud& cloud, const Plane& plane, const PlaneFrame& frame,
                         double half_width_m, double half_height_m, const PhotoEvidence* photo) {
   Occupancy occ;
@@ -199,10 +199,9 @@ struct FacePlacement {
   std::array<double, 2> pocket_fill{0.0, 0.0};
 };
 
-FacePlacement PlaceFace(const PocketDetectionOptions& o, const PalletFace& face,
-                        const Occupancy& occ, const cv::Mat& signed_occ, const cv::Mat& templ,
-                        int kx, int ky, const cv::Point2d& coarse_center, int i_lo, int i_hi,
-                        int j_lo, int j_hi) {
+FacePlacement PlaceFace(const FaceTemplateOptions& o, const PalletFace& face, const Occupancy& occ,
+                        const cv::Mat& signed_occ, const cv::Mat& templ, int kx, int ky,
+                        const cv::Point2d& coarse_center, int i_lo, int i_hi, int j_lo, int j_hi) {
   const double cell = occ.cell_m;
   const int i_c =
       static_cast<int>(std::lround((coarse_center.x + occ.half_width_m) / cell - 0.5)) - kx;
@@ -312,7 +311,7 @@ cv::Point2d CoarsePeak(const CoarseMatch& c, double range_x, double range_y) {
 
 // A second face of the same side: the best coarse position whose face does not overlap the
 // first's, placed on the fine cells, that passes the same limits as a face.
-bool SecondFace(const PocketDetectionOptions& o, const PalletFace& face, const Occupancy& occ,
+bool SecondFace(const FaceTemplateOptions& o, const PalletFace& face, const Occupancy& occ,
                 const cv::Mat& signed_occ, const cv::Mat& templ, int kx, int ky,
                 const CoarseMatch& coarse, const FacePlacement& first, FacePlacement* second) {
   const double cell = occ.cell_m;
@@ -345,7 +344,7 @@ bool SecondFace(const PocketDetectionOptions& o, const PalletFace& face, const O
 
 }  // namespace
 
-FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOptions& plane_o,
+FaceMatch MatchFaceTemplate(const FaceTemplateOptions& o, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
                             const Eigen::Vector3d& expected, const PhotoEvidence* photo) {
@@ -443,10 +442,10 @@ FaceMatch MatchFaceTemplate(const PocketDetectionOptions& o, const FacePlaneOpti
   return match;
 }
 
-double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
-                          const cv::Mat& left, const cv::Mat& right, cv::Range rows,
-                          const Pose& camera_from_pallet, const FaceRect& pocket) {
-  const FaceRect core = pocket.Inset(o.pocket_inset_mm / 1000.0);
+double BlockedPocketShare(const PocketProbeOptions& o, const FaceTemplateOptions& t,
+                          const Camera& camera, const cv::Mat& left, const cv::Mat& right,
+                          cv::Range rows, const Pose& camera_from_pallet, const FaceRect& pocket) {
+  const FaceRect core = pocket.Inset(t.pocket_inset_mm / 1000.0);
   double u_min = 1e18, u_max = -1e18, v_min = 1e18, v_max = -1e18;
   for (double x : {core.x_min, core.x_max}) {
     for (double y : {core.y_min, core.y_max}) {
@@ -461,7 +460,7 @@ double BlockedPocketShare(const PocketDetectionOptions& o, const Camera& camera,
   }
   const double z =
       (camera_from_pallet * Eigen::Vector3d(core.Center().x(), core.Center().y(), 0)).z();
-  const double d_near = camera.fb / (z + o.void_depth_mm / 1000.0);
+  const double d_near = camera.fb / (z + t.void_depth_mm / 1000.0);
   const double d_far = camera.fb / (z + o.blocked_depth_mm / 1000.0);
   // Pixels of s x s: coordinates and sizes multiples of s, so the reduced grids line up.
   const int s = std::max(1, static_cast<int>(std::lround(o.probe_cell_mm / 1000.0 * camera.f / z)));

@@ -70,47 +70,52 @@ void FacePlaneOptions::Check() const {
           "face plane: depth_tolerance_mm must be finite and not negative");
 }
 
-void PocketDetectionOptions::Check() const {
-  Require(Positive(cell_mm) && cell_mm <= 50, "pockets: cell_mm must be in (0, 50]");
-  Require(Positive(void_depth_mm) && Positive(blocked_depth_mm) && blocked_depth_mm > void_depth_mm,
-          "pockets: void_depth_mm and blocked_depth_mm must be positive, blocked the larger");
+void FaceTemplateOptions::Check() const {
+  Require(Positive(cell_mm) && cell_mm <= 50, "face_template: cell_mm must be in (0, 50]");
+  Require(Positive(void_depth_mm), "face_template: void_depth_mm must be positive");
   Require(std::isfinite(search_beyond_envelope_mm) && search_beyond_envelope_mm >= 0,
-          "pockets: search_beyond_envelope_mm must be finite and not negative");
+          "face_template: search_beyond_envelope_mm must be finite and not negative");
   Require(Positive(second_pallet_reach_mm) && second_pallet_reach_mm <= 20000,
-          "pockets: second_pallet_reach_mm must be in (0, 20000]");
+          "face_template: second_pallet_reach_mm must be in (0, 20000]");
   Require(Share(min_match_score) && Share(min_part_fill) && Share(max_pocket_fill) &&
-              Share(min_blocked_share) && Share(min_missing_seen_share),
-          "pockets: scores and shares must be in [0, 1]");
+              Share(min_missing_seen_share),
+          "face_template: scores and shares must be in [0, 1]");
   Require(std::isfinite(pocket_inset_mm) && pocket_inset_mm >= 0 && pocket_inset_mm < 40,
-          "pockets: pocket_inset_mm must be in [0, 40)");
+          "face_template: pocket_inset_mm must be in [0, 40)");
+  Require(Share(photo_min_face_share), "face_template: photo_min_face_share must be in [0, 1]");
+  Require(photo_window_px >= 3 && photo_window_px <= 31 && photo_window_px % 2 == 1,
+          "face_template: photo_window_px must be odd, in [3, 31]");
+  Require(std::isfinite(photo_min_zncc) && photo_min_zncc > 0 && photo_min_zncc <= 1,
+          "face_template: photo_min_zncc must be in (0, 1]");
+  Require(Positive(photo_max_residual_ratio) && Positive(photo_min_signal_ratio),
+          "face_template: photo_max_residual_ratio and photo_min_signal_ratio must be positive");
+}
+
+void PocketProbeOptions::Check() const {
+  Require(Positive(blocked_depth_mm), "pocket_probe: blocked_depth_mm must be positive");
+  Require(Share(min_blocked_share), "pocket_probe: min_blocked_share must be in [0, 1]");
   Require(Positive(probe_cell_mm) && probe_cell_mm <= 20,
-          "pockets: probe_cell_mm must be in (0, 20]");
+          "pocket_probe: probe_cell_mm must be in (0, 20]");
   Require(probe_block_px >= 3 && probe_block_px <= 31,
-          "pockets: probe_block_px must be in [3, 31]");
+          "pocket_probe: probe_block_px must be in [3, 31]");
   Require(std::isfinite(probe_min_zncc) && probe_min_zncc > 0 && probe_min_zncc <= 1,
-          "pockets: probe_min_zncc must be in (0, 1]");
+          "pocket_probe: probe_min_zncc must be in (0, 1]");
   Require(std::isfinite(probe_uniqueness) && probe_uniqueness >= 0 && probe_uniqueness < 2,
-          "pockets: probe_uniqueness must be in [0, 2)");
-  Require(Share(photo_min_face_share), "pockets: photo_min_face_share must be in [0, 1]");
+          "pocket_probe: probe_uniqueness must be in [0, 2)");
   Require(void_sample_px >= 1 && Share(min_void_evidence_share) && Share(min_void_share) &&
               Positive(void_min_signal_ratio) && std::isfinite(void_max_zncc) &&
               void_max_zncc <= 1 && Positive(void_uniqueness_px) &&
               std::isfinite(void_uniqueness) && void_uniqueness >= 0,
-          "pockets: void_sample_px must be at least 1, the void shares in [0, 1], "
+          "pocket_probe: void_sample_px must be at least 1, the void shares in [0, 1], "
           "void_min_signal_ratio and void_uniqueness_px positive, void_max_zncc at most 1");
-  Require(Share(max_void_brightness), "pockets: max_void_brightness must be in [0, 1]");
+  Require(Share(max_void_brightness), "pocket_probe: max_void_brightness must be in [0, 1]");
   Require(std::isfinite(void_min_residual_ratio) && void_min_residual_ratio >= 1 &&
               std::isfinite(residual_tolerance_px) && residual_tolerance_px >= 0 &&
               residual_tolerance_px <= 5,
-          "pockets: void_min_residual_ratio must be at least 1, residual_tolerance_px in [0, 5]");
+          "pocket_probe: void_min_residual_ratio must be at least 1, residual_tolerance_px in "
+          "[0, 5]");
   Require(std::isfinite(min_unrelated_share) && min_unrelated_share >= 0,
-          "pockets: min_unrelated_share must not be negative");
-  Require(photo_window_px >= 3 && photo_window_px <= 31 && photo_window_px % 2 == 1,
-          "pockets: photo_window_px must be odd, in [3, 31]");
-  Require(std::isfinite(photo_min_zncc) && photo_min_zncc > 0 && photo_min_zncc <= 1,
-          "pockets: photo_min_zncc must be in (0, 1]");
-  Require(Positive(photo_max_residual_ratio) && Positive(photo_min_signal_ratio),
-          "pockets: photo_max_residual_ratio and photo_min_signal_ratio must be positive");
+          "pocket_probe: min_unrelated_share must not be negative");
 }
 
 void PoseRefinementOptions::Check() const {
@@ -170,7 +175,11 @@ void LocalizerOptions::Check() const {
   envelope.Check();
   stereo.Check();
   plane.Check();
-  pockets.Check();
+  face_template.Check();
+  pocket_probe.Check();
+  Require(pocket_probe.blocked_depth_mm > face_template.void_depth_mm,
+          "pocket_probe: blocked_depth_mm must exceed face_template.void_depth_mm (the probe looks "
+          "between the two)");
   refinement.Check();
   alignment.Check();
   window_check.Check();
@@ -272,7 +281,7 @@ LocalizeResult Localizer::SearchAndWiden(const cv::Mat& left, const cv::Mat& rig
       Search(left, right, side, expected, expected, wide, wide_envelope, false, &wide_info);
   with_timings(&first, second, "wide_");
   if (wide_info.matched && !wide_info.at_edge &&
-      wide_info.score >= options_.pockets.min_match_score) {
+      wide_info.score >= options_.face_template.min_match_score) {
     // Where the wider search saw the face, a search with the options' own window centred there
     // measures it whole (the wider window may cut it); the status judges the pose against the
     // expected position and the options' envelope.

@@ -155,74 +155,74 @@ OPTION(localizer.plane.min_face_share,
        "Fewer points on the plane than this share of the face's expected area (in pixels) means nothing there is a face.")
 OPTION(localizer.plane.depth_tolerance_mm,
        "Where the plane crosses the optical axis must lie within the search window's depths, widened by this (a face yawed in the envelope crosses the axis a little beyond the window's range).")
-OPTION(localizer.pockets.cell_mm,
+OPTION(localizer.face_template.cell_mm,
        "")
-OPTION(localizer.pockets.void_depth_mm,
+OPTION(localizer.face_template.void_depth_mm,
        "A point this far behind the face plane counts as seen through a void.")
-OPTION(localizer.pockets.search_beyond_envelope_mm,
+OPTION(localizer.face_template.search_beyond_envelope_mm,
        "The template may be found this far beyond the envelope (so a pallet beyond it is reported, not missed), within the window.")
-OPTION(localizer.pockets.min_match_score,
+OPTION(localizer.face_template.min_match_score,
        "Normalised correlation with the face's template (1 = every cell as the model has it).")
-OPTION(localizer.pockets.min_part_fill,
+OPTION(localizer.face_template.min_part_fill,
        "Each solid part of the face must have at least this share of its cells on the plane...")
-OPTION(localizer.pockets.min_missing_seen_share,
+OPTION(localizer.face_template.min_missing_seen_share,
        "... and where it does not, the part is missing (no_pallet) only when at least this share of its shortfall was seen behind the plane; a part that was mostly not measured (hidden by something in front of it, or too faint) cannot show that the pallet is not there, and the frame is low_confidence (\"cannot tell\").")
-OPTION(localizer.pockets.recognise_other_side,
+OPTION(localizer.face_template.recognise_other_side,
        "A plane the template turned down is matched with the other side's template too: where that is a face (and scores higher), the pallet stands turned, and the frame is no_pallet for this side, whatever the window check could measure around it.")
-OPTION(localizer.pockets.max_pocket_fill,
+OPTION(localizer.face_template.max_pocket_fill,
        "... and a pocket at most this share, or the face has no pocket there (a fake face).")
-OPTION(localizer.pockets.pocket_inset_mm,
+OPTION(localizer.face_template.pocket_inset_mm,
        "The pocket's core, inset from its edges, is what the fills and the probe look at.")
-OPTION(localizer.pockets.blocked_depth_mm,
-       "Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, at one depth across at least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks of at least probe_min_zncc at a disparity of that depth range). The long side's own middle bottom board stands 327.5 mm behind the face inside its pockets: keep below that, with the probe's disparity steps (probe_cell_mm) as margin.")
-OPTION(localizer.pockets.min_blocked_share,
-       "")
-OPTION(localizer.pockets.probe_cell_mm,
-       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
-OPTION(localizer.pockets.probe_block_px,
-       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
-OPTION(localizer.pockets.probe_min_zncc,
-       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
-OPTION(localizer.pockets.probe_uniqueness,
-       "... and better by this than at any depth more than one step away (a repetitive texture matches at several).")
-OPTION(localizer.pockets.report_second_pallet,
+OPTION(localizer.face_template.report_second_pallet,
        "Look for a second face of the same side elsewhere in the window (a window wider than the envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its coarse pose, never fitted. Its template score and fills must pass the same limits.")
-OPTION(localizer.pockets.second_pallet_reach_mm,
+OPTION(localizer.face_template.second_pallet_reach_mm,
        "How far from the expected face's centre, each way on the plane, the grid reaches to hold a second face (the window's own edges permitting).")
-OPTION(localizer.pockets.void_sample_px,
-       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y). Every detection, before it is a face: each pocket must show its void. Of its core's samples (every void_sample_px pixels), those with evidence: a depth-stage point seen through the face or on it, or for the others a window whose ZNCC through the face plane is below void_max_zncc (off the plane) or at least photo_min_zncc and better by void_uniqueness than void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's variance. A pocket is open with evidence for at least min_void_evidence_share of its samples of which at least min_void_share lies off the plane, closed with more than max_pocket_fill of its samples on the plane (blocked; both closed: no pallet); otherwise the frame cannot tell whether it is open (a closed, flush face whose boards the depth stage did not measure looks the same), unless its core's mean grey level is at most max_void_brightness of the solid parts' (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its core, the left image and the right one at the face plane's disparity differ by at least void_min_residual_ratio times as much (squared, against what their noise gives) as over the solid parts, and by at least min_unrelated_share of what unrelated pixels (12 px along the row) differ by: what lies behind the face shifts against it, the face's own surface does not (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid parts and flush closed pockets 0.7-1.6 times), the disparity searched within residual_tolerance_px of the plane's. The detection from edges asks the converse of the face's solid parts: none may differ so, against the parts' median (a face of the other side, whose pockets' inner edges are where this side's are, puts this side's outer blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly textured block a fraction of a pixel off in depth differs by a small share of it).")
-OPTION(localizer.pockets.min_void_evidence_share,
+OPTION(localizer.face_template.photo_consistency_retry,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.face_template.photo_min_face_share,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.face_template.photo_window_px,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.face_template.photo_min_zncc,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.face_template.photo_max_residual_ratio,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.face_template.photo_min_signal_ratio,
+       "Where the depth stage's cloud (and the block evidence) shows no face, the template is matched once more with the photo-consistency of the two images through the face plane for the pixels the depth stage left invalid: a textured pixel whose photo_window_px window agrees with the right image at the plane's disparity (a ZNCC of at least photo_min_zncc, or within the noise: the residual variance at most photo_max_residual_ratio times the pair's noise variance, each window's variance at least photo_min_signal_ratio times its noise variance) counts as on the plane; one that disagrees, or a flat one, as before (not on the plane). A faint texture that the depth stage could not match uniquely still says which pixels lie on the plane. The retry's face plane needs this share of the face's pixels (FacePlaneOptions' min_face_share for the depth stage's own detection). The refinement measures on the depth stage's pixels alone (edges whose solid side agreed through the plane only were tried: on faint grain along the board they locked onto the grain, up to 9 mm off in y).")
+OPTION(localizer.pocket_probe.void_sample_px,
+       "Every detection, before it is a face: each pocket must show its void. Of its core's samples (every void_sample_px pixels), those with evidence: a depth-stage point seen through the face or on it, or for the others a window whose ZNCC through the face plane is below void_max_zncc (off the plane) or at least FaceTemplateOptions::photo_min_zncc and better by void_uniqueness than void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's variance. A pocket is open with evidence for at least min_void_evidence_share of its samples of which at least min_void_share lies off the plane, closed with more than FaceTemplateOptions::max_pocket_fill of its samples on the plane (blocked; both closed: no pallet); otherwise the frame cannot tell whether it is open (a closed, flush face whose boards the depth stage did not measure looks the same), unless its core's mean grey level is at most max_void_brightness of the solid parts' (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its core, the left image and the right one at the face plane's disparity differ by at least void_min_residual_ratio times as much (squared, against what their noise gives) as over the solid parts, and by at least min_unrelated_share of what unrelated pixels (12 px along the row) differ by: what lies behind the face shifts against it, the face's own surface does not (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid parts and flush closed pockets 0.7-1.6 times), the disparity searched within residual_tolerance_px of the plane's. The detection from edges asks the converse of the face's solid parts: none may differ so, against the parts' median (a face of the other side, whose pockets' inner edges are where this side's are, puts this side's outer blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly textured block a fraction of a pixel off in depth differs by a small share of it).")
+OPTION(localizer.pocket_probe.min_void_evidence_share,
        "")
-OPTION(localizer.pockets.min_void_share,
+OPTION(localizer.pocket_probe.min_void_share,
        "")
-OPTION(localizer.pockets.void_min_signal_ratio,
+OPTION(localizer.pocket_probe.void_min_signal_ratio,
        "")
-OPTION(localizer.pockets.void_max_zncc,
+OPTION(localizer.pocket_probe.void_max_zncc,
        "")
-OPTION(localizer.pockets.void_uniqueness_px,
+OPTION(localizer.pocket_probe.void_uniqueness_px,
        "")
-OPTION(localizer.pockets.void_uniqueness,
+OPTION(localizer.pocket_probe.void_uniqueness,
        "")
-OPTION(localizer.pockets.max_void_brightness,
+OPTION(localizer.pocket_probe.max_void_brightness,
        "")
-OPTION(localizer.pockets.void_min_residual_ratio,
+OPTION(localizer.pocket_probe.void_min_residual_ratio,
        "")
-OPTION(localizer.pockets.residual_tolerance_px,
+OPTION(localizer.pocket_probe.residual_tolerance_px,
        "")
-OPTION(localizer.pockets.min_unrelated_share,
+OPTION(localizer.pocket_probe.min_unrelated_share,
        "")
-OPTION(localizer.pockets.photo_consistency_retry,
+OPTION(localizer.pocket_probe.blocked_depth_mm,
+       "Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, at one depth across at least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks of at least probe_min_zncc at a disparity of that depth range). The long side's own middle bottom board stands 327.5 mm behind the face inside its pockets: keep below that, with the probe's disparity steps (probe_cell_mm) as margin.")
+OPTION(localizer.pocket_probe.min_blocked_share,
        "")
-OPTION(localizer.pockets.photo_min_face_share,
-       "")
-OPTION(localizer.pockets.photo_window_px,
-       "")
-OPTION(localizer.pockets.photo_min_zncc,
-       "")
-OPTION(localizer.pockets.photo_max_residual_ratio,
-       "")
-OPTION(localizer.pockets.photo_min_signal_ratio,
-       "")
+OPTION(localizer.pocket_probe.probe_cell_mm,
+       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
+OPTION(localizer.pocket_probe.probe_block_px,
+       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
+OPTION(localizer.pocket_probe.probe_min_zncc,
+       "The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).")
+OPTION(localizer.pocket_probe.probe_uniqueness,
+       "... and better by this than at any depth more than one step away (a repetitive texture matches at several).")
 OPTION(localizer.refinement.enabled,
        "")
 OPTION(localizer.refinement.plane_cell_mm,

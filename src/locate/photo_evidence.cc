@@ -195,23 +195,24 @@ PlaneResidual ResidualThroughPlane(const Camera& camera, const PhotoEvidence& ph
   return best;
 }
 
-bool OffPlane(const PocketDetectionOptions& o, const PlaneResidual& r, double reference_ratio) {
+bool OffPlane(const PocketProbeOptions& o, const PlaneResidual& r, double reference_ratio) {
   return r.samples > 0 && r.Ratio() >= o.void_min_residual_ratio * std::max(1.0, reference_ratio) &&
          r.ShareOfUnrelated() >= o.min_unrelated_share;
 }
 
-PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, const Camera& camera,
-                         const OrganizedCloud& cloud, const PhotoEvidence* photo,
-                         const VoidTest& test, const Pose& pose, const FaceRect& pocket) {
+PocketVoid ExaminePocket(const PocketProbeOptions& o, const FaceTemplateOptions& t,
+                         double on_plane_mm, const Camera& camera, const OrganizedCloud& cloud,
+                         const PhotoEvidence* photo, const VoidTest& test, const Pose& pose,
+                         const FaceRect& pocket) {
   PocketVoid out;
   const Eigen::Vector3d n = pose.linear().col(2);
   const double distance = n.dot(pose.translation());
-  const double void_m = o.void_depth_mm / 1000.0, on_m = on_plane_mm / 1000.0;
+  const double void_m = t.void_depth_mm / 1000.0, on_m = on_plane_mm / 1000.0;
   const cv::Rect roi = cloud.roi_px;
   double grey = 0.0;
   int grey_count = 0;
   ForEachFacePixel(
-      camera, pose, pocket.Inset(o.pocket_inset_mm / 1000.0), o.void_sample_px,
+      camera, pose, pocket.Inset(t.pocket_inset_mm / 1000.0), o.void_sample_px,
       [&](int u, int v, double along) {
         ++out.samples;
         if (photo != nullptr && u >= 0 && u < photo->left.cols && v >= photo->rows.start &&
@@ -244,7 +245,7 @@ PocketVoid ExaminePocket(const PocketDetectionOptions& o, double on_plane_mm, co
       });
   out.mean_grey = grey_count > 0 ? grey / grey_count : 0.0;
   if (photo != nullptr) {
-    out.residual = ResidualThroughPlane(camera, *photo, pose, pocket, o.pocket_inset_mm / 1000.0,
+    out.residual = ResidualThroughPlane(camera, *photo, pose, pocket, t.pocket_inset_mm / 1000.0,
                                         o.void_sample_px, o.residual_tolerance_px);
   }
   return out;

@@ -12,7 +12,7 @@ namespace {
 
 // The verdict of two pockets' voids: both closed at the face is no face; one shown neither open
 // nor closed (and not dark beside the face, as in the pallet's shadow) cannot tell.
-Verdict JudgeVoids(const PocketDetectionOptions& o, const PocketVoids& v,
+Verdict JudgeVoids(const PocketProbeOptions& o, const PocketVoids& v,
                    const std::array<bool, 2>& closed, const std::array<bool, 2>& unknown,
                    double solid_grey, double solid_ratio) {
   Verdict verdict;
@@ -55,7 +55,8 @@ Verdict JudgeVoids(const PocketDetectionOptions& o, const PocketVoids& v,
 }  // namespace
 
 PocketVoids ExamineVoids(SearchFrame& f, const Pose& pose) {
-  const PocketDetectionOptions& o = f.options.pockets;
+  const PocketProbeOptions& o = f.options.pocket_probe;
+  const FaceTemplateOptions& t = f.options.face_template;
   const auto start = SteadyClock::now();
   PocketVoids result;
   std::array<PocketVoid, 2>& voids = result.voids;
@@ -66,7 +67,7 @@ PocketVoids ExamineVoids(SearchFrame& f, const Pose& pose) {
   test.uniqueness = o.void_uniqueness;
   auto examine = [&](const PhotoEvidence* images) {
     for (int p = 0; p < 2; ++p) {
-      voids[p] = ExaminePocket(o, f.options.plane.on_plane_mm, f.camera, f.stereo.cloud, images,
+      voids[p] = ExaminePocket(o, t, f.options.plane.on_plane_mm, f.camera, f.stereo.cloud, images,
                                test, pose, f.face.pockets[p]);
     }
   };
@@ -78,7 +79,7 @@ PocketVoids ExamineVoids(SearchFrame& f, const Pose& pose) {
   // A pocket is closed at the face only on the template's own terms (more than max_pocket_fill
   // of its core on the face plane).
   auto closed = [&](const PocketVoid& v) {
-    return !open_by_windows(v) && v.OnPlaneShare() > o.max_pocket_fill;
+    return !open_by_windows(v) && v.OnPlaneShare() > t.max_pocket_fill;
   };
   auto open = [&](const PocketVoid& v) {
     return open_by_windows(v) || (!closed(v) && solid_residual.samples > 0 &&
@@ -90,12 +91,12 @@ PocketVoids ExamineVoids(SearchFrame& f, const Pose& pose) {
   if (!open(voids[0]) || !open(voids[1])) {
     for (const FaceRect& rect : f.face.solid_rects) {
       solid_residual.Add(ResidualThroughPlane(f.camera, f.Photo(), pose, rect,
-                                              o.pocket_inset_mm / 1000.0 / 2, o.void_sample_px,
+                                              t.pocket_inset_mm / 1000.0 / 2, o.void_sample_px,
                                               o.residual_tolerance_px));
     }
     examine(&f.Photo());
     solid_grey = MeanGrey(f.camera, f.Photo(), pose, f.face.solid_rects,
-                          o.pocket_inset_mm / 1000.0 / 2, o.void_sample_px);
+                          t.pocket_inset_mm / 1000.0 / 2, o.void_sample_px);
   }
   f.timings->Add("pocket_voids", MsSince(start));
   std::array<bool, 2> is_closed{}, unknown{};
@@ -113,7 +114,8 @@ PocketVoids ExamineVoids(SearchFrame& f, const Pose& pose) {
 
 std::vector<std::string> ProbePockets(SearchFrame& f, const Detection& d, const PocketVoids& v,
                                       PalletEstimate* estimate) {
-  const PocketDetectionOptions& o = f.options.pockets;
+  const PocketProbeOptions& o = f.options.pocket_probe;
+  const FaceTemplateOptions& t = f.options.face_template;
   const StereoResult& stereo = f.stereo;
   const auto start = SteadyClock::now();
   std::vector<std::string> blocked;
@@ -121,7 +123,7 @@ std::vector<std::string> ProbePockets(SearchFrame& f, const Detection& d, const 
   cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& range) {
     for (int p = range.start; p < range.end; ++p) {
       blocked_shares[p] =
-          BlockedPocketShare(o, f.camera, stereo.left_rectified, stereo.right_rectified,
+          BlockedPocketShare(o, t, f.camera, stereo.left_rectified, stereo.right_rectified,
                              stereo.rows_read, estimate->camera_from_pallet, f.face.pockets[p]);
     }
   });
@@ -136,14 +138,14 @@ std::vector<std::string> ProbePockets(SearchFrame& f, const Detection& d, const 
     // void: the depth stage's points, and windows that agree uniquely along the row.)
     pocket.face_fill = d.photo_occupancy ? v.voids[p].OnPlaneShare() : d.match.pocket_fill[p];
     pocket.blocked_share = blocked_shares[p];
-    pocket.blocked = pocket.face_fill > o.max_pocket_fill || v.closed_at_face[p] ||
+    pocket.blocked = pocket.face_fill > t.max_pocket_fill || v.closed_at_face[p] ||
                      pocket.blocked_share >= o.min_blocked_share;
     if (!pocket.blocked) continue;
     std::ostringstream text;
     text.precision(0);
     text.setf(std::ios::fixed);
     text << "the " << PocketName(p) << " pocket is blocked (";
-    if (pocket.face_fill > o.max_pocket_fill) {
+    if (pocket.face_fill > t.max_pocket_fill) {
       text << pocket.face_fill * 100 << "% of it closed at the face";
     } else if (v.closed_at_face[p]) {
       text << v.voids[p].OnPlaneShare() * 100 << "% of its inside measured on the face plane";

@@ -90,7 +90,7 @@ struct Detection {
 };
 
 // Whether the match is a face: matched, scored, with pockets and its blocks on the plane.
-bool IsFace(const PocketDetectionOptions& o, const Detection& d);
+bool IsFace(const FaceTemplateOptions& o, const Detection& d);
 
 // The face plane and the template on the depth stage's cloud; where that finds no face (in the
 // first search), again with the blocks the depth stage left invalid but that match confidently

@@ -18,12 +18,12 @@ locate::FaceMatch Match(const testing::StageFrame& s, const PalletFace& face) {
       << why;
   const LocalizerOptions o;
   const Eigen::Vector3d expected = DefaultExpectedFaceCenter(o.envelope, s.frame.side);
-  return locate::MatchFaceTemplate(o.pockets, o.plane, o.envelope, face, s.Camera(), s.stereo.cloud,
-                                   plane, expected);
+  return locate::MatchFaceTemplate(o.face_template, o.plane, o.envelope, face, s.Camera(),
+                                   s.stereo.cloud, plane, expected);
 }
 
 TEST(FaceTemplate, CoarsePoseWithinACellOfTheTruth) {
-  const double cell_m = PocketDetectionOptions().cell_mm / 1000.0;
+  const double cell_m = FaceTemplateOptions().cell_mm / 1000.0;
   for (const char* scene : {"short_nominal.yaml", "long_nominal.yaml", "short_corner_ppp.yaml",
                             "long_corner_mmm.yaml"}) {
     const testing::StageFrame s = testing::MakeStageFrame(scene);
@@ -55,8 +55,7 @@ TEST(FaceTemplate, TheOtherSidesTemplateScoresLower) {
     // Where the other side's template matches at all, its blocks are not on the face.
     if (turned.matched) {
       EXPECT_LT(turned.score, own.score - 0.2) << scene;
-      EXPECT_LT(std::min(turned.block_fill, turned.solid_fill),
-                PocketDetectionOptions().min_part_fill)
+      EXPECT_LT(std::min(turned.block_fill, turned.solid_fill), FaceTemplateOptions().min_part_fill)
           << scene;
     }
   }

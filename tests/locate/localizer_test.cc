@@ -181,7 +181,7 @@ TEST(LocalizerTest, PalletShowingItsOtherSideIsNoPalletOfTheAskedSide) {
   // Without the other side's template the same frame cannot show that the slot holds no long
   // side: the window check finds the long side's parts unmeasured.
   LocalizerOptions options;
-  options.pockets.recognise_other_side = false;
+  options.face_template.recognise_other_side = false;
   const LocalizeResult without =
       Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kLong);
   EXPECT_NE(without.status, Status::kFound) << without.message;
@@ -233,7 +233,7 @@ TEST(LocalizerTest, SecondPalletInTheWindowIsReportedNotFitted) {
       Localizer(frame.rig).Localize(frame.left, frame.right, PalletSide::kShort, expected);
   ASSERT_EQ(default_window.status, Status::kFound) << default_window.message;
   EXPECT_EQ(default_window.pallets.size(), 1u);
-  options.pockets.report_second_pallet = false;
+  options.face_template.report_second_pallet = false;
   const LocalizeResult alone =
       Localizer(frame.rig, options).Localize(frame.left, frame.right, PalletSide::kShort, expected);
   ASSERT_EQ(alone.status, Status::kFound) << alone.message;
@@ -375,7 +375,7 @@ TEST(LocalizerTest, DimFaceIsFoundWithinTheLimits) {
   const LocalizeResult r = Localizer(f.rig).Localize(f.left, f.right, PalletSide::kShort, expected);
   ExpectAccurate(f, r);
   LocalizerOptions off;
-  off.pockets.photo_consistency_retry = false;
+  off.face_template.photo_consistency_retry = false;
   off.alignment.detect_from_edges = false;
   LocalizerOptions completion_only = off, growing_only = off;
   completion_only.stereo.disparity.grow_noise_consistent = false;
@@ -498,7 +498,7 @@ TEST(LocalizerTest, PocketsShowingALitWallBehindAreFound) {
       LongAppearanceFrame(1462656994u, 2066464246u, {-8.597, -3.560, -14.755}, 0.3041);
   ExpectAccurate(f, LocalizeLong(f));
   LocalizerOptions no_residual;
-  no_residual.pockets.void_min_residual_ratio = 1e9;
+  no_residual.pocket_probe.void_min_residual_ratio = 1e9;
   const LocalizeResult without = LocalizeLong(f, no_residual);
   EXPECT_EQ(without.status, Status::kLowConfidence) << without.message;
   EXPECT_NE(without.message.find("shows no void"), std::string::npos) << without.message;
@@ -600,7 +600,7 @@ TEST(LocalizerTest, AFewTexturedWindowsDoNotRejectAFace) {
 
 TEST(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions options;
-  options.pockets.cell_mm = 0.0;
+  options.face_template.cell_mm = 0.0;
   EXPECT_THROW(Localizer(MakeRectifiedRig({1280, 720}, 700, 0.12), options), std::invalid_argument);
   options = LocalizerOptions();
   options.refinement.min_correlation_inflation = 0.5;

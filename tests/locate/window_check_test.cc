@@ -160,7 +160,7 @@ TEST(WindowCheck, FaceWithAHiddenBlockCannotTell) {
   }
   // Taking a part that was not measured for a missing one, the same frame is no_pallet.
   LocalizerOptions any;
-  any.pockets.min_missing_seen_share = 0.0;
+  any.face_template.min_missing_seen_share = 0.0;
   const LocalizeResult w = Localizer(f.rig, any).Localize(left, f.right, PalletSide::kShort);
   EXPECT_EQ(w.status, Status::kNoPallet) << w.message;
 }

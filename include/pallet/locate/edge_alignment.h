@@ -15,6 +15,7 @@
 #include "pallet/core/rectified_camera.h"
 #include "pallet/locate/face_template.h"
 #include "pallet/locate/photo_evidence.h"
+#include "pallet/locate/pocket_probe.h"
 #include "pallet/model/eur_pallet.h"
 
 namespace pallet {
@@ -44,7 +45,7 @@ namespace pallet {
 // than the template's photo test needs: a faint window agrees within the noise with any plane)
 // off it, where at least min_textured_windows are textured (a handful on a faint face, a glint
 // or a stamp, says nothing of the face's plane). Its pockets' voids are then examined as for every
-// detection (PocketDetectionOptions::min_void_share).
+// detection (PocketProbeOptions::min_void_share).
 struct EdgeAlignmentOptions {
   bool enabled = true;
   double search_mm = 20.0;
@@ -117,9 +118,10 @@ EdgeAlignment AlignFaceEdges(const EdgeAlignmentOptions& options, const PalletFa
 // (min_void_share of its textured windows off the face plane, at most max_pocket_agree_share on
 // it), and the solid parts do not lie off it (at most max_solid_disagree_share). The FaceMatch's
 // score is the share of edges present, its fills the images' agreement with the plane.
-FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& options, const PocketDetectionOptions& pockets,
-                         const EnvelopeOptions& envelope, const PalletFace& face,
-                         const Camera& camera, const PhotoEvidence& images,
+FaceMatch MatchFaceEdges(const EdgeAlignmentOptions& options,
+                         const FaceTemplateOptions& face_template,
+                         const PocketProbeOptions& pocket_probe, const EnvelopeOptions& envelope,
+                         const PalletFace& face, const Camera& camera, const PhotoEvidence& images,
                          const Eigen::Vector3d& expected_center_m, EdgeAlignment* alignment);
 
 }  // namespace locate

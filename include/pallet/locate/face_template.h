@@ -20,11 +20,11 @@
 
 namespace pallet {
 
-// The pockets: the window's pixels are cast onto the face plane, and the plane's occupancy (on
-// the plane, behind it, unknown) is correlated with the face of the EPAL model, so both pockets,
-// the blocks between and beside them and the boards above and below must be where the model has
-// them.
-struct PocketDetectionOptions {
+// The face template: the window's pixels are cast onto the face plane, and the plane's occupancy
+// (on the plane, behind it, unknown) is correlated with the face of the EPAL model, so both
+// pockets, the blocks between and beside them and the boards above and below must be where the
+// model has them.
+struct FaceTemplateOptions {
   double cell_mm = 5.0;
   // A point this far behind the face plane counts as seen through a void.
   double void_depth_mm = 30.0;
@@ -48,20 +48,6 @@ struct PocketDetectionOptions {
   double max_pocket_fill = 0.35;
   // The pocket's core, inset from its edges, is what the fills and the probe look at.
   double pocket_inset_mm = 12.0;
-  // Blocked pocket probe: a textured surface less than blocked_depth_mm behind the face, at one
-  // depth across at least min_blocked_share of the pocket's core (ZNCC of probe_block_px blocks
-  // of at least probe_min_zncc at a disparity of that depth range). The long side's own middle
-  // bottom board stands 327.5 mm behind the face inside its pockets: keep below that, with the
-  // probe's disparity steps (probe_cell_mm) as margin.
-  double blocked_depth_mm = 250.0;
-  double min_blocked_share = 0.25;
-  // The probe works on pixels of about probe_cell_mm on the face (half resolution at HD720).
-  double probe_cell_mm = 2.7;
-  int probe_block_px = 7;
-  double probe_min_zncc = 0.8;
-  // ... and better by this than at any depth more than one step away (a repetitive texture
-  // matches at several).
-  double probe_uniqueness = 0.1;
   // Look for a second face of the same side elsewhere in the window (a window wider than the
   // envelope's, or pallets closer than a rack's bays): it is reported as pallets[1] with its
   // coarse pose, never fitted. Its template score and fills must pass the same limits.
@@ -81,40 +67,6 @@ struct PocketDetectionOptions {
   // min_face_share for the depth stage's own detection). The refinement measures on the depth
   // stage's pixels alone (edges whose solid side agreed through the plane only were tried: on
   // faint grain along the board they locked onto the grain, up to 9 mm off in y).
-  // Every detection, before it is a face: each pocket must show its void. Of its core's samples
-  // (every void_sample_px pixels), those with evidence: a depth-stage point seen through the face
-  // or on it, or for the others a window whose ZNCC through the face plane is below
-  // void_max_zncc (off the plane) or at least photo_min_zncc and better by void_uniqueness than
-  // void_uniqueness_px either side (on it), textured at void_min_signal_ratio times the noise's
-  // variance. A pocket is open with evidence for at least min_void_evidence_share of its samples
-  // of which at least min_void_share lies off the plane, closed with more than max_pocket_fill of
-  // its samples on the plane (blocked; both closed: no pallet); otherwise the frame cannot tell
-  // whether it is open (a closed, flush face whose boards the depth stage did not measure looks
-  // the same), unless its core's mean grey level is at most max_void_brightness of the solid parts'
-  // (the pocket's inside in the pallet's shadow; on the appearance bench real pockets showed
-  // 10-35%, faces with flush closed pockets 70-120%). A pocket is open as well where, over its
-  // core, the left image and the right one at the face plane's disparity differ by at least
-  // void_min_residual_ratio times as much (squared, against what their noise gives) as over the
-  // solid parts, and by at least min_unrelated_share of what unrelated pixels (12 px along the
-  // row) differ by: what lies behind the face shifts against it, the face's own surface does not
-  // (on faint faces of the appearance bench, real pockets 13-210 times the noise's, the solid
-  // parts and flush closed pockets 0.7-1.6 times), the disparity searched within
-  // residual_tolerance_px of the plane's. The detection from edges asks the converse of the
-  // face's solid parts: none may differ so, against the parts' median (a face of the
-  // other side, whose pockets' inner edges are where this side's are, puts this side's outer
-  // blocks in front of its pockets: 11-1700 times, about all of the unrelated; a strongly
-  // textured block a fraction of a pixel off in depth differs by a small share of it).
-  int void_sample_px = 4;
-  double min_void_evidence_share = 0.05;
-  double min_void_share = 0.3;
-  double void_min_signal_ratio = 4.0;
-  double void_max_zncc = 0.5;
-  double void_uniqueness_px = 3.0;
-  double void_uniqueness = 0.1;
-  double max_void_brightness = 0.5;
-  double void_min_residual_ratio = 4.0;
-  double residual_tolerance_px = 1.0;
-  double min_unrelated_share = 0.5;
   bool photo_consistency_retry = true;
   double photo_min_face_share = 0.08;
   int photo_window_px = 9;
@@ -140,7 +92,7 @@ struct FaceMatch {
   std::array<double, 2> pocket_fill{0.0, 0.0};
   // The best placement lies at the edge of the search range (the face may be beyond it).
   bool at_search_edge = false;
-  // A second face elsewhere in the window (PocketDetectionOptions::report_second_pallet) that
+  // A second face elsewhere in the window (FaceTemplateOptions::report_second_pallet) that
   // passes the same checks; its pose is the template's.
   bool second_found = false;
   Pose second_camera_from_pallet = Pose::Identity();
@@ -151,8 +103,8 @@ struct FaceMatch {
 // centre is searched over the envelope plus options.search_beyond_envelope_mm around the
 // expected centre; a second face, anywhere else in the window that does not overlap the first.
 // With `photo`, the pixels the cloud has no point for are judged by the images through the plane
-// (PocketDetectionOptions::photo_*).
-FaceMatch MatchFaceTemplate(const PocketDetectionOptions& options, const FacePlaneOptions& plane_o,
+// (FaceTemplateOptions::photo_*).
+FaceMatch MatchFaceTemplate(const FaceTemplateOptions& options, const FacePlaneOptions& plane_o,
                             const EnvelopeOptions& envelope, const PalletFace& face,
                             const Camera& camera, const OrganizedCloud& cloud, const Plane& plane,
                             const Eigen::Vector3d& expected_center_m,

@@ -49,7 +49,8 @@ struct LocalizerOptions {
   EnvelopeOptions envelope;
   StereoOptions stereo;
   FacePlaneOptions plane;
-  PocketDetectionOptions pockets;
+  FaceTemplateOptions face_template;
+  PocketProbeOptions pocket_probe;
   PoseRefinementOptions refinement;
   EdgeAlignmentOptions alignment;
   // What a frame without a pallet face must show before it is no_pallet.

@@ -20,10 +20,10 @@ namespace pallet {
 
 namespace locate {
 
-// The images behind the template's photo-consistency test (PocketDetectionOptions): the
+// The images behind the template's photo-consistency test (FaceTemplateOptions): the
 // rectified images (CV_32F, only the rows `rows` filled), the factor that takes their grey levels
 // to the 8-bit scale, and the left image's noise on that scale.
-// The thresholds are PocketDetectionOptions' photo_* ones.
+// The thresholds are FaceTemplateOptions' photo_* ones.
 struct PhotoEvidence {
   cv::Mat left, right;
   cv::Range rows;
