@@ -38,6 +38,8 @@ void VisitOptions(Config& c, Visitor&& v) {
 std::string UnitOf(const std::string& name) {
   static const std::pair<const char*, const char*> kSuffixes[] = {
       {"_grey_per_px", "grey levels (8-bit) per px"},
+      {"_sobel_per_px", "3x3 Sobel response (8 per grey level) per px"},
+      {"_per_block_px", "per pixel of the block"},
       {"_mm", "mm"},
       {"_px", "px"},
       {"_deg", "deg"},
