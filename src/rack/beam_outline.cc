@@ -51,20 +51,31 @@ std::vector<Candidate> OutlineCandidates(const BeamOptions& o, const BeamFrame& 
   const int max_shift =
       static_cast<int>(std::ceil(std::tan(o.max_outline_slope_deg / kDegPerRad) * half_span));
   const int rows = v_end - v_begin;
-  // Per row (the line's height at the middle) and polarity, the best slope.
+  // Per row (the line's height at the middle) and polarity, the best slope. Each column's steps
+  // contiguous (the transpose), and per slope the rows' sums column by column, each in the order
+  // of the columns.
+  const cv::Mat column_steps = steps.t();
   std::vector<Candidate> best(static_cast<size_t>(2 * rows));
+  std::vector<double> sums(static_cast<size_t>(rows));
+  std::vector<int> counts(static_cast<size_t>(rows));
   for (int shift = -max_shift; shift <= max_shift; ++shift) {
     const double m = half_span > 0 ? shift / half_span : 0.0;
-    for (int r = 0; r < rows; ++r) {
-      double sum = 0;
-      int n = 0;
-      for (int c = 0; c < columns; ++c) {
-        const double u = u_begin + kColumnStep * c;
-        const int y = static_cast<int>(std::lround(r + m * (u - u_mid)));
+    std::fill(sums.begin(), sums.end(), 0.0);
+    std::fill(counts.begin(), counts.end(), 0);
+    for (int c = 0; c < columns; ++c) {
+      const double u = u_begin + kColumnStep * c;
+      const double dy = m * (u - u_mid);
+      const float* column = column_steps.ptr<float>(c);
+      for (int r = 0; r < rows; ++r) {
+        const int y = static_cast<int>(std::lround(r + dy));
         if (y < 0 || y >= rows) continue;
-        sum += steps.at<float>(y, c);
-        ++n;
+        sums[r] += column[y];
+        ++counts[r];
       }
+    }
+    for (int r = 0; r < rows; ++r) {
+      const double sum = sums[r];
+      const int n = counts[r];
       if (n < columns / 2) continue;
       const double mean = sum / n;
       Candidate& slot = best[static_cast<size_t>(2 * r + (mean > 0 ? 0 : 1))];
