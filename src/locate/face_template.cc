@@ -10,7 +10,6 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "../core/grey_scale.h"
 #include "locate_internal.h"
 
 namespace pallet::locate {
@@ -440,121 +439,6 @@ FaceMatch MatchFaceTemplate(const FaceTemplateOptions& o, const FacePlaneOptions
     }
   }
   return match;
-}
-
-double BlockedPocketShare(const PocketProbeOptions& o, const FaceTemplateOptions& t,
-                          const Camera& camera, const cv::Mat& left, const cv::Mat& right,
-                          cv::Range rows, const Pose& camera_from_pallet, const FaceRect& pocket) {
-  const FaceRect core = pocket.Inset(t.pocket_inset_mm / 1000.0);
-  double u_min = 1e18, u_max = -1e18, v_min = 1e18, v_max = -1e18;
-  for (double x : {core.x_min, core.x_max}) {
-    for (double y : {core.y_min, core.y_max}) {
-      const Eigen::Vector3d p = camera_from_pallet * Eigen::Vector3d(x, y, 0.0);
-      if (p.z() <= 0) return 0.0;
-      const Eigen::Vector2d uv = camera.Project(p);
-      u_min = std::min(u_min, uv.x());
-      u_max = std::max(u_max, uv.x());
-      v_min = std::min(v_min, uv.y());
-      v_max = std::max(v_max, uv.y());
-    }
-  }
-  const double z =
-      (camera_from_pallet * Eigen::Vector3d(core.Center().x(), core.Center().y(), 0)).z();
-  const double d_near = camera.fb / (z + t.void_depth_mm / 1000.0);
-  const double d_far = camera.fb / (z + o.blocked_depth_mm / 1000.0);
-  // Pixels of s x s: coordinates and sizes multiples of s, so the reduced grids line up.
-  const int s = std::max(1, static_cast<int>(std::lround(o.probe_cell_mm / 1000.0 * camera.f / z)));
-  auto up = [s](double v) { return s * static_cast<int>(std::ceil(v / s)); };
-  auto down = [s](double v) { return s * static_cast<int>(std::floor(v / s)); };
-  int x0 = up(u_min);
-  const int x1 = std::min(down(u_max), down(left.cols));
-  const int y0 = std::max(up(v_min), up(rows.start)), y1 = std::min(down(v_max), down(rows.end));
-  // Rounded inwards, so the face itself (just nearer than d_near) and the pallet's own inner
-  // parts (just deeper than d_far) stay out of the range.
-  const int d_hi = down(d_near);
-  const int d_lo = std::max(0, up(d_far));
-  x0 = std::max(x0, d_hi);  // every shift stays inside the right image
-  const int block = o.probe_block_px | 1;
-  if (x1 - x0 < s * (2 * block + 4) || y1 - y0 < s * (2 * block + 4) || d_hi <= d_lo) return 0.0;
-
-  const cv::Rect core_px(x0, y0, x1 - x0, y1 - y0);
-  const cv::Rect strip_px(x0 - d_hi, y0, x1 - x0 + d_hi - d_lo, y1 - y0);
-  cv::Mat l, r;
-  cv::resize(left(core_px), l, cv::Size(core_px.width / s, core_px.height / s), 0, 0,
-             cv::INTER_AREA);
-  cv::resize(right(strip_px), r, cv::Size(strip_px.width / s, strip_px.height / s), 0, 0,
-             cv::INTER_AREA);
-  double max_grey = 0.0;
-  cv::minMaxLoc(l, nullptr, &max_grey);
-  const double scale = EightBitScale(max_grey);
-  l *= scale;
-  r *= scale;
-  const cv::Size box(block, block);
-  cv::Mat mean_l, mean_ll, var_l;
-  cv::boxFilter(l, mean_l, CV_32F, box);
-  cv::boxFilter(l.mul(l), mean_ll, CV_32F, box);
-  var_l = mean_ll - mean_l.mul(mean_l);
-  // The ZNCC of every pixel at every step; a pixel counts where its best step beats every step
-  // more than one away by probe_uniqueness (a repetitive texture matches at several).
-  const int steps = (d_hi - d_lo) / s + 1;
-  std::vector<cv::Mat> scores(steps);
-  const float min_var = 1.0f;  // grey levels squared: below this nothing can be matched
-  for (int k = 0; k < steps; ++k) {
-    const cv::Mat rk = r(cv::Rect(k, 0, l.cols, l.rows));
-    cv::Mat mean_r, mean_rr, mean_lr;
-    cv::boxFilter(rk, mean_r, CV_32F, box);
-    cv::boxFilter(rk.mul(rk), mean_rr, CV_32F, box);
-    cv::boxFilter(l.mul(rk), mean_lr, CV_32F, box);
-    scores[k].create(l.size(), CV_32F);
-    for (int y = 0; y < l.rows; ++y) {
-      const float* ml = mean_l.ptr<float>(y);
-      const float* vl = var_l.ptr<float>(y);
-      const float* mr = mean_r.ptr<float>(y);
-      const float* mrr = mean_rr.ptr<float>(y);
-      const float* mlr = mean_lr.ptr<float>(y);
-      float* out = scores[k].ptr<float>(y);
-      for (int x = 0; x < l.cols; ++x) {
-        const float vr = mrr[x] - mr[x] * mr[x];
-        out[x] = vl[x] < min_var || vr < min_var ? -1.0f
-                                                 : (mlr[x] - ml[x] * mr[x]) / std::sqrt(vl[x] * vr);
-      }
-    }
-  }
-  cv::Mat best(l.size(), CV_32F, cv::Scalar(-1.0f));
-  cv::Mat best_k(l.size(), CV_32S, cv::Scalar(-1));
-  for (int y = 0; y < l.rows; ++y) {
-    for (int x = 0; x < l.cols; ++x) {
-      int k_best = 0;
-      for (int k = 1; k < steps; ++k) {
-        if (scores[k].at<float>(y, x) > scores[k_best].at<float>(y, x)) k_best = k;
-      }
-      float second = -1.0f;
-      for (int k = 0; k < steps; ++k) {
-        if (std::abs(k - k_best) > 1) second = std::max(second, scores[k].at<float>(y, x));
-      }
-      const float top = scores[k_best].at<float>(y, x);
-      if (top - second < o.probe_uniqueness) continue;
-      best.at<float>(y, x) = top;
-      best_k.at<int>(y, x) = k_best;
-    }
-  }
-  // A blocking surface stands across the pocket: most of the matches at one depth (two
-  // adjacent steps of s pixels), unlike the pallet's own inner walls, floor and deck, which the
-  // pocket shows at grazing angles over a spread of depths.
-  const int margin = block / 2;
-  std::vector<int> histogram((d_hi - d_lo) / s + 3, 0);
-  int inner = 0;
-  for (int y = margin; y < l.rows - margin; ++y) {
-    for (int x = margin; x < l.cols - margin; ++x) {
-      ++inner;
-      if (best.at<float>(y, x) >= o.probe_min_zncc) ++histogram[best_k.at<int>(y, x) + 1];
-    }
-  }
-  int peak = 0;
-  for (size_t k = 0; k + 1 < histogram.size(); ++k) {
-    peak = std::max(peak, histogram[k] + histogram[k + 1]);
-  }
-  return inner > 0 ? static_cast<double>(peak) / inner : 0.0;
 }
 
 }  // namespace pallet::locate

@@ -83,8 +83,9 @@ namespace locate {
 // (PocketProbeOptions).
 bool OffPlane(const PocketProbeOptions& o, const PlaneResidual& r, double reference_ratio);
 
-// What a pocket's core (inset by pocket_inset_mm) shows, sampled every void_sample_px pixels:
-// depth-stage points seen through the face (at least void_depth_mm behind it) or on it (within
+// What a pocket's core (inset by face_template.pocket_inset_mm) shows, sampled every
+// void_sample_px pixels: depth-stage points seen through the face (at least
+// face_template.void_depth_mm behind it) or on it (within
 // on_plane_mm), and with `photo`, for the pixels without one, the images' verdict through the
 // face plane (JudgeVoid), the core's brightness and the images' disagreement through the
 // plane over it.

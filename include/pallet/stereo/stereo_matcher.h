@@ -54,7 +54,8 @@ class StereoMatcher {
   // `left` and `right` are the raw images of the rig (rectified images for a rectified rig).
   StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                    const Eigen::Vector3d& expected_face_center_m) const;
-  // The same with other search window's options and envelope (a wider one) than the matcher's.
+  // The same with a search window's options and an envelope (a wider one) other than the
+  // matcher's.
   StereoResult Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,
                    const Eigen::Vector3d& expected_face_center_m,
                    const SearchWindowOptions& window_options,
