@@ -72,6 +72,8 @@ void BeamOptions::Check() const {
   Require(saturated_grey > 0 && saturated_grey <= 255, kBeam, "saturated_grey must be in (0, 255]");
   Require(top_gap_tolerance_px > 0 && edge_position_sigma_px >= 0, kBeam,
           "top_gap_tolerance_px must be > 0 and edge_position_sigma_px >= 0");
+  Require(std::isfinite(plane_sigma_scale) && plane_sigma_scale >= 1.0, kBeam,
+          "plane_sigma_scale must be at least 1");
   Require(smoothing_sigma_px > 0 && smoothing_sigma_px <= 5, kBeam,
           "smoothing_sigma_px must be in (0, 5]");
   Require(max_height_sigma_mm > 0 && max_depth_sigma_mm > 0 && max_yaw_sigma_deg > 0, kBeam,
@@ -153,7 +155,8 @@ EdgePose PoseOfEdge(const BeamOptions& o, const BeamFrame& f, const Outline& out
   // apart, the kernel): the same for every column, so on k alone.
   line_cov(1, 1) += o.edge_position_sigma_px * o.edge_position_sigma_px;
   Eigen::Matrix<double, 5, 5> theta_cov = Eigen::Matrix<double, 5, 5>::Zero();
-  theta_cov.topLeftCorner<3, 3>() = outline.plane.covariance;
+  theta_cov.topLeftCorner<3, 3>() =
+      outline.plane.covariance * (o.plane_sigma_scale * o.plane_sigma_scale);
   theta_cov.bottomRightCorner<2, 2>() = line_cov;
 
   Eigen::Matrix<double, 5, 1> theta;

@@ -7,7 +7,12 @@
 // RMS, mean and worst of the edge's height and depth and of the yaw, the share within 2 sigma,
 // and the median time of Locate.
 // With --lights the truck lamp and the ceiling light are drawn too (0.1-2 and 0.3-2 times).
+// With --noise-draws K the frames listed by --only (their indices) are each rendered K times with
+// other sensor noise alone: the spread of the errors against the mean 1-sigma (what the noise
+// does, against what the fit's covariance says). --plane-sigma-scale sets
+// BeamOptions::plane_sigma_scale (1: the fit's linearised covariance as it is).
 // Usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose]
+//                            [--only I,J,... [--noise-draws K]] [--plane-sigma-scale S]
 //        rack_accuracy_table --scene FILE [--verbose]   (one scene, its own expected edge)
 #include <algorithm>
 #include <chrono>
@@ -15,6 +20,8 @@
 #include <cstdio>
 #include <cstring>
 #include <random>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -40,9 +47,9 @@ using bench::Median;
 using bench::Rms;
 using bench::Within2Sigma;
 
-void Run(const Scene& scene, uint64_t seed, bool verbose, Errors* errors) {
+void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& base, Errors* errors) {
   const RenderedFrame frame = RenderStereoFrame(scene, seed);
-  BeamOptions options;
+  BeamOptions options = base;
   options.expected_edge_m = NominalBeamEdgeM(frame.side);
   const BeamLocator locator(frame.rig, options);
   locator.Locate(frame.left, frame.right);  // warm
@@ -88,6 +95,31 @@ void Run(const Scene& scene, uint64_t seed, bool verbose, Errors* errors) {
   }
 }
 
+// One scene under `draws` noise seeds: per axis the errors' mean and spread and the mean 1-sigma.
+void RunDraws(const Scene& scene, uint64_t seed, int draws, const BeamOptions& base) {
+  Errors e;
+  for (int k = 0; k < draws; ++k) {
+    Run(scene, seed * 1000 + static_cast<uint64_t>(k), false, base, &e);
+  }
+  auto spread = [](const std::vector<double>& v) {
+    const double m = Mean(v);
+    double s = 0;
+    for (double x : v) s += (x - m) * (x - m);
+    return std::sqrt(s / std::max<size_t>(1, v.size() - 1));
+  };
+  if (e.found < 2) {
+    std::printf("  %s: found in %d of %d draws\n", scene.name.c_str(), e.found, e.frames);
+    return;
+  }
+  std::printf(
+      "  %s: found %d of %d draws; height mean %+.2f spread %.2f sigma %.2f mm (x%.2f); depth "
+      "mean %+.2f spread %.2f sigma %.2f mm (x%.2f); yaw mean %+.3f spread %.3f sigma %.3f deg "
+      "(x%.2f)\n",
+      scene.name.c_str(), e.found, e.frames, Mean(e.y), spread(e.y), Mean(e.sy),
+      spread(e.y) / Mean(e.sy), Mean(e.z), spread(e.z), Mean(e.sz), spread(e.z) / Mean(e.sz),
+      Mean(e.yaw), spread(e.yaw), Mean(e.syaw), spread(e.yaw) / Mean(e.syaw));
+}
+
 void Report(const char* title, const Errors& e) {
   std::printf("%s: %d frames, found %d (%.2f%%), median Locate %.1f ms\n", title, e.frames, e.found,
               100.0 * e.found / std::max(1, e.frames), Median(e.ms));
@@ -110,6 +142,9 @@ int main(int argc, char** argv) {
   bool verbose = false;
   bool draw_lights = false;
   std::string scene_path;
+  std::set<int> only;
+  int noise_draws = 0;
+  BeamOptions beam_options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
       frames = std::atoi(argv[++i]);
@@ -121,16 +156,25 @@ int main(int argc, char** argv) {
       draw_lights = true;
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       scene_path = argv[++i];
+    } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
+      std::stringstream list(argv[++i]);
+      std::string item;
+      while (std::getline(list, item, ',')) only.insert(std::atoi(item.c_str()));
+    } else if (!std::strcmp(argv[i], "--noise-draws") && i + 1 < argc) {
+      noise_draws = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--plane-sigma-scale") && i + 1 < argc) {
+      beam_options.plane_sigma_scale = std::atof(argv[++i]);
     } else {
       std::fprintf(stderr,
-                   "usage: rack_accuracy_table [--frames N] [--seed S] [--verbose] "
-                   "| --scene FILE [--verbose]\n");
+                   "usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose] "
+                   "[--only I,J,... [--noise-draws K]] [--plane-sigma-scale S] | --scene FILE "
+                   "[--verbose]\n");
       return 2;
     }
   }
   if (!scene_path.empty()) {
     Errors errors;
-    Run(LoadScene(scene_path), seed, verbose, &errors);
+    Run(LoadScene(scene_path), seed, verbose, beam_options, &errors);
     Report(scene_path.c_str(), errors);
     return 0;
   }
@@ -171,9 +215,15 @@ int main(int argc, char** argv) {
                   base, i, 5000 + i, x, y, z, yaw, roll, beam_depth, albedo, contrast, feature);
     const Scene scene = ParseScene(std::string(text) + lights, "rack.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
+    if (!only.empty() && !only.count(i)) continue;
     if (verbose) std::printf("%s%s", text, lights.c_str());
-    Run(scene, seed * 1000 + i, verbose, &sides[side == PalletSide::kShort ? 0 : 1]);
+    if (noise_draws > 0) {
+      RunDraws(scene, seed * 1000 + i, noise_draws, beam_options);
+      continue;
+    }
+    Run(scene, seed * 1000 + i, verbose, beam_options, &sides[side == PalletSide::kShort ? 0 : 1]);
   }
+  if (noise_draws > 0) return 0;
   Report("short side's slot, HD720", sides[0]);
   Report("long side's slot, HD1080", sides[1]);
   return 0;

@@ -164,6 +164,8 @@ TEST(Beam, OptionsCheckRejectsWhatCannotWork) {
   rejects([](BeamOptions* o) { o->beam_depth_mm = -5; });
   rejects([](BeamOptions* o) { o->max_face_tilt_deg = 90; });
   rejects([](BeamOptions* o) { o->tile_px = 0; });
+  rejects([](BeamOptions* o) { o->plane_sigma_scale = 0.5; });
+  rejects([](BeamOptions* o) { o->plane_sigma_scale = std::nan(""); });
   BeamOptions fine;
   EXPECT_NO_THROW(fine.Check());
 }

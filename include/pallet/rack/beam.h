@@ -117,6 +117,11 @@ struct BeamOptions {
   // How far the step found may lie from the true edge, the same along the edge (1-sigma): the
   // lens blur, the top's two edges a few pixels apart, the step's kernel.
   double edge_position_sigma_px = 0.5;
+  // The face plane's covariance is multiplied by the square of this. On weak paint the fit's
+  // spread over the sensor's noise alone is larger than its linearised covariance says (1.1 to
+  // 3.1 times on the edge's depth and the yaw, median 1.4 and 1.5, over 12 noise draws of each
+  // of five rendered beams: docs/RESULTS.md), and each frame's paint adds an error of its own.
+  double plane_sigma_scale = 1.6;
   // Beyond these the frame is low_confidence.
   double max_height_sigma_mm = 2.0;
   double max_depth_sigma_mm = 3.0;
