@@ -101,6 +101,10 @@ std::string BeamJson(const BeamResult& r, const Eigen::Vector3d& expected) {
   }
   json.Key("face_share").Value(r.face_share);
   json.Key("edge_columns").Value(r.edge_columns);
+  // Whether the outline was taken for the top's front edge (else its rear edge, the front edge
+  // beam_depth_mm nearer), and where the face's texture started below it.
+  json.Key("front_edge_seen").Value(r.front_edge_seen);
+  json.Key("face_start_px").Value(r.face_start_px);
   json.Key("window_columns").Value(r.window_columns);
   const cv::Rect& w = r.window.roi_px;
   json.Key("window_px")

@@ -72,6 +72,8 @@ void BeamOptions::Check() const {
   Require(saturated_grey > 0 && saturated_grey <= 255, kBeam, "saturated_grey must be in (0, 255]");
   Require(top_gap_tolerance_px > 0 && edge_position_sigma_px >= 0, kBeam,
           "top_gap_tolerance_px must be > 0 and edge_position_sigma_px >= 0");
+  Require(std::isfinite(front_edge_max_face_start_px), kBeam,
+          "front_edge_max_face_start_px must be finite");
   Require(std::isfinite(plane_sigma_scale) && plane_sigma_scale >= 1.0, kBeam,
           "plane_sigma_scale must be at least 1");
   Require(smoothing_sigma_px > 0 && smoothing_sigma_px <= 5, kBeam,
@@ -412,10 +414,17 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
 
   // Does the camera look down on the beam's top (the line of sight to the outline goes down)?
   // Then the outline is the top's rear edge, unless a line the top's depth above it shows
-  // that this one is the front edge (the top lit unlike the face) and that one the rear.
+  // that this one is the front edge (the top lit unlike the face) and that one the rear, or the
+  // face's texture starts at the outline rather than the top's height in the image below it.
   const double u_mid = roi.x + (roi.width - 1) / 2.0;
   const bool looks_down = cam.Ray(u_mid, outline.line.At(u_mid)).y() > 0;
-  result.front_edge_seen = looks_down && FrontEdgeSeen(o, f, candidates, outline, min_columns);
+  if (looks_down) {
+    const int margin = static_cast<int>(std::ceil(result.window.max_disparity_px)) + 3;
+    const std::optional<double> face_start = FaceStartPx(o, f, outline, margin);
+    result.face_start_px = face_start.value_or(std::numeric_limits<double>::quiet_NaN());
+    result.front_edge_seen = FrontEdgeSeen(o, f, candidates, outline, min_columns) ||
+                             (face_start && *face_start <= o.front_edge_max_face_start_px);
+  }
   const bool rear_edge = looks_down && !result.front_edge_seen;
   const EdgePose pose = PoseOfEdge(o, f, outline, expected.x(), rear_edge);
   if (!pose.geometry.ok) {

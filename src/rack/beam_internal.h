@@ -163,4 +163,11 @@ bool FrontEdgeSeen(const BeamOptions& o, const BeamFrame& f,
                    const std::vector<Candidate>& candidates, const Outline& outline,
                    size_t min_columns);
 
+// Where the face's texture starts below the outline (px; negative above it): the first row,
+// interpolated, from 4 rows above the outline down, whose agreement through the face plane
+// reaches half the band's below it (the median of rows 4 to 8 below the outline). Empty where
+// the rows below agree too little to tell.
+std::optional<double> FaceStartPx(const BeamOptions& o, const BeamFrame& f, const Outline& outline,
+                                  int margin_px);
+
 }  // namespace pallet::beam_internal

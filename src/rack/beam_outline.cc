@@ -307,4 +307,27 @@ bool FrontEdgeSeen(const BeamOptions& o, const BeamFrame& f,
   return false;
 }
 
+std::optional<double> FaceStartPx(const BeamOptions& o, const BeamFrame& f, const Outline& outline,
+                                  int margin_px) {
+  constexpr int kFirst = -4, kLast = 8, kPlateauFirst = 4;
+  std::array<double, kLast - kFirst + 1> agreement{};
+  for (int k = kFirst; k <= kLast; ++k) {
+    agreement[static_cast<size_t>(k - kFirst)] =
+        PlaneZncc(f, BandPixels(f, outline.line, k - 0.5, k + 0.49, margin_px), outline.plane.abc);
+  }
+  std::array<double, kLast - kPlateauFirst + 1> plateau{};
+  std::copy(agreement.end() - plateau.size(), agreement.end(), plateau.begin());
+  std::nth_element(plateau.begin(), plateau.begin() + plateau.size() / 2, plateau.end());
+  const double half = 0.5 * plateau[plateau.size() / 2];
+  if (!(half >= 0.5 * o.min_band_zncc)) return std::nullopt;
+  if (agreement[0] >= half) return static_cast<double>(kFirst);
+  for (size_t i = 1; i < agreement.size(); ++i) {
+    if (agreement[i] >= half) {
+      const double row = static_cast<double>(kFirst) + static_cast<double>(i) - 1.0;
+      return row + (half - agreement[i - 1]) / (agreement[i] - agreement[i - 1]);
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace pallet::beam_internal

@@ -82,6 +82,36 @@ TEST(Beam, TheBeamsDepthIsWhatMovesTheHeightWhereTheCameraLooksDown) {
   EXPECT_NEAR(nominal.edge_m.z(), deeper.edge_m.z(), 1e-4);
 }
 
+// A top lit as dark as what lies behind the beam (the ceiling light dim, the truck's lamp on
+// the face): the top's front edge is the only line. The face's texture starts at it, not the
+// top's height in the image below it, so it is the front edge; taken for the rear edge, the
+// edge would be put the beam's depth nearer, about 4.9 mm low here (92 mm below the camera, 1 m
+// away, a 51 mm deep beam).
+TEST(Beam, AnOutlineWithTheFaceRightBelowItIsTheFrontEdge) {
+  const RenderedFrame f = Render(
+      "base: short_nominal.yaml\n"
+      "pallet: {present: false}\n"
+      "rack: {position_mm: [0.4, 20, 956.5], yaw_deg: 1.72, roll_deg: 0.37, beam_depth_mm: 51,\n"
+      "       beam_material: {type: rack_paint, albedo: 0.198, texture_contrast: 0.125,\n"
+      "                       feature_size_mm: 3.72}}\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 2219},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 6162}]\n");
+  const Eigen::Vector3d truth = TrueEdge(f);
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  EXPECT_TRUE(r.front_edge_seen);
+  EXPECT_LE(r.face_start_px, 0.0);
+  EXPECT_NEAR(r.edge_m.y(), truth.y(), 1.5e-3);
+  EXPECT_LT(std::abs(r.edge_m.y() - truth.y()) * 1e3, 2.0 * r.height_sigma_mm);
+  // Without the face's start the line is taken for the rear edge.
+  BeamOptions without = OptionsFor(f);
+  without.front_edge_max_face_start_px = -10.0;
+  const BeamResult rear = BeamLocator(f.rig, without).Locate(f.left, f.right);
+  ASSERT_EQ(rear.status, Status::kFound) << rear.message;
+  EXPECT_FALSE(rear.front_edge_seen);
+  EXPECT_GT(rear.edge_m.y() - truth.y(), 3.5e-3);
+}
+
 TEST(Beam, BeamWithoutTextureCannotTellRatherThanNoRack) {
   const RenderedFrame f = Render(
       "base: short_nominal.yaml\n"

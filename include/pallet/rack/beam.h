@@ -7,6 +7,7 @@
 // x = expected_edge_m.x() plane, x along the edge (to the camera's right), z the normal of the
 // beam's face into the rack, y = z x x (down). camera_from_beam maps beam points to the camera
 // frame (the rectified left camera), metres.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,12 @@ struct BeamOptions {
   // outline by the top's height in the image (from beam_depth_mm) within top_gap_tolerance_px
   // is the rear edge, and the outline found the front edge.
   double top_gap_tolerance_px = 1.5;
+  // Where the top is as dark as what lies behind the beam, its front edge is the only line: the
+  // face's texture then starts at the outline (its agreement through the face plane reaches half
+  // the band's about 1 px above the outline: the blur and the top's nearest part), where below
+  // a rear edge it starts the top's height in the image (2-3 px) lower. At most this far below
+  // the outline, the outline is the front edge.
+  double front_edge_max_face_start_px = 0.0;
 
   // The 1-sigma: the face plane's residuals pooled over square tiles of tile_px (neighbouring
   // pixels share the lens blur and the warp's interpolation), the edge's over runs of
@@ -151,8 +158,12 @@ struct BeamResult {
   double band_zncc = 0.0;
   int edge_columns = 0;
   int window_columns = 0;
-  // The top's front edge was seen (the line above it its rear edge): beam_depth_mm not used.
+  // The top's front edge was seen (the line above it its rear edge, or the face's texture
+  // starting at the outline): beam_depth_mm not used.
   bool front_edge_seen = false;
+  // Where the face's texture starts below the outline, px (BeamOptions::
+  // front_edge_max_face_start_px; NaN where not looked at or the band agrees too little).
+  double face_start_px = std::numeric_limits<double>::quiet_NaN();
   // The depth stage's window and the edge's points in the rectified left image (for pictures).
   SearchWindow window;
   std::vector<cv::Point2f> edge_px;
