@@ -10,9 +10,13 @@
 // With --noise-draws K the frames listed by --only (their indices) are each rendered K times with
 // other sensor noise alone: the spread of the errors against the mean 1-sigma (what the noise
 // does, against what the fit's covariance says). --plane-sigma-scale sets
-// BeamOptions::plane_sigma_scale (1: the fit's linearised covariance as it is).
+// BeamOptions::plane_sigma_scale (1: the fit's linearised covariance as it is),
+// --front-edge-max-face-start BeamOptions::front_edge_max_face_start_px (-10: the face's start
+// not used). --verbose prints each frame's errors, 1-sigma, where the face's texture started
+// below the outline and whether the outline was taken for the top's front edge.
 // Usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose]
 //                            [--only I,J,... [--noise-draws K]] [--plane-sigma-scale S]
+//                            [--front-edge-max-face-start PX]
 //        rack_accuracy_table --scene FILE [--verbose]   (one scene, its own expected edge)
 #include <algorithm>
 #include <chrono>
@@ -88,10 +92,11 @@ void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& bas
   if (verbose) {
     std::printf(
         "  %s: truth (%7.2f %6.2f %7.2f) yaw %+5.2f  err y %+6.2f z %+6.2f mm yaw %+6.3f  "
-        "sigma %.3f %.3f %.4f  face %.2f zncc %.3f edge %d/%d  %.1f ms\n",
+        "sigma %.3f %.3f %.4f  face %.2f zncc %.3f edge %d/%d  start %+.2f front %d  %.1f ms\n",
         scene.name.c_str(), truth.x() * 1e3, truth.y() * 1e3, truth.z() * 1e3, truth_yaw, e.y(),
         e.z(), e_yaw, r.height_sigma_mm, r.depth_sigma_mm, r.yaw_sigma_deg, r.face_share,
-        r.band_zncc, r.edge_columns, r.window_columns, ms);
+        r.band_zncc, r.edge_columns, r.window_columns, r.face_start_px, r.front_edge_seen ? 1 : 0,
+        ms);
   }
 }
 
@@ -164,6 +169,8 @@ int main(int argc, char** argv) {
       noise_draws = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--plane-sigma-scale") && i + 1 < argc) {
       beam_options.plane_sigma_scale = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--front-edge-max-face-start") && i + 1 < argc) {
+      beam_options.front_edge_max_face_start_px = std::atof(argv[++i]);
     } else {
       std::fprintf(stderr,
                    "usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose] "
