@@ -41,6 +41,7 @@ bool FindBoardCornersWithin(const CornerDetectionOptions& options, const Calibra
     std::exception_ptr error;
   };
   auto shared = std::make_shared<Shared>();
+  const auto start = std::chrono::steady_clock::now();
   std::thread search([shared, options, board, image]() {
     std::vector<cv::Point2f> found_corners;
     bool found = false;
@@ -67,6 +68,13 @@ bool FindBoardCornersWithin(const CornerDetectionOptions& options, const Calibra
   }
   lock.unlock();
   search.join();
+  // A search that finished before the wait began (this thread was not scheduled meanwhile) but
+  // took longer than the bound ran out of its time as well: the bound is on the search's time,
+  // not on this thread's luck.
+  if (std::chrono::steady_clock::now() - start > limit) {
+    *timed_out = true;
+    return false;
+  }
   if (shared->error) std::rethrow_exception(shared->error);
   *corners = std::move(shared->corners);
   return shared->found;
