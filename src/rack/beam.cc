@@ -157,8 +157,12 @@ EdgePose PoseOfEdge(const BeamOptions& o, const BeamFrame& f, const Outline& out
   // apart, the kernel): the same for every column, so on k alone.
   line_cov(1, 1) += o.edge_position_sigma_px * o.edge_position_sigma_px;
   Eigen::Matrix<double, 5, 5> theta_cov = Eigen::Matrix<double, 5, 5>::Zero();
-  theta_cov.topLeftCorner<3, 3>() =
-      outline.plane.covariance * (o.plane_sigma_scale * o.plane_sigma_scale);
+  // The plane's 1-sigma over the band's agreement (BeamOptions::plane_sigma_over_agreement; the
+  // outline's band agreed at least min_band_zncc).
+  const double agreement =
+      o.plane_sigma_over_agreement ? std::max(outline.plane.zncc, o.min_band_zncc) : 1.0;
+  const double plane_scale = o.plane_sigma_scale / agreement;
+  theta_cov.topLeftCorner<3, 3>() = outline.plane.covariance * (plane_scale * plane_scale);
   theta_cov.bottomRightCorner<2, 2>() = line_cov;
 
   Eigen::Matrix<double, 5, 1> theta;

@@ -10,13 +10,14 @@
 // With --noise-draws K the frames listed by --only (their indices) are each rendered K times with
 // other sensor noise alone: the spread of the errors against the mean 1-sigma (what the noise
 // does, against what the fit's covariance says). --plane-sigma-scale sets
-// BeamOptions::plane_sigma_scale (1: the fit's linearised covariance as it is),
+// BeamOptions::plane_sigma_scale, --plane-sigma-linear the plane's covariance as the fit gives it
+// (plane_sigma_over_agreement off, the scale 1),
 // --front-edge-max-face-start BeamOptions::front_edge_max_face_start_px (-10: the face's start
 // not used). --verbose prints each frame's errors, 1-sigma, where the face's texture started
 // below the outline and whether the outline was taken for the top's front edge.
 // Usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose]
 //                            [--only I,J,... [--noise-draws K]] [--plane-sigma-scale S]
-//                            [--front-edge-max-face-start PX]
+//                            [--plane-sigma-linear] [--front-edge-max-face-start PX]
 //        rack_accuracy_table --scene FILE [--verbose]   (one scene, its own expected edge)
 #include <algorithm>
 #include <chrono>
@@ -169,12 +170,16 @@ int main(int argc, char** argv) {
       noise_draws = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--plane-sigma-scale") && i + 1 < argc) {
       beam_options.plane_sigma_scale = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--plane-sigma-linear")) {
+      beam_options.plane_sigma_over_agreement = false;
+      beam_options.plane_sigma_scale = 1.0;
     } else if (!std::strcmp(argv[i], "--front-edge-max-face-start") && i + 1 < argc) {
       beam_options.front_edge_max_face_start_px = std::atof(argv[++i]);
     } else {
       std::fprintf(stderr,
                    "usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose] "
-                   "[--only I,J,... [--noise-draws K]] [--plane-sigma-scale S] | --scene FILE "
+                   "[--only I,J,... [--noise-draws K]] [--plane-sigma-scale S] "
+                   "[--plane-sigma-linear] [--front-edge-max-face-start PX] | --scene FILE "
                    "[--verbose]\n");
       return 2;
     }

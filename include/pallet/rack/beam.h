@@ -124,14 +124,20 @@ struct BeamOptions {
   // How far the step found may lie from the true edge, the same along the edge (1-sigma): the
   // lens blur, the top's two edges a few pixels apart, the step's kernel.
   double edge_position_sigma_px = 0.5;
-  // The face plane's covariance is multiplied by the square of this. On weak paint the fit's
-  // spread over the sensor's noise alone is larger than its linearised covariance says (1.1 to
-  // 3.1 times on the edge's depth and the yaw, median 1.4 and 1.5, over 12 noise draws of each
-  // of five rendered beams: docs/RESULTS.md), and each frame's paint adds an error of its own.
-  double plane_sigma_scale = 1.6;
-  // Beyond these the frame is low_confidence.
+  // The face plane's 1-sigma is its linearised covariance's divided by the band's agreement
+  // (the ZNCC rho of the left and right images' steps through the plane; with
+  // plane_sigma_over_agreement) and multiplied by plane_sigma_scale. The fit takes the right
+  // image's steps as exact, where rho says that a share 1 - rho of their power is the sensor's
+  // noise: on rendered beams the fit's spread over the noise alone is 1.1-3.1 times its
+  // linearised covariance, more where rho is low, and 1 / rho makes the share within 2 sigma
+  // even over the agreement's range (docs/RESULTS.md).
+  bool plane_sigma_over_agreement = true;
+  double plane_sigma_scale = 1.0;
+  // Beyond these the frame is low_confidence. (The depth's was 3 mm while the plane's 1-sigma was
+  // the linearised one, 1.1-3.1 times too small; 5 mm still puts a pallet's front on the beam
+  // within 15 mm at 3 sigma.)
   double max_height_sigma_mm = 2.0;
-  double max_depth_sigma_mm = 3.0;
+  double max_depth_sigma_mm = 5.0;
   double max_yaw_sigma_deg = 0.5;
 
   void Check() const;  // throws std::invalid_argument
