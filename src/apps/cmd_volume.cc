@@ -44,7 +44,8 @@ const char kUsage[] =
     "  --center-mm  or the box's centre in the camera frame (mm), its axes the camera's\n"
     "  --json       writes the result as JSON; --overlay writes the overlay picture (the box,\n"
     "               what was seen through it in green, in it in red, hidden in orange,\n"
-    "               unmeasured in blue)\n"
+    "               unmeasured in blue; where a smallest object could stand unseen in\n"
+    "               magenta)\n"
     "exit status: 0 free, 3 occupied, 4 cannot_tell, 1 bad input, 2 usage\n";
 
 constexpr int kExitOccupied = 3;
@@ -146,6 +147,14 @@ std::string VolumeJson(const VolumeResult& r) {
   json.Key("unmeasured_share").Value(r.unmeasured_share);
   json.Key("largest_unseen_square_px").Value(r.largest_unseen_square_px);
   json.Key("smallest_object_image_px").Value(r.smallest_object_image_px);
+  json.Key("hiding_place_found").Value(r.hiding_place_found);
+  if (r.hiding_place_found) {
+    json.Key("hiding_place_depth_mm").Value(r.hiding_place_depth_mm);
+    const cv::Rect& h = r.hiding_place_px;
+    json.Key("hiding_place_px")
+        .Numbers({static_cast<double>(h.x), static_cast<double>(h.y), static_cast<double>(h.width),
+                  static_cast<double>(h.height)});
+  }
   json.Key("unseen_flat_strip").Value(r.unseen_flat_strip);
   json.Key("flat_object_image_px")
       .Numbers({static_cast<double>(r.flat_object_image_px.width),
@@ -164,7 +173,8 @@ std::string VolumeJson(const VolumeResult& r) {
 }
 
 // The rectified left image, each pixel of the box's image tinted by what its line of sight did,
-// the box's edges (white), the objects' bounds (red) and the verdict.
+// the box's edges (white), the objects' bounds (red), where the smallest object could stand
+// unseen (magenta) and the verdict.
 cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
                       const Rectification& rectification) {
   cv::Mat picture = OverlayBackground(rectified_left);
@@ -205,6 +215,8 @@ cv::Mat VolumeOverlay(const cv::Mat& rectified_left, const VolumeResult& r,
   }
   for (const VolumeObject& o : r.objects)
     cv::rectangle(picture, o.bounds_px, cv::Scalar(0, 0, 255), 2);
+  // Where the smallest object could stand unseen (cannot_tell): magenta.
+  if (r.hiding_place_found) cv::rectangle(picture, r.hiding_place_px, cv::Scalar(255, 0, 255), 2);
   const cv::Scalar colour = r.status == VolumeStatus::kFree       ? cv::Scalar(0, 220, 0)
                             : r.status == VolumeStatus::kOccupied ? cv::Scalar(0, 0, 255)
                                                                   : cv::Scalar(0, 140, 255);

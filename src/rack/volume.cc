@@ -76,6 +76,9 @@ void VolumeOptions::Check() const {
           "behind_min_separation_noise >= 0");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
+  Require(match_reach_px >= 0 && match_reach_px <= 50 && floor_margin_mm < smallest_object_mm,
+          kVolume,
+          "match_reach_px must be in [0, 50] and floor_margin_mm less than smallest_object_mm");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0 && flat_object_width_mm > 0 &&
               flat_object_height_mm > 0,
@@ -150,29 +153,225 @@ std::vector<VolumeObject> Objects(const VolumeOptions& o, const VolumeBox& box, 
   return kept;
 }
 
-// The side (full-size pixels) of the largest square that fits in the box's image where it was
-// not seen (`unseen`, at matching scale `scale`).
-int LargestUnseenSquare(const cv::Mat& unseen, int scale) {
-  if (cv::countNonZero(unseen) == 0) return 0;
-  // The chessboard distance to the nearest pixel that is not unseen (beyond the window's border
-  // too: a patch beyond the image is what in_view_share covers).
+// Whether `q` lies inside the quad (its corners in order around it, either way round), or
+// within `slack` of its edges.
+bool InsideQuad(const std::array<Eigen::Vector2d, 4>& quad, const Eigen::Vector2d& q,
+                double slack) {
+  int sign = 0;
+  for (int c = 0; c < 4; ++c) {
+    const Eigen::Vector2d a = quad[c], b = quad[(c + 1) % 4];
+    const Eigen::Vector2d edge = b - a, to = q - a;
+    const double distance = (edge.x() * to.y() - edge.y() * to.x()) / std::max(edge.norm(), 1e-9);
+    if (std::abs(distance) <= slack) continue;
+    const int side = distance > 0 ? 1 : -1;
+    if (sign != 0 && side != sign) return false;
+    sign = side;
+  }
+  return true;
+}
+
+// The chessboard distance of each unseen pixel (at matching scale) to the nearest pixel that is
+// not unseen (beyond the window's border too: a patch beyond the image is what in_view_share
+// covers): a pixel at distance k is the centre of an unseen square of 2k - 1 pixels.
+cv::Mat UnseenDistance(const cv::Mat& unseen) {
   cv::Mat padded;
   cv::copyMakeBorder(unseen, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::Mat distance;
   cv::distanceTransform(padded, distance, cv::DIST_C, 3);
-  double most = 0;
-  cv::minMaxLoc(distance, nullptr, &most);
-  return static_cast<int>(std::lround(2 * most - 1)) * scale;
+  return distance(cv::Rect(1, 1, unseen.cols, unseen.rows)).clone();
 }
 
-// Whether the unseen part of the box's image holds a rectangle of `size` (full-size pixels).
-bool UnseenHolds(const cv::Mat& unseen, int scale, cv::Size size) {
-  const cv::Size kernel(std::max(1, size.width / scale), std::max(1, size.height / scale));
-  if (unseen.cols < kernel.width || unseen.rows < kernel.height) return false;
+// The side (full-size pixels) of the largest square that fits in the box's image where it was
+// not seen (`distance`: UnseenDistance, at matching scale `scale`).
+int LargestUnseenSquare(const cv::Mat& distance, int scale) {
+  double most = 0;
+  cv::minMaxLoc(distance, nullptr, &most);
+  return most > 0 ? static_cast<int>(std::lround(2 * most - 1)) * scale : 0;
+}
+
+// Whether an unseen rectangle of `size_px` (full size) has its centre on the segment from `a` to
+// `b` (full-size pixels) in `unseen` (matching scale `scale`, its window at `roi`); `centre` gets
+// where (full size).
+bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::Size size_px,
+                     const Eigen::Vector2d& a, const Eigen::Vector2d& b, Eigen::Vector2d* centre) {
+  const cv::Size kernel(std::max(1, size_px.width / scale), std::max(1, size_px.height / scale));
+  auto map = [&](const Eigen::Vector2d& q) {  // full size to the map's pixels
+    return Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x,
+                           (q.y() + 0.5) / scale - 0.5 - roi.y);
+  };
+  const Eigen::Vector2d ma = map(a), mb = map(b);
+  const int top = static_cast<int>(std::floor(std::min(ma.y(), mb.y()))) - kernel.height / 2 - 2;
+  const int bottom = static_cast<int>(std::ceil(std::max(ma.y(), mb.y()))) + kernel.height / 2 + 3;
+  const cv::Range rows(std::max(0, top), std::min(unseen.rows, bottom));
+  if (rows.size() < kernel.height || unseen.cols < kernel.width) return false;
   cv::Mat eroded;
-  cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, kernel), cv::Point(-1, -1), 1,
+  cv::erode(unseen.rowRange(rows), eroded, cv::getStructuringElement(cv::MORPH_RECT, kernel),
+            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min(ma.x(), mb.x()))));
+  const int x1 = std::min(unseen.cols - 1, static_cast<int>(std::ceil(std::max(ma.x(), mb.x()))));
+  for (int x = x0; x <= x1; ++x) {
+    const double along = std::abs(mb.x() - ma.x()) > 1e-9 ? (x - ma.x()) / (mb.x() - ma.x()) : 0.0;
+    const int y =
+        static_cast<int>(std::lround(ma.y() + std::clamp(along, 0.0, 1.0) * (mb.y() - ma.y()))) -
+        rows.start;
+    for (int dy = -1; dy <= 1; ++dy) {
+      if (y + dy >= 0 && y + dy < eroded.rows && eroded.at<uint8_t>(y + dy, x)) {
+        *centre = Eigen::Vector2d((roi.x + x + 0.5) * scale - 0.5,
+                                  (roi.y + rows.start + y + dy + 0.5) * scale - 0.5);
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+// Where in the box a cube of smallest_object_mm could stand with its image unseen: every place
+// with the cube inside the box (its front face from the box's front to its far end, in steps of
+// half the cube). Anywhere in the box, its front face's image must be unseen; resting on the
+// box's floor, only the part above floor_margin_mm (below it a measured point passes for the
+// floor). Each image is taken match_reach_px smaller at each side. Fills the result's hiding
+// place.
+void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+                     const cv::Mat& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
+                     VolumeResult* r) {
+  const double side = o.smallest_object_mm / 1000.0, floor_margin = o.floor_margin_mm / 1000.0;
+  const Eigen::Vector3d half = box.size_m / 2;
+  const double reach = 2 * o.match_reach_px;
+  r->hiding_place_found = false;
+  r->smallest_object_image_px = 0;
+  if (side > box.size_m.x() || side > box.size_m.y() || side > box.size_m.z()) return;
+  // The unseen squares' centres (full size) and sides (full size), of those that could hold the
+  // smallest image looked for (the cube's at the far end, less the reach).
+  struct Candidate {
+    Eigen::Vector2d centre;
+    double side_px;
+  };
+  std::vector<Candidate> candidates;
+  const double far_image =
+      side * cam.f / (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
+  const double least = std::max(1.0, std::floor(far_image) - reach);
+  for (int y = 0; y < distance.rows; ++y) {
+    const float* d = distance.ptr<float>(y);
+    for (int x = 0; x < distance.cols; ++x) {
+      const double square = (2.0 * d[x] - 1) * scale;
+      if (d[x] > 0 && square >= least) {
+        candidates.push_back(
+            {Eigen::Vector2d((roi.x + x + 0.5) * scale - 0.5, (roi.y + y + 0.5) * scale - 0.5),
+             square});
+      }
+    }
+  }
+  const int steps = static_cast<int>(std::ceil((box.size_m.z() - side) / (side / 2)));
+  const double hx = half.x() - side / 2, hy = half.y() - side / 2;
+  for (int i = 0; i <= steps; ++i) {
+    // The cube's front face at depth t (box frame), its centre anywhere in the face rectangle
+    // that keeps the cube inside the box.
+    const double t = std::min(-half.z() + i * side / 2, half.z() - side);
+    std::array<Eigen::Vector2d, 4> quad;
+    double deepest = 0;
+    for (int c = 0; c < 4; ++c) {
+      const Eigen::Vector3d p = box.camera_from_volume *
+                                Eigen::Vector3d(c == 0 || c == 3 ? -hx : hx, c < 2 ? -hy : hy, t);
+      if (!(p.z() > 0)) {  // behind the camera (Check refuses such a box): cannot be ruled out
+        r->hiding_place_found = true;
+        return;
+      }
+      deepest = std::max(deepest, p.z());
+      quad[c] = cam.Project(p);
+    }
+    const int image = static_cast<int>(std::floor(side * cam.f / deepest));
+    auto found = [&](const Eigen::Vector2d& centre, cv::Size size) {
+      r->hiding_place_found = true;
+      r->hiding_place_depth_mm = (t + half.z()) * 1000.0;
+      r->smallest_object_image_px = image;
+      r->hiding_place_px = cv::Rect(static_cast<int>(std::lround(centre.x() - size.width / 2.0)),
+                                    static_cast<int>(std::lround(centre.y() - size.height / 2.0)),
+                                    size.width, size.height);
+    };
+    const double needed = std::max(1.0, image - reach);
+    for (const Candidate& c : candidates) {
+      if (c.side_px >= needed && InsideQuad(quad, c.centre, 1.0)) {
+        const int n = static_cast<int>(needed);
+        found(c.centre, cv::Size(n, n));
+        return;
+      }
+    }
+    // On the floor: the part of its face above the floor's margin, its centre on a line across
+    // the box at that depth.
+    const double centre_y = half.y() - (side + floor_margin) / 2;
+    const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
+    const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
+    const cv::Size part(static_cast<int>(std::max(1.0, std::floor(side * cam.f / deepest) - reach)),
+                        static_cast<int>(std::max(
+                            1.0, std::floor((side - floor_margin) * cam.fy / deepest) - reach)));
+    Eigen::Vector2d centre;
+    if (UnseenOnSegment(unseen, roi, scale, part, cam.Project(left), cam.Project(right), &centre)) {
+      found(centre, part);
+      return;
+    }
+  }
+  r->smallest_object_image_px = static_cast<int>(std::floor(far_image));
+}
+
+// Whether a board lying flat (flat_object_width_mm along the box's width, flat_object_height_mm
+// high) could lie in the box with the image of its front face unseen, less the reach at each
+// side: anywhere in the box but on its floor (a board lying there within floor_margin_mm passes
+// for the floor, measured or not), its front face from the box's front to its far end in steps
+// of the board's height. `unseen` at matching scale, its window at `roi`.
+bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+                    const cv::Mat& unseen, const cv::Rect& roi, int scale) {
+  const double width = o.flat_object_width_mm / 1000.0, height = o.flat_object_height_mm / 1000.0;
+  const Eigen::Vector3d half = box.size_m / 2;
+  const double reach = 2 * o.match_reach_px;
+  const double hx = half.x() - width / 2;
+  const double top = -half.y() + height / 2,
+               bottom = half.y() - o.floor_margin_mm / 1000.0 - height / 2;
+  if (hx < 0 || bottom < top) return false;
+  // The board's smallest image (at the far end) finds the candidates; each is then checked with
+  // the board's image where it would stand (a sum over the unseen mask).
+  const double far = (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
+  const cv::Size least(std::max(1, static_cast<int>((width * cam.f / far - reach) / scale)),
+                       std::max(1, static_cast<int>((height * cam.fy / far - reach) / scale)));
+  if (unseen.cols < least.width || unseen.rows < least.height) return false;
+  cv::Mat eroded;
+  cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, least), cv::Point(-1, -1), 1,
             cv::BORDER_CONSTANT, cv::Scalar(0));
-  return cv::countNonZero(eroded) > 0;
+  std::vector<cv::Point> candidates;
+  cv::findNonZero(eroded, candidates);
+  if (candidates.empty()) return false;
+  cv::Mat sum;
+  cv::integral(unseen / 255, sum, CV_32S);
+  auto all_unseen = [&](cv::Point centre, cv::Size size) {
+    const cv::Rect r =
+        cv::Rect(centre.x - size.width / 2, centre.y - size.height / 2, size.width, size.height);
+    if ((r & cv::Rect(0, 0, unseen.cols, unseen.rows)) != r) return false;
+    const int total = sum.at<int>(r.br()) - sum.at<int>(r.y, r.br().x) -
+                      sum.at<int>(r.br().y, r.x) + sum.at<int>(r.y, r.x);
+    return total == r.area();
+  };
+  const int steps = static_cast<int>(std::ceil(box.size_m.z() / height));
+  for (int i = 0; i <= steps; ++i) {
+    const double t = std::min(-half.z() + i * height, half.z() - 1e-3);
+    std::array<Eigen::Vector2d, 4> quad;
+    double deepest = 0;
+    for (int c = 0; c < 4; ++c) {
+      const Eigen::Vector3d p =
+          box.camera_from_volume *
+          Eigen::Vector3d(c == 0 || c == 3 ? -hx : hx, c < 2 ? top : bottom, t);
+      if (!(p.z() > 0)) return true;  // behind the camera: cannot be ruled out
+      deepest = std::max(deepest, p.z());
+      const Eigen::Vector2d q = cam.Project(p);
+      quad[c] =
+          Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x, (q.y() + 0.5) / scale - 0.5 - roi.y);
+    }
+    const cv::Size size(std::max(1, static_cast<int>((width * cam.f / deepest - reach) / scale)),
+                        std::max(1, static_cast<int>((height * cam.fy / deepest - reach) / scale)));
+    for (const cv::Point& c : candidates) {
+      if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(c, size))
+        return true;
+    }
+  }
+  return false;
 }
 
 // The box's image at one scale: its window (at that scale, with the disparities from the box's
@@ -339,15 +538,18 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
       << Fixed(r->unmeasured_share * 100, 1) << "% without a match: a surface without "
       << "texture, too dark, or further than " << Fixed(o.background_reach_mm, 0)
       << " mm behind it)";
-  } else if (r->largest_unseen_square_px >= r->smallest_object_image_px) {
-    m << "a patch of the volume's image " << r->largest_unseen_square_px
-      << " px across was not seen (hidden or without a match); a " << Fixed(o.smallest_object_mm, 0)
-      << " mm object at its far end would be " << r->smallest_object_image_px << " px";
+  } else if (r->hiding_place_found) {
+    m << "a patch of the volume's image was not seen (hidden or without a match) where a "
+      << Fixed(o.smallest_object_mm, 0) << " mm object " << Fixed(r->hiding_place_depth_mm, 0)
+      << " mm into the volume would be " << r->smallest_object_image_px << " px across (less "
+      << Fixed(o.match_reach_px, 0) << " px at each side that a block can fill from behind "
+      << "it); the largest unseen patch is " << r->largest_unseen_square_px << " px";
   } else if (r->unseen_flat_strip) {
-    m << "a strip of the volume's image was not seen (hidden or without a match) that could hold a "
+    m << "a strip of the volume's image was not seen (hidden or without a match) where a "
       << Fixed(o.flat_object_width_mm, 0) << " x " << Fixed(o.flat_object_height_mm, 0)
-      << " mm board lying flat at its far end (" << r->flat_object_image_px.width << " x "
-      << r->flat_object_image_px.height << " px)";
+      << " mm board could lie flat in it, above its floor (" << r->flat_object_image_px.width
+      << " x " << r->flat_object_image_px.height << " px at its far end, less "
+      << Fixed(o.match_reach_px, 0) << " px at each side)";
   } else {
     r->status = VolumeStatus::kFree;
     m << "nothing in the volume; " << Fixed(measured * 100, 1) << "% of its image seen through, "
@@ -501,13 +703,13 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.hidden_share = share(Sight::kHidden);
   result.unmeasured_share = share(Sight::kUnmeasured);
   const cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
-  result.largest_unseen_square_px = LargestUnseenSquare(unseen, s);
-  result.smallest_object_image_px =
-      static_cast<int>(std::floor(o.smallest_object_mm / 1000.0 * cam.f / z_far));
+  const cv::Mat distance = UnseenDistance(unseen);
+  result.largest_unseen_square_px = LargestUnseenSquare(distance, s);
+  FindHidingPlace(o, cam, box, unseen, distance, map.roi, s, &result);
   result.flat_object_image_px =
       cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
                static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
-  result.unseen_flat_strip = UnseenHolds(unseen, s, result.flat_object_image_px);
+  result.unseen_flat_strip = BoardCouldHide(o, cam, box, unseen, map.roi, s);
   result.sight = map.sight;
   result.timings.Add("volume_judge", MsSince(start));
 

@@ -137,6 +137,62 @@ TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
   EXPECT_EQ(without.status, VolumeStatus::kFree) << without.message;
 }
 
+TEST(Volume, CubeWithoutTextureAtTheFarEndIsNeverFree) {
+  // A 50 mm cube of flat paint near the far end of a box of air before the textured wall: the
+  // depth stage cannot measure its face and its block gives the wall's disparity to the rim of
+  // the cube's image, so its unseen image is smaller than the cube's. It must not be free: either
+  // found, or a place in the box where the cube could stand unseen.
+  for (const char* position : {"[100, -120, 1740]", "[-150, -60, 1700]"}) {
+    const RenderedFrame f =
+        Render(std::string("base: short_empty_slot.yaml\n"
+                           "boxes: [{name: cube, frame: camera, position_mm: ") +
+               position +
+               ", size_mm: [50, 50, 50],\n"
+               "         material: {type: textureless, albedo: 0.45}}]\n");
+    VolumeBox box;
+    box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+    box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+    const VolumeResult r = VolumeChecker(f.rig).Check(f.left, f.right, box);
+    ASSERT_NE(r.status, VolumeStatus::kFree) << position << ": " << r.message;
+    if (r.status == VolumeStatus::kCannotTell) {
+      EXPECT_TRUE(r.hiding_place_found) << position << ": " << r.message;
+    }
+  }
+}
+
+TEST(Volume, TheSuitesFarCubeThatPassedForFreeIsNot) {
+  // Frame 22 of scenes/suites/rack.yaml's long_volume_occupied when that group and the short
+  // side's are run alone (noise seed 1505546417, texture seed 1897132368): a 50 mm cube of a
+  // faint material on the rear beam, 700 mm into the slot. The depth stage measured nothing of
+  // it and gave the beam's disparity to the lowest rows of its image, so the largest unseen
+  // square (31 px) fell just short of the cube's image at the volume's far end (32 px), and the
+  // check said "free".
+  Scene scene = ParseScene(
+      "base: long_empty_slot.yaml\n"
+      "appearance: {rack_random: true}\n"
+      "boxes: [{name: cube, frame: rack, position_mm: [450, 47, 700], size_mm: [50, 50, 50]}]\n",
+      "volume_test.yaml", kScenes);
+  scene.texture_seed = 1897132368;
+  // The suite's jitter of that frame: the rack moved and turned about its origin.
+  const Eigen::Vector3d origin = scene.rack.camera_from_rack.translation();
+  Pose move = Pose::Identity();
+  move.linear() = RotationFromYawPitchRoll({0.87123502583760537, 0.0, -0.40057217459058786});
+  move.translation() =
+      origin +
+      Eigen::Vector3d(-22.624727480341434, 17.102532678711107, 9.2391160405960342) / 1000.0 -
+      move.linear() * origin;
+  scene.rack.camera_from_rack = move * scene.rack.camera_from_rack;
+  const RenderedFrame f = RenderStereoFrame(scene, 1505546417);
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.24, 0.4, 0.8),
+                                             Eigen::Vector3d(0.0, 0.072, 1.4));
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+  if (r.status == VolumeStatus::kCannotTell) {
+    EXPECT_TRUE(r.hiding_place_found) << r.message;
+  }
+}
+
 TEST(Volume, SlotWithAFlatBackIsCannotTellWithTheReason) {
   // The back wall without texture: the lines of sight through the slot measure nothing.
   const RenderedFrame f = Render(

@@ -111,11 +111,19 @@ struct VolumeOptions {
   double behind_min_separation_noise = 3.0;
 
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
-  // a grid), at least min_measured_share of the box's image (in view) was measured, and no patch
-  // of it that was unmeasured or hidden is as large as the image of a cube of smallest_object_mm
-  // at the box's far end, nor holds the image there of a board lying flat, flat_object_width_mm
-  // wide and flat_object_height_mm high (such a patch could hide it: a flat board without
-  // texture shows only as a strip the depth stage cannot measure).
+  // a grid), at least min_measured_share of the box's image (in view) was measured, no place in
+  // the box lets a cube of smallest_object_mm stand with the image of its front face unmeasured
+  // or hidden (resting on the box's floor: of its part above floor_margin_mm, below which a
+  // measured point passes for the floor), and no place above its floor lets a board lying flat,
+  // flat_object_width_mm wide and flat_object_height_mm high, lie with its front face's image
+  // unseen (a flat board without texture shows only as a strip the depth stage cannot measure;
+  // on the floor, within floor_margin_mm, it passes for the floor). Each image is taken
+  // match_reach_px smaller at each side: the depth stage's block gives the pixels of a surface
+  // without texture the disparity of a textured one beside it up to its half-width away (7 px
+  // for the block of 15 at matching_scale 1), so a textureless object's unseen image can be that
+  // much smaller than the object (a 50 mm cube on the rear beam passed for free when its lowest
+  // 3 rows took the beam's disparity: docs/RESULTS.md).
+  double match_reach_px = 7.0;
   double min_in_view_share = 0.95;
   double min_measured_share = 0.9;
   double smallest_object_mm = 50.0;
@@ -160,6 +168,13 @@ struct VolumeResult {
   double unmeasured_share = 0.0;
   int largest_unseen_square_px = 0;
   int smallest_object_image_px = 0;
+  // Whether a cube of smallest_object_mm could stand in the box with its image unseen, and how
+  // far into the box (its front face, mm from the box's front) and where in the image (the part
+  // of its image that would be unseen, less the reach): smallest_object_image_px is its image
+  // there (at the far end when there is no such place).
+  bool hiding_place_found = false;
+  double hiding_place_depth_mm = 0.0;
+  cv::Rect hiding_place_px;
   // Whether an unseen patch holds a flat board's image at the far end (width x height, px).
   bool unseen_flat_strip = false;
   cv::Size flat_object_image_px;
