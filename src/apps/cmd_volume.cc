@@ -140,6 +140,7 @@ std::string VolumeJson(const VolumeResult& r) {
     json.EndObject();
   }
   json.EndArray();
+  WriteCameraHint(json, r.camera_hint);
   json.Key("in_view_share").Value(r.in_view_share);
   json.Key("seen_share").Value(r.seen_share);
   json.Key("occupied_share").Value(r.occupied_share);

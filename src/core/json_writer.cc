@@ -125,4 +125,19 @@ JsonWriter& JsonWriter::Numbers(const std::vector<double>& values) {
   return EndArray();
 }
 
+void WriteCameraHint(JsonWriter& json, const CameraHint& h) {
+  if (!h.present) return;
+  const cv::Rect& r = h.exposure_region_px;
+  json.Key("camera_hint").BeginObject();
+  json.Key("exposure_factor").Value(h.exposure_factor);
+  json.Key("exposure_region_px").BeginObject();
+  json.Key("x").Value(r.x).Key("y").Value(r.y);
+  json.Key("width").Value(r.width).Key("height").Value(r.height);
+  json.EndObject();
+  json.Key("window_mean_grey").Value(h.mean_grey);
+  json.Key("window_saturated_share").Value(h.saturated_share);
+  json.Key("advice").Value(h.advice);
+  json.EndObject();
+}
+
 }  // namespace pallet

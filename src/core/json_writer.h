@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "pallet/core/camera_hint.h"
+
 namespace pallet {
 
 // A minimal streaming JSON writer for the product's outputs (truth.json, results). Keys and
@@ -36,5 +38,8 @@ class JsonWriter {
   std::vector<bool> has_element_;
   bool after_key_ = false;
 };
+
+// The hint as the "camera_hint" key's object (written only when the hint is present).
+void WriteCameraHint(JsonWriter& json, const CameraHint& hint);
 
 }  // namespace pallet

@@ -9,13 +9,6 @@
 #include "search_steps.h"
 
 namespace pallet::locate {
-namespace {
-
-// A camera hint's largest factor: beyond it the frame is black, not dim, and the camera's own
-// exposure range (not one step) is the question.
-constexpr double kMaxHintFactor = 16.0;
-
-}  // namespace
 
 ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, int depth,
                             const cv::Rect& roi) {
@@ -39,24 +32,11 @@ ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, in
   if (mean < o.min_mean_grey) {
     why << "the search window is underexposed (mean grey level " << mean << " of 255, at least "
         << o.min_mean_grey << " needed)";
-    hint.present = true;
-    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 0.5), kMaxHintFactor);
+    AimExposure(o.target_mean_grey, false, "the search window", &hint);
   } else if (saturated > o.max_saturated_share) {
     why << "the search window is overexposed (" << saturated * 100 << "% of its pixels saturated, "
         << "at most " << o.max_saturated_share * 100 << "%)";
-    // The saturated pixels' true level is unknown: the factor that takes the mean to the target,
-    // and at least a halving, which a camera's auto-exposure loop repeats until it is in range.
-    hint.present = true;
-    hint.exposure_factor = std::min(o.target_mean_grey / std::max(mean, 1.0), 0.5);
-  }
-  if (hint.present) {
-    std::ostringstream what;
-    what.setf(std::ios::fixed);
-    what.precision(2);
-    what << "set the exposure (time or gain) to " << hint.exposure_factor
-         << " times the current one, metering on the search window (" << roi.width << "x"
-         << roi.height << " px at " << roi.x << ", " << roi.y << ")";
-    hint.advice = what.str();
+    AimExposure(o.target_mean_grey, true, "the search window", &hint);
   }
   check.problem = why.str();
   return check;

@@ -100,20 +100,7 @@ std::string LocalizeJson(const LocalizeResult& result, const Pose* truck_from_ca
   json.Key("message").Value(result.message);
   json.Key("side").Value(ToString(result.side));
   json.Key("expected_face_center_mm").Numbers(Mm(result.expected_face_center_m));
-  if (result.camera_hint.present) {
-    const CameraHint& h = result.camera_hint;
-    const cv::Rect& r = h.exposure_region_px;
-    json.Key("camera_hint").BeginObject();
-    json.Key("exposure_factor").Value(h.exposure_factor);
-    json.Key("exposure_region_px").BeginObject();
-    json.Key("x").Value(r.x).Key("y").Value(r.y);
-    json.Key("width").Value(r.width).Key("height").Value(r.height);
-    json.EndObject();
-    json.Key("window_mean_grey").Value(h.mean_grey);
-    json.Key("window_saturated_share").Value(h.saturated_share);
-    json.Key("advice").Value(h.advice);
-    json.EndObject();
-  }
+  WriteCameraHint(json, result.camera_hint);
   if (result.window_check.ran) {
     // What the frame showed of the window when no pallet face was found (sample blocks).
     const WindowCheckResult& c = result.window_check;

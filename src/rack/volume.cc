@@ -76,6 +76,12 @@ void VolumeOptions::Check() const {
           "behind_min_separation_noise >= 0");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
+  Require(target_mean_grey > 0 && target_mean_grey <= 255 && max_saturated_share >= 0 &&
+              max_saturated_share <= 1 && saturation_share_of_full_scale > 0 &&
+              saturation_share_of_full_scale <= 1,
+          kVolume,
+          "target_mean_grey must be in (0, 255], max_saturated_share in [0, 1] and "
+          "saturation_share_of_full_scale in (0, 1]");
   Require(match_reach_px >= 0 && match_reach_px <= 50 && floor_margin_mm < smallest_object_mm,
           kVolume,
           "match_reach_px must be in [0, 50] and floor_margin_mm less than smallest_object_mm");
@@ -558,6 +564,21 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
   r->message = m.str();
 }
 
+// A box too little of whose image was measured: when the image is dim (mean grey below half
+// of target_mean_grey) or saturated, the camera hint and its advice in the message.
+void HintExposure(const VolumeOptions& o, VolumeResult* r) {
+  CameraHint& hint = r->camera_hint;
+  if (hint.exposure_region_px.area() == 0) return;
+  const bool bright = hint.saturated_share > o.max_saturated_share;
+  if (!bright && !(hint.mean_grey < o.target_mean_grey / 2)) return;
+  AimExposure(o.target_mean_grey, bright, "the volume's image", &hint);
+  std::ostringstream m;
+  m << "; its image is " << (bright ? "saturated" : "dim") << " (mean grey "
+    << Fixed(hint.mean_grey, 1) << ", " << Fixed(hint.saturated_share * 100, 1)
+    << "% saturated): " << hint.advice;
+  r->message += m.str();
+}
+
 }  // namespace
 
 VolumeChecker::VolumeChecker(const StereoRig& rig, const VolumeOptions& options)
@@ -675,9 +696,21 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.timings.Add("volume_rectify", MsSince(start));
   start = SteadyClock::now();
   SightMap map;
+  // The image's exposure, over the window (its rows were rectified).
+  CameraHint& hint = result.camera_hint;
+  hint.exposure_region_px =
+      result.window_px & cv::Rect(0, w.full_rows.start, image.width, w.full_rows.size());
+  if (hint.exposure_region_px.area() > 0) {
+    const cv::Mat region = left_grey(hint.exposure_region_px);
+    hint.mean_grey = cv::mean(region)[0];
+    hint.saturated_share =
+        static_cast<double>(cv::countNonZero(region >= o.saturation_share_of_full_scale * 255.0)) /
+        region.total();
+  }
   if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &error)) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the depth stage could not measure the volume's image (" + error + ")";
+    HintExposure(o, &result);
     return result;
   }
   result.timings.Add("volume_match", MsSince(start));
@@ -714,6 +747,10 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.timings.Add("volume_judge", MsSince(start));
 
   Judge(o, &result);
+  if (result.status == VolumeStatus::kCannotTell && result.in_view_share >= o.min_in_view_share &&
+      result.seen_share < o.min_measured_share) {
+    HintExposure(o, &result);
+  }
   return result;
 }
 

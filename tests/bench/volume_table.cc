@@ -14,7 +14,10 @@
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
 // Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
-//                     [--no-behind] [--verbose]
+//                     [--no-behind] [--follow-hint] [--verbose]
+// (--follow-hint: a frame whose result has a camera hint is rendered again with the exposure
+// times the hint's factor, as a camera that follows it would take the next frame, and checked
+// again; its statuses then are printed beside the first ones.)
 // (--no-behind: VolumeOptions::behind_test off.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
@@ -42,7 +45,17 @@ struct Tally {
   std::vector<double> ms;
   std::vector<double> seen;  // seen_share of each frame
   std::vector<std::string> notes;
+  int hinted = 0;                         // frames with a camera hint
+  std::map<std::string, int> after_hint;  // their status on the frame taken as the hint says
 };
+
+// The statuses of a tally's frames taken again as their camera hints said.
+void PrintAfterHint(const Tally& t) {
+  if (t.hinted == 0) return;
+  std::printf("    %d with a camera hint, after it:", t.hinted);
+  for (const auto& [status, count] : t.after_hint) std::printf("  %s %d", status.c_str(), count);
+  std::printf("\n");
+}
 
 const char* const kMaterials[] = {"cardboard", "wood",         "painted", "textureless",
                                   "plastic",   "stretch_wrap", "concrete"};
@@ -141,7 +154,7 @@ std::string Occupant(int kind, PalletSide side, double width_mm, double height_m
 int main(int argc, char** argv) {
   int empty = 100, occupied = 100;
   uint64_t seed = 1;
-  bool verbose = false;
+  bool verbose = false, follow_hint = false;
   VolumeOptions options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--empty") && i + 1 < argc) {
@@ -156,12 +169,14 @@ int main(int argc, char** argv) {
       options.min_measured_share = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--no-behind")) {
       options.behind_test = false;
+    } else if (!std::strcmp(argv[i], "--follow-hint")) {
+      follow_hint = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else {
       std::fprintf(stderr,
                    "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-                   "[--min-measured SHARE] [--no-behind] [--verbose]\n");
+                   "[--min-measured SHARE] [--no-behind] [--follow-hint] [--verbose]\n");
       return 2;
     }
   }
@@ -245,6 +260,21 @@ int main(int argc, char** argv) {
                   r.message.c_str());
     if (wrong) t.notes.push_back(line);
     if (verbose) std::printf("%s\n%s%s\n", line, text, extra.c_str());
+    if (follow_hint && r.camera_hint.present) {
+      Scene again = scene;
+      again.sensor.exposure_ms *= r.camera_hint.exposure_factor;
+      const RenderedFrame next = RenderStereoFrame(again, seed * 1000 + i);
+      const VolumeResult r2 = checker.CheckOnBeam(next.left, next.right, size, expected);
+      ++t.hinted;
+      ++t.after_hint[ToString(r2.status)];
+      if (!is_empty && r2.status == VolumeStatus::kFree) {
+        t.notes.push_back(key + " #" + std::to_string(i) + " after the camera hint: free");
+      }
+      if (verbose) {
+        std::printf("  after the camera hint (x%.2f): %s: %s\n", r.camera_hint.exposure_factor,
+                    ToString(r2.status), r2.message.c_str());
+      }
+    }
   }
   // Every frame's line, then the totals: empty slots (textured walls; any wall) and occupied.
   std::map<std::string, Tally> totals;
@@ -253,6 +283,7 @@ int main(int argc, char** argv) {
     for (const auto& [status, count] : t.status) std::printf("  %s %d", status.c_str(), count);
     std::printf("  (median seen %.2f, median %.1f ms)\n", bench::Median(t.seen),
                 bench::Median(t.ms));
+    PrintAfterHint(t);
     for (const std::string& note : t.notes) std::printf("    %s\n", note.c_str());
     const std::string total = key.find("any wall") != std::string::npos ? "empty, any wall"
                               : key.find("empty") != std::string::npos  ? "empty"
@@ -261,12 +292,15 @@ int main(int argc, char** argv) {
     sum.frames += t.frames;
     for (const auto& [status, count] : t.status) sum.status[status] += count;
     sum.seen.insert(sum.seen.end(), t.seen.begin(), t.seen.end());
+    sum.hinted += t.hinted;
+    for (const auto& [status, count] : t.after_hint) sum.after_hint[status] += count;
   }
   std::printf("\ntotals\n");
   for (const auto& [key, t] : totals) {
     std::printf("%-22s %4d frames:", key.c_str(), t.frames);
     for (const auto& [status, count] : t.status) std::printf("  %s %d", status.c_str(), count);
     std::printf("  (median seen %.2f)\n", bench::Median(t.seen));
+    PrintAfterHint(t);
   }
   return 0;
 }

@@ -205,6 +205,33 @@ TEST(Volume, SlotWithAFlatBackIsCannotTellWithTheReason) {
   EXPECT_GT(r.unmeasured_share, 0.3);
 }
 
+TEST(Volume, ADimSlotSaysHowToExposeItAndTheHintHelps) {
+  // The empty slot under its lamps dimmed to a tenth: too little of the box of air is measured.
+  // The result says so and what the camera should do; a frame taken with that exposure measures
+  // more of it.
+  Scene scene = ParseScene(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 250},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 1400}]\n",
+      "volume_test.yaml", kScenes);
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const RenderedFrame dim = RenderStereoFrame(scene, 31);
+  const VolumeResult r = VolumeChecker(dim.rig).Check(dim.left, dim.right, box);
+  ASSERT_EQ(r.status, VolumeStatus::kCannotTell) << r.message;
+  ASSERT_TRUE(r.camera_hint.present) << r.message;
+  EXPECT_GT(r.camera_hint.exposure_factor, 2.0);
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window_px);
+  EXPECT_NE(r.message.find("set the exposure"), std::string::npos) << r.message;
+  scene.sensor.exposure_ms *= r.camera_hint.exposure_factor;
+  const RenderedFrame exposed = RenderStereoFrame(scene, 31);
+  const VolumeResult again = VolumeChecker(exposed.rig).Check(exposed.left, exposed.right, box);
+  EXPECT_GT(again.seen_share, r.seen_share + 0.1) << r.seen_share << " -> " << again.seen_share;
+  EXPECT_NEAR(again.camera_hint.mean_grey, 110.0, 40.0);
+  EXPECT_FALSE(again.camera_hint.present) << again.message;
+}
+
 TEST(Volume, BadInputIsBadInput) {
   const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
   const VolumeChecker checker(f.rig);

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "pallet/core/camera_hint.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
@@ -137,20 +138,6 @@ struct PalletEstimate {
 // The fork adjustment to `pallet`'s pocket entry: the point midway between its pockets' centres
 // (fork_adjustment.cc).
 ForkAdjustment ComputeForkAdjustment(const Pose& truck_from_camera, const PalletEstimate& pallet);
-
-// What the camera should change when the search window is too dark or too bright to decide:
-// the factor on the exposure (time or gain) that brings the window's mean grey level to
-// LocalizerOptions::target_mean_grey (for an overexposed window at most 0.5: the saturated
-// pixels' level is unknown, so a camera's exposure loop repeats it), and the window as the
-// auto-exposure (metering) region, in pixels of the rectified left image.
-struct CameraHint {
-  bool present = false;
-  double exposure_factor = 1.0;
-  cv::Rect exposure_region_px;
-  double mean_grey = 0.0;        // the window's, on the 8-bit scale
-  double saturated_share = 0.0;  // of the window's pixels
-  std::string advice;            // a sentence for the log
-};
 
 // What a search measured: its window, the depth stage's disparity over it, the refinement's edge
 // points.

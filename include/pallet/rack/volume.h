@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "pallet/core/camera_hint.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/status.h"
 #include "pallet/core/stereo_rig.h"
@@ -121,9 +122,17 @@ struct VolumeOptions {
   // match_reach_px smaller at each side: the depth stage's block gives the pixels of a surface
   // without texture the disparity of a textured one beside it up to its half-width away (7 px
   // for the block of 15 at matching_scale 1), so a textureless object's unseen image can be that
-  // much smaller than the object (a 50 mm cube on the rear beam passed for free when its lowest
-  // 3 rows took the beam's disparity: docs/RESULTS.md).
+  // much smaller than the object (a 50 mm cube on the rear beam passed for free when the rows
+  // of its image nearest the beam took the beam's disparity: docs/RESULTS.md).
   double match_reach_px = 7.0;
+  // A box that is cannot_tell for too little of its image measured gets a camera hint
+  // (VolumeResult::camera_hint) when more than max_saturated_share of its image is saturated, or
+  // when its image's mean grey level is below half of target_mean_grey (the exposure's factor
+  // aims at that level: more light raises a dim surface's texture above the sensor's noise). A
+  // pixel at or above saturation_share_of_full_scale of the 8-bit scale is saturated.
+  double target_mean_grey = 110.0;
+  double max_saturated_share = 0.02;
+  double saturation_share_of_full_scale = 0.995;
   double min_in_view_share = 0.95;
   double min_measured_share = 0.9;
   double smallest_object_mm = 50.0;
@@ -191,6 +200,10 @@ struct VolumeResult {
   cv::Rect window_px;
   int scale = 1;
   cv::Mat sight;  // CV_8U
+  // The box's image's exposure (mean_grey, saturated_share over exposure_region_px, the window);
+  // present, with a factor and the advice, when too little was measured and the image is dim
+  // or saturated.
+  CameraHint camera_hint;
   StageTimings timings;
 };
 
