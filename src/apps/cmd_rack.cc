@@ -79,6 +79,7 @@ std::string BeamJson(const BeamResult& r, const Eigen::Vector3d& expected) {
   json.BeginObject();
   json.Key("status").Value(ToString(r.status));
   json.Key("message").Value(r.message);
+  WriteCameraHint(json, r.camera_hint);
   json.Key("expected_edge_mm")
       .Numbers({expected.x() * 1e3, expected.y() * 1e3, expected.z() * 1e3});
   if (r.status == Status::kFound || r.status == Status::kLowConfidence) {

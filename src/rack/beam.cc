@@ -66,6 +66,9 @@ void BeamOptions::Check() const {
           "outline_strip_px must be >= 2 and max_align_iterations >= 1");
   Require(min_measured_share_for_no_rack > 0 && min_measured_share_for_no_rack <= 1, kBeam,
           "min_measured_share_for_no_rack must be in (0, 1]");
+  Require(target_mean_grey > 0 && target_mean_grey <= 255 && max_saturated_share >= 0 &&
+              max_saturated_share <= 1,
+          kBeam, "target_mean_grey must be in (0, 255] and max_saturated_share in [0, 1]");
   Require(beam_depth_mm >= 0 && beam_depth_sigma_mm >= 0, kBeam,
           "beam_depth_mm and beam_depth_sigma_mm must be >= 0");
   Require(tile_px >= 1 && edge_run_px >= 1, kBeam, "tile_px and edge_run_px must be >= 1");
@@ -286,6 +289,30 @@ void NoOutline(const BeamOptions& o, const OutlineSearch& search, size_t candida
   }
 }
 
+// A window the beam could not be told in: when it is dim or saturated, the camera hint and its
+// advice in the message (BeamOptions::target_mean_grey).
+void HintExposure(const BeamOptions& o, BeamResult* r) {
+  if (r->status != Status::kLowConfidence || r->left_rectified_roi.empty()) return;
+  CameraHint& hint = r->camera_hint;
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(r->left_rectified_roi, &lo, &hi);
+  const double scale = EightBitScale(hi);
+  hint.exposure_region_px = r->window.roi_px;
+  hint.mean_grey = cv::mean(r->left_rectified_roi)[0] * scale;
+  hint.saturated_share =
+      static_cast<double>(cv::countNonZero(r->left_rectified_roi * scale >= o.saturated_grey)) /
+      r->left_rectified_roi.total();
+  const bool bright = hint.saturated_share > o.max_saturated_share;
+  if (!bright && !(hint.mean_grey < o.target_mean_grey / 2)) return;
+  AimExposure(o.target_mean_grey, bright, "the beam's window", &hint);
+  std::ostringstream m;
+  m.setf(std::ios::fixed);
+  m.precision(1);
+  m << "; the window is " << (bright ? "saturated" : "dim") << " (mean grey " << hint.mean_grey
+    << ", " << hint.saturated_share * 100 << "% saturated): " << hint.advice;
+  r->message += m.str();
+}
+
 // `image`'s rows `rows` smoothed for the photometric fit (the other rows left unset: only the
 // rows read are filled and read, as in the rectified images).
 cv::Mat SmoothedRows(const cv::Mat& image, cv::Range rows, const BeamOptions& o) {
@@ -360,6 +387,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
     result.status = rectified ? Status::kLowConfidence : Status::kBadInput;
     result.message =
         rectified ? "cannot tell whether a beam is there: " + stereo.message : stereo.message;
+    HintExposure(o, &result);
     return result;
   }
   auto start = SteadyClock::now();
@@ -396,6 +424,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   start = SteadyClock::now();
   if (!search.outline) {
     NoOutline(o, search, candidates.size(), measured, seed.has_value(), roi.width, &result);
+    HintExposure(o, &result);
     return result;
   }
   const Outline& outline = *search.outline;

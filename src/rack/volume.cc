@@ -633,6 +633,9 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
   } else if (!found && result.status != VolumeStatus::kBadInput) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the volume cannot be placed on the beam: " + beam.message;
+    if (beam.camera_hint.present && !result.camera_hint.present) {
+      result.camera_hint = beam.camera_hint;
+    }
   }
   result.beam = std::move(beam);
   return result;

@@ -162,6 +162,31 @@ TEST(Beam, ADarkSlotCannotTellRatherThanBadInput) {
   EXPECT_NE(r.message.find("cannot tell whether a beam is there"), std::string::npos) << r.message;
 }
 
+TEST(Beam, ADimSlotSaysHowToExposeItAndTheFrameTakenSoFindsTheBeam) {
+  // The empty slot under its lamps dimmed to a twentieth: the beam cannot be told; the result
+  // says what the camera should do, and the frame taken with that exposure finds the beam.
+  Scene scene = ParseScene(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 125},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 700}]\n",
+      "beam_test.yaml", kScenes);
+  const RenderedFrame dim = RenderStereoFrame(scene, 21);
+  const BeamResult r = BeamLocator(dim.rig, OptionsFor(dim)).Locate(dim.left, dim.right);
+  ASSERT_EQ(r.status, Status::kLowConfidence) << r.message;
+  ASSERT_TRUE(r.camera_hint.present) << r.message;
+  EXPECT_GT(r.camera_hint.exposure_factor, 2.0);
+  EXPECT_EQ(r.camera_hint.exposure_region_px, r.window.roi_px);
+  EXPECT_NE(r.message.find("set the exposure"), std::string::npos) << r.message;
+  scene.sensor.exposure_ms *= r.camera_hint.exposure_factor;
+  const RenderedFrame exposed = RenderStereoFrame(scene, 21);
+  const BeamResult again =
+      BeamLocator(exposed.rig, OptionsFor(exposed)).Locate(exposed.left, exposed.right);
+  ASSERT_EQ(again.status, Status::kFound) << again.message;
+  EXPECT_FALSE(again.camera_hint.present);
+  const Eigen::Vector3d truth = exposed.camera_from_beam.translation();
+  EXPECT_NEAR(again.edge_m.y(), truth.y(), 0.005);
+}
+
 TEST(Beam, BadInputIsBadInput) {
   const RenderedFrame& f = EmptySlot();
   const BeamLocator locator(f.rig, OptionsFor(f));

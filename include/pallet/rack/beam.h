@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "pallet/core/camera_hint.h"
 #include "pallet/core/envelope.h"
 #include "pallet/core/pose.h"
 #include "pallet/core/status.h"
@@ -89,6 +90,13 @@ struct BeamOptions {
   double smoothing_sigma_px = 1.0;
   double saturated_grey = 250.0;
   int max_align_iterations = 10;
+  // A window in which the beam cannot be told (low_confidence: the depth stage could not work on
+  // it, or measured too little for no_rack) gets a camera hint (BeamResult::camera_hint) when
+  // its mean grey level (8-bit scale) is below half of target_mean_grey, or more than
+  // max_saturated_share of it is at or above saturated_grey: the exposure's factor aims at
+  // target_mean_grey.
+  double target_mean_grey = 110.0;
+  double max_saturated_share = 0.02;
   // The face's pitch (about the camera's x axis; a vertical face seen by a level camera: 0) and
   // its 1-sigma, a prior of the fit: a band of the face a few centimetres high shows its pitch
   // poorly, and the edge's depth is the plane's at the band's top.
@@ -175,6 +183,9 @@ struct BeamResult {
   std::vector<cv::Point2f> edge_px;
   // The rectified left image's window (CV_32F, the input's grey units).
   cv::Mat left_rectified_roi;
+  // The window's exposure; present, with a factor and the advice, on a low_confidence window
+  // that is dim or saturated (BeamOptions::target_mean_grey).
+  CameraHint camera_hint;
   StageTimings timings;
 };
 
