@@ -110,12 +110,7 @@ Scene JobScene(const Scene& base, const FrameJob& job, GroupKind kind) {
   Scene scene = base;
   scene.texture_seed = job.texture_seed;
   if (IsRackGroup(kind)) {
-    const Eigen::Vector3d origin = scene.rack.camera_from_rack.translation();
-    Pose move = Pose::Identity();
-    move.linear() = RotationFromYawPitchRoll({job.offset_yaw_deg, 0.0, job.offset_roll_deg});
-    move.translation() = origin + job.offset_mm / 1000.0 - move.linear() * origin;
-    scene.rack.camera_from_rack = move * scene.rack.camera_from_rack;
-    scene.pallet.camera_from_pallet = move * scene.pallet.camera_from_pallet;
+    MoveRack(job.offset_mm, job.offset_yaw_deg, job.offset_roll_deg, &scene);
   } else if (scene.pallet.present) {
     YawPitchRoll angles = YawPitchRollFromRotation(scene.pallet.camera_from_pallet.linear());
     angles.yaw_deg += job.offset_yaw_deg;

@@ -296,6 +296,15 @@ std::string DrawPalletAppearance(const Scene& scene, Scene* out) {
 
 }  // namespace
 
+void MoveRack(const Eigen::Vector3d& offset_mm, double yaw_deg, double roll_deg, Scene* scene) {
+  const Eigen::Vector3d origin = scene->rack.camera_from_rack.translation();
+  Pose move = Pose::Identity();
+  move.linear() = RotationFromYawPitchRoll({yaw_deg, 0.0, roll_deg});
+  move.translation() = origin + offset_mm / 1000.0 - move.linear() * origin;
+  scene->rack.camera_from_rack = move * scene->rack.camera_from_rack;
+  scene->pallet.camera_from_pallet = move * scene->pallet.camera_from_pallet;
+}
+
 Scene DrawAppearance(const Scene& scene, std::string* summary) {
   if (!scene.appearance.random && !scene.appearance.rack_random) return scene;
   Scene out = scene;

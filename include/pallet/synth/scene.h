@@ -236,6 +236,11 @@ struct Scene {
 // `*summary`, when given, gets a short text of what was drawn ("wood grain 0.08 x31 ...").
 Scene DrawAppearance(const Scene& scene, std::string* summary = nullptr);
 
+// Moves and turns the rack about its origin (camera frame): by `offset_mm`, then yaw and roll in
+// degrees; the pallet and whatever stands in the rack's frame move with it (the jitter of the
+// evaluation's beam and volume groups).
+void MoveRack(const Eigen::Vector3d& offset_mm, double yaw_deg, double roll_deg, Scene* scene);
+
 // Reads a scene file. A scene may name a `base:` scene file (relative to itself) whose values it
 // overrides key by key; lists are replaced whole. Throws InputError naming the file, the key and
 // what is wrong: an unknown key, a missing field, a value of the wrong type, a non-finite number,
