@@ -231,6 +231,22 @@ bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::
   return false;
 }
 
+// The image (full-size pixels) of the rectangle x in [-hx, hx], y in [y0, y1] of the box's
+// cross-section at depth t (box frame), corners in order around it, and the largest camera depth
+// of its corners; false when a corner is not in front of the camera.
+bool CrossSectionImage(const Camera& cam, const VolumeBox& box, double hx, double y0, double y1,
+                       double t, std::array<Eigen::Vector2d, 4>* quad, double* deepest) {
+  *deepest = 0;
+  for (int c = 0; c < 4; ++c) {
+    const Eigen::Vector3d p =
+        box.camera_from_volume * Eigen::Vector3d(c == 0 || c == 3 ? -hx : hx, c < 2 ? y0 : y1, t);
+    if (!(p.z() > 0)) return false;
+    *deepest = std::max(*deepest, p.z());
+    (*quad)[c] = cam.Project(p);
+  }
+  return true;
+}
+
 // Where in the box a cube of smallest_object_mm could stand with its image unseen: every place
 // with the cube inside the box (its front face from the box's front to its far end, in steps of
 // half the cube). Anywhere in the box, its front face's image must be unseen; resting on the
@@ -240,12 +256,14 @@ bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::
 void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
                      const cv::Mat& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
                      VolumeResult* r) {
-  const double side = o.smallest_object_mm / 1000.0, floor_margin = o.floor_margin_mm / 1000.0;
+  // (A box smaller than the cube: an object of that size reaching into it hides in its image as
+  // a cube of the box's smallest side would.)
+  const double side = std::min(o.smallest_object_mm / 1000.0, box.size_m.minCoeff());
+  const double floor_margin = o.floor_margin_mm / 1000.0;
   const Eigen::Vector3d half = box.size_m / 2;
   const double reach = 2 * o.match_reach_px;
   r->hiding_place_found = false;
   r->smallest_object_image_px = 0;
-  if (side > box.size_m.x() || side > box.size_m.y() || side > box.size_m.z()) return;
   // The unseen squares' centres (full size) and sides (full size), of those that could hold the
   // smallest image looked for (the cube's at the far end, less the reach).
   struct Candidate {
@@ -275,15 +293,9 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     const double t = std::min(-half.z() + i * side / 2, half.z() - side);
     std::array<Eigen::Vector2d, 4> quad;
     double deepest = 0;
-    for (int c = 0; c < 4; ++c) {
-      const Eigen::Vector3d p = box.camera_from_volume *
-                                Eigen::Vector3d(c == 0 || c == 3 ? -hx : hx, c < 2 ? -hy : hy, t);
-      if (!(p.z() > 0)) {  // behind the camera (Check refuses such a box): cannot be ruled out
-        r->hiding_place_found = true;
-        return;
-      }
-      deepest = std::max(deepest, p.z());
-      quad[c] = cam.Project(p);
+    if (!CrossSectionImage(cam, box, hx, -hy, hy, t, &quad, &deepest)) {
+      r->hiding_place_found = true;  // behind the camera (Check refuses such a box): not ruled out
+      return;
     }
     const int image = static_cast<int>(std::floor(side * cam.f / deepest));
     auto found = [&](const Eigen::Vector2d& centre, cv::Size size) {
@@ -360,15 +372,9 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
     const double t = std::min(-half.z() + i * height, half.z() - 1e-3);
     std::array<Eigen::Vector2d, 4> quad;
     double deepest = 0;
-    for (int c = 0; c < 4; ++c) {
-      const Eigen::Vector3d p =
-          box.camera_from_volume *
-          Eigen::Vector3d(c == 0 || c == 3 ? -hx : hx, c < 2 ? top : bottom, t);
-      if (!(p.z() > 0)) return true;  // behind the camera: cannot be ruled out
-      deepest = std::max(deepest, p.z());
-      const Eigen::Vector2d q = cam.Project(p);
-      quad[c] =
-          Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x, (q.y() + 0.5) / scale - 0.5 - roi.y);
+    if (!CrossSectionImage(cam, box, hx, top, bottom, t, &quad, &deepest)) return true;
+    for (Eigen::Vector2d& q : quad) {  // to the map's pixels
+      q = Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x, (q.y() + 0.5) / scale - 0.5 - roi.y);
     }
     const cv::Size size(std::max(1, static_cast<int>((width * cam.f / deepest - reach) / scale)),
                         std::max(1, static_cast<int>((height * cam.fy / deepest - reach) / scale)));

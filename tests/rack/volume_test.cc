@@ -139,9 +139,9 @@ TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
 
 TEST(Volume, CubeWithoutTextureAtTheFarEndIsNeverFree) {
   // A 50 mm cube of flat paint near the far end of a box of air before the textured wall: the
-  // depth stage cannot measure its face and its block gives the wall's disparity to the rim of
-  // the cube's image, so its unseen image is smaller than the cube's. It must not be free: either
-  // found, or a place in the box where the cube could stand unseen.
+  // depth stage cannot measure its face, only its outline. It must not be free: either found (on
+  // these renders its outline's matches lie in the box), or a place in the box where the cube
+  // could stand unseen.
   for (const char* position : {"[100, -120, 1740]", "[-150, -60, 1700]"}) {
     const RenderedFrame f =
         Render(std::string("base: short_empty_slot.yaml\n"
@@ -174,14 +174,8 @@ TEST(Volume, TheSuitesFarCubeThatPassedForFreeIsNot) {
       "volume_test.yaml", kScenes);
   scene.texture_seed = 1897132368;
   // The suite's jitter of that frame: the rack moved and turned about its origin.
-  const Eigen::Vector3d origin = scene.rack.camera_from_rack.translation();
-  Pose move = Pose::Identity();
-  move.linear() = RotationFromYawPitchRoll({0.87123502583760537, 0.0, -0.40057217459058786});
-  move.translation() =
-      origin +
-      Eigen::Vector3d(-22.624727480341434, 17.102532678711107, 9.2391160405960342) / 1000.0 -
-      move.linear() * origin;
-  scene.rack.camera_from_rack = move * scene.rack.camera_from_rack;
+  MoveRack(Eigen::Vector3d(-22.624727480341434, 17.102532678711107, 9.2391160405960342),
+           0.87123502583760537, -0.40057217459058786, &scene);
   const RenderedFrame f = RenderStereoFrame(scene, 1505546417);
   const VolumeChecker checker(f.rig);
   const VolumeResult r = checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.24, 0.4, 0.8),
