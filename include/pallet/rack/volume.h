@@ -67,8 +67,11 @@ struct VolumeOptions {
   DisparityOptions disparity = VolumeDisparityOptions();
   // The disparities searched reach this far behind the box's far end (the surfaces a line of
   // sight through the box lands on: a wall, the floor, the next pallet) and this far in front of
-  // its near end. A surface further away is not measured.
-  double background_reach_mm = 2000.0;
+  // its near end. A surface further away is not measured: the reach is a warehouse's depth, not
+  // the slot's (with 2000 mm the wall behind the rack's next row, 2.05-2.45 m behind the suite's
+  // volumes, was never measured and its slots could not be free: docs/RESULTS.md); it costs a
+  // few disparities (the far ones are small).
+  double background_reach_mm = 10000.0;
   double foreground_reach_mm = 100.0;
   // The most work a check may ask for: the matched window's pixels (at matching_scale) and the
   // width of its disparity range (at full size).
