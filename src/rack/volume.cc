@@ -74,6 +74,12 @@ void VolumeOptions::Check() const {
           "behind_block_px must be odd, 3..21, behind_cost_ratio in (0, 1], behind_margin_px in "
           "[0, 10], behind_min_gradient_grey, behind_min_texture_noise and "
           "behind_min_separation_noise >= 0");
+  Require(occlusion_tolerance_px >= 0 && occlusion_tolerance_px <= 20 && occlusion_block_px >= 3 &&
+              occlusion_block_px <= 21 && occlusion_block_px % 2 == 1 && occlusion_max_zncc > 0 &&
+              occlusion_max_zncc <= 1 && occlusion_min_texture_noise >= 0,
+          kVolume,
+          "occlusion_tolerance_px must be in [0, 20], occlusion_block_px odd, 3..21, "
+          "occlusion_max_zncc in (0, 1] and occlusion_min_texture_noise >= 0");
   Require(min_object_area_px >= 1 && small_object_mm > 0, kVolume,
           "min_object_area_px must be >= 1 and small_object_mm > 0");
   Require(target_mean_grey > 0 && target_mean_grey <= 255 && max_saturated_share >= 0 &&
@@ -386,6 +392,16 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
   return false;
 }
 
+// The occlusion test: a run of unmeasured pixels is judged on the disparities of the first
+// kOcclusionEndPx measured pixels beyond each of its ends, looked for within OcclusionReachPx of
+// it at matching scale `scale`: the depth stage loses up to a block's half-width at each side of
+// an edge, and the near surface's side face, which the left camera sees beside the strip, is
+// often too dark or plain to measure.
+constexpr int kOcclusionEndPx = 5;
+int OcclusionReachPx(const VolumeOptions& o, int scale) {
+  return static_cast<int>(std::ceil((4 * o.match_reach_px + kOcclusionEndPx) / scale));
+}
+
 // The box's image at one scale: its window (at that scale, with the disparities from the box's
 // near end to behind its far end) and the full-size rows its matching reads; `error` for a box
 // that asks too much of the depth stage.
@@ -409,6 +425,19 @@ ScaleWindow PlanWindow(const VolumeOptions& o, const Camera& cam, const Eigen::V
                cv::Point(static_cast<int>(std::ceil(std::min(hi.x() / scale, 1e5))) + 1,
                          static_cast<int>(std::ceil(std::min(hi.y() / scale, 1e5))) + 1)) &
       cv::Rect(0, 0, w.size.width, w.size.height);
+  // The occlusion test judges a run of unmeasured pixels at the box's image's edge by the
+  // surfaces just beyond it: the window reaches that far either side.
+  if (o.occlusion_test && w.window.roi_px.area() > 0) {
+    // The near surface lies right of the strip, the far one left of it: on the right by the
+    // reach and the block's half-width (the depth stage measures no pixel nearer its window's
+    // edge), on the left by a tile (the depth stage's tiles stay where they were).
+    const int tile = o.disparity.tile_size_px;
+    const int right = OcclusionReachPx(o, scale) + o.disparity.block_size_px / 2;
+    const int left = std::min(tile, w.window.roi_px.x / tile * tile);
+    const cv::Rect& r = w.window.roi_px;
+    w.window.roi_px = cv::Rect(r.x - left, r.y, r.width + left + right, r.height) &
+                      cv::Rect(0, 0, w.size.width, w.size.height);
+  }
   w.window.min_depth_m = std::max(kMinBoxDepthM, z_near - o.foreground_reach_mm / 1000.0);
   w.window.max_depth_m = z_far + o.background_reach_mm / 1000.0;
   w.window.min_disparity_px = cam.fb / w.window.max_depth_m / scale;
@@ -426,10 +455,11 @@ ScaleWindow PlanWindow(const VolumeOptions& o, const Camera& cam, const Eigen::V
   return w;
 }
 
-// The depth stage on the images reduced to the window's scale, and the lines of sight followed.
+// The depth stage on the images reduced to the window's scale (its disparities in
+// `disparity`), and the lines of sight followed.
 bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
              const cv::Mat& left_grey, const cv::Mat& right_grey, const ScaleWindow& w,
-             SightMap* map, std::string* error) {
+             SightMap* map, DisparityMap* disparity, std::string* error) {
   const int s = w.scale;
   cv::Mat left_small = left_grey, right_small = right_grey;
   if (s > 1) {
@@ -441,64 +471,109 @@ bool Measure(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
     cv::resize(left_grey(fine), left_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
     cv::resize(right_grey(fine), right_small(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
   }
-  DisparityMap disparity;
-  if (!ComputeDisparity(o.disparity, left_small, right_small, w.window, &disparity, error)) {
+  if (!ComputeDisparity(o.disparity, left_small, right_small, w.window, disparity, error)) {
     return false;
   }
-  *map = Follow(o, cam, box, disparity, s);
+  *map = Follow(o, cam, box, *disparity, s);
   return true;
+}
+
+// The second looks' images: the frame reduced twice (its window's rows filled), the sight map's
+// window at that size and, per pixel of it, where its line of sight enters and leaves the box
+// (disparity at that size; NaN where the line misses the box).
+struct HalfView {
+  static constexpr int kReduce = 2;
+  cv::Mat left, right;
+  cv::Range rows;
+  cv::Rect roi;
+  cv::Mat enter_px, leave_px;
+  // A map pixel's pixel in roi.
+  cv::Point Of(const SightMap& map, int x, int y) const {
+    const int s = map.scale;
+    return cv::Point(((map.roi.x + x) * s + s / 2) / kReduce - roi.x,
+                     ((map.roi.y + y) * s + s / 2) / kReduce - roi.y);
+  }
+  bool Holds(const cv::Point& q) const { return q.inside(cv::Rect(0, 0, roi.width, roi.height)); }
+};
+
+// The half view's pixels (CV_8U, its roi's size, 255) of the map's pixels set in `of_map`
+// (CV_8U, the map's size).
+cv::Mat HalfMask(const HalfView& v, const SightMap& map, const cv::Mat& of_map) {
+  cv::Mat mask(v.roi.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < map.sight.rows; ++y) {
+    const uint8_t* want = of_map.ptr<uint8_t>(y);
+    for (int x = 0; x < map.sight.cols; ++x) {
+      const cv::Point q = v.Of(map, x, y);
+      if (want[x] && v.Holds(q)) mask.at<uint8_t>(q) = 255;
+    }
+  }
+  return mask;
+}
+
+// The half view; empty (roi.area() == 0) when the window has no rows there. The lines of sight
+// are followed for the map's unmeasured pixels only.
+HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& left_grey,
+                     const cv::Mat& right_grey, const ScaleWindow& w, const SightMap& map) {
+  constexpr int kReduce = HalfView::kReduce;
+  HalfView v;
+  const int s = map.scale;
+  const cv::Size half(left_grey.cols / kReduce, left_grey.rows / kReduce);
+  v.rows = cv::Range(w.full_rows.start / kReduce, w.full_rows.end / kReduce);
+  if (v.rows.size() <= 0) return v;
+  v.left.create(half, CV_32F);
+  v.right.create(half, CV_32F);
+  const cv::Rect fine(0, v.rows.start * kReduce, half.width * kReduce, v.rows.size() * kReduce);
+  const cv::Rect coarse(0, v.rows.start, half.width, v.rows.size());
+  cv::resize(left_grey(fine), v.left(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(right_grey(fine), v.right(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
+  const cv::Rect full(map.roi.x * s, map.roi.y * s, map.roi.width * s, map.roi.height * s);
+  v.roi = cv::Rect(cv::Point(full.x / kReduce, full.y / kReduce),
+                   cv::Point((full.br().x + kReduce - 1) / kReduce,
+                             (full.br().y + kReduce - 1) / kReduce)) &
+          cv::Rect(0, v.rows.start, half.width, v.rows.size());
+  if (v.roi.area() == 0) return v;
+  // (Only the unmeasured pixels are looked at again.)
+  const cv::Mat unmeasured = HalfMask(v, map, map.sight == Sight::kUnmeasured);
+  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
+  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  v.enter_px = cv::Mat(v.roi.size(), CV_32F, cv::Scalar(nan));
+  v.leave_px = cv::Mat(v.roi.size(), CV_32F, cv::Scalar(nan));
+  for (int y = 0; y < v.roi.height; ++y) {
+    for (int x = 0; x < v.roi.width; ++x) {
+      if (!unmeasured.at<uint8_t>(y, x)) continue;
+      const double u = (v.roi.x + x + 0.5) * kReduce - 0.5,
+                   vv = (v.roi.y + y + 0.5) * kReduce - 0.5;
+      const Passage p = Through(origin, box_from_camera * cam.Ray(u, vv), box.size_m / 2);
+      if (p.hits && p.leave > 0) {
+        v.leave_px.at<float>(y, x) = static_cast<float>(cam.fb / p.leave / kReduce);
+        v.enter_px.at<float>(y, x) =
+            static_cast<float>(cam.fb / std::max(p.enter, kMinBoxDepthM) / kReduce);
+      }
+    }
+  }
+  return v;
+}
+
+// The unmeasured map pixels whose pixel in the half view is set in `half_mask` become seen.
+void SeeWhere(const HalfView& v, const cv::Mat& half_mask, SightMap* map) {
+  for (int y = 0; y < map->sight.rows; ++y) {
+    uint8_t* sight = map->sight.ptr<uint8_t>(y);
+    for (int x = 0; x < map->sight.cols; ++x) {
+      const cv::Point q = v.Of(*map, x, y);
+      if (sight[x] == Sight::kUnmeasured && v.Holds(q) && half_mask.at<uint8_t>(q)) {
+        sight[x] = Sight::kSeen;
+      }
+    }
+  }
 }
 
 // The second look (VolumeOptions::behind_test): the unmeasured lines of sight whose surface is
 // clearly behind the box, on the images reduced twice, become seen.
-void LookBehind(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                const cv::Mat& left_grey, const cv::Mat& right_grey, const ScaleWindow& w,
-                SightMap* map) {
-  constexpr int kReduce = 2;
+void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w, SightMap* map) {
+  constexpr int kReduce = HalfView::kReduce;
   const int s = map->scale;
-  const cv::Size half(left_grey.cols / kReduce, left_grey.rows / kReduce);
-  const cv::Range rows(w.full_rows.start / kReduce, w.full_rows.end / kReduce);
-  if (rows.size() <= 0) return;
-  cv::Mat left(half, CV_32F), right(half, CV_32F);
-  const cv::Rect fine(0, rows.start * kReduce, half.width * kReduce, rows.size() * kReduce);
-  const cv::Rect coarse(0, rows.start, half.width, rows.size());
-  cv::resize(left_grey(fine), left(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
-  cv::resize(right_grey(fine), right(coarse), coarse.size(), 0, 0, cv::INTER_AREA);
-  // The map's window at the reduced size, and which of its pixels to test.
-  const cv::Rect full(map->roi.x * s, map->roi.y * s, map->roi.width * s, map->roi.height * s);
-  const cv::Rect roi = cv::Rect(cv::Point(full.x / kReduce, full.y / kReduce),
-                                cv::Point((full.br().x + kReduce - 1) / kReduce,
-                                          (full.br().y + kReduce - 1) / kReduce)) &
-                       cv::Rect(0, rows.start, half.width, rows.size());
-  if (roi.area() == 0) return;
-  auto reduced = [&](int x, int y) {  // a map pixel's pixel at the reduced size, in roi
-    return cv::Point(((map->roi.x + x) * s + s / 2) / kReduce - roi.x,
-                     ((map->roi.y + y) * s + s / 2) / kReduce - roi.y);
-  };
-  cv::Mat test(roi.size(), CV_8U, cv::Scalar(0));
-  for (int y = 0; y < map->sight.rows; ++y) {
-    const uint8_t* sight = map->sight.ptr<uint8_t>(y);
-    for (int x = 0; x < map->sight.cols; ++x) {
-      const cv::Point q = reduced(x, y);
-      if (sight[x] == Sight::kUnmeasured && q.inside(cv::Rect(0, 0, roi.width, roi.height))) {
-        test.at<uint8_t>(q) = 255;
-      }
-    }
-  }
-  // Where each line of sight leaves the box, as disparity at the reduced size.
-  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
-  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
-  cv::Mat leave(roi.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  for (int y = 0; y < roi.height; ++y) {
-    for (int x = 0; x < roi.width; ++x) {
-      if (!test.at<uint8_t>(y, x)) continue;
-      const double u = (roi.x + x + 0.5) * kReduce - 0.5, v = (roi.y + y + 0.5) * kReduce - 0.5;
-      const Passage p = Through(origin, box_from_camera * cam.Ray(u, v), box.size_m / 2);
-      if (p.hits && p.leave > 0) {
-        leave.at<float>(y, x) = static_cast<float>(cam.fb / p.leave / kReduce);
-      }
-    }
-  }
+  const cv::Mat test = HalfMask(v, *map, map->sight == Sight::kUnmeasured);
   volume_internal::BehindTest t;
   t.block_px = o.behind_block_px;
   t.margin_px = o.behind_margin_px / kReduce;
@@ -506,21 +581,82 @@ void LookBehind(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
   t.min_gradient_grey = o.behind_min_gradient_grey;
   t.min_texture_noise = o.behind_min_texture_noise;
   t.min_separation_noise = o.behind_min_separation_noise;
-  t.noise = EstimateNoise(left(roi));
+  t.noise = EstimateNoise(v.left(v.roi));
   const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
   const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
-  const cv::Mat behind =
-      volume_internal::ClearlyBehind(t, left, right, rows, roi, leave, test, min_d, max_d);
+  SeeWhere(v,
+           volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px, test,
+                                          min_d, max_d),
+           map);
+}
+
+// The median of the first `count` valid disparities of a row's pixels from `from` on in `step`
+// (+1 or -1), within `reach` pixels, whose sight is in `sights` (a bit per Sight); NaN with fewer
+// than count / 2 + 1 of them.
+float RunEndDisparity(const float* d, const uint8_t* valid, const uint8_t* sight, int cols,
+                      int from, int step, int count, int reach, unsigned sights) {
+  float values[8];
+  int n = 0;
+  for (int i = 0, x = from; i < reach && n < count && n < 8 && x >= 0 && x < cols; ++i, x += step) {
+    if (valid[x] && d[x] > 0 && ((sights >> sight[x]) & 1u)) values[n++] = d[x];
+  }
+  if (n < count / 2 + 1) return std::numeric_limits<float>::quiet_NaN();
+  std::nth_element(values, values + n / 2, values + n);
+  return values[n / 2];
+}
+
+// The occlusion test (VolumeOptions::occlusion_test): a run of unmeasured pixels along a row,
+// between a surface seen behind the box on its left and a nearer one on its right, no wider than
+// the difference of their disparities (plus occlusion_tolerance_px), is where the left camera
+// sees the far surface and the right camera the near one's side: no match there is the
+// geometry's, not something unseen. Its pixels become seen where their block shows texture and
+// matches nowhere inside the box (a textured object in the box would be seen by both cameras:
+// nothing beside the box hides a point in it from a camera in front of it).
+void SeeOcclusions(const VolumeOptions& o, const HalfView& v, const DisparityMap& disparity,
+                   SightMap* map) {
+  constexpr int kReduce = HalfView::kReduce;
+  const int s = map->scale;
+  constexpr int kEnd = kOcclusionEndPx;
+  const int reach = OcclusionReachPx(o, s);
+  // The far surface: seen through the box or beside its image; the near one: anything measured.
+  const unsigned far_sights = (1u << Sight::kSeen) | (1u << Sight::kOutside);
+  const unsigned near_sights = far_sights | (1u << Sight::kInside) | (1u << Sight::kHidden);
+  const float tolerance = static_cast<float>(o.occlusion_tolerance_px / s);
+  cv::Mat explained(map->sight.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < map->sight.rows; ++y) {
-    uint8_t* sight = map->sight.ptr<uint8_t>(y);
-    for (int x = 0; x < map->sight.cols; ++x) {
-      const cv::Point q = reduced(x, y);
-      if (sight[x] == Sight::kUnmeasured && q.inside(cv::Rect(0, 0, roi.width, roi.height)) &&
-          behind.at<uint8_t>(q)) {
-        sight[x] = Sight::kSeen;
+    const uint8_t* sight = map->sight.ptr<uint8_t>(y);
+    const float* d = disparity.disparity_px.ptr<float>(y);
+    const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
+    uint8_t* out = explained.ptr<uint8_t>(y);
+    const int cols = map->sight.cols;
+    for (int x = 0; x < cols;) {
+      if (sight[x] != Sight::kUnmeasured) {
+        ++x;
+        continue;
+      }
+      const int a = x;
+      while (x < cols && sight[x] == Sight::kUnmeasured) ++x;
+      const int b = x;
+      const float far = RunEndDisparity(d, valid, sight, cols, a - 1, -1, kEnd, reach, far_sights);
+      const float near = RunEndDisparity(d, valid, sight, cols, b, 1, kEnd, reach, near_sights);
+      if (std::isfinite(far) && std::isfinite(near) && near - far >= 1.0f &&
+          static_cast<float>(b - a) <= near - far + tolerance) {
+        std::fill(out + a, out + b, uint8_t{255});
       }
     }
   }
+  if (cv::countNonZero(explained) == 0) return;
+  volume_internal::InsideMatchTest t;
+  t.block_px = o.occlusion_block_px;
+  t.margin_px = o.behind_margin_px / kReduce;
+  t.max_zncc = o.occlusion_max_zncc;
+  t.min_gradient_grey = o.behind_min_gradient_grey;
+  t.min_texture_noise = o.occlusion_min_texture_noise;
+  t.noise = EstimateNoise(v.left(v.roi));
+  SeeWhere(v,
+           volume_internal::NoMatchInside(t, v.left, v.right, v.rows, v.roi, v.enter_px, v.leave_px,
+                                          HalfMask(v, *map, explained)),
+           map);
 }
 
 // The verdict on a box whose lines of sight were followed (`r` has its shares and objects).
@@ -705,6 +841,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.timings.Add("volume_rectify", MsSince(start));
   start = SteadyClock::now();
   SightMap map;
+  DisparityMap disparity;
   // The image's exposure, over the window (its rows were rectified).
   CameraHint& hint = result.camera_hint;
   hint.exposure_region_px =
@@ -716,7 +853,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
         static_cast<double>(cv::countNonZero(region >= o.saturation_share_of_full_scale * 255.0)) /
         region.total();
   }
-  if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &error)) {
+  if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &disparity, &error)) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the depth stage could not measure the volume's image (" + error + ")";
     HintExposure(o, &result);
@@ -725,8 +862,12 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.timings.Add("volume_match", MsSince(start));
   start = SteadyClock::now();
   result.objects = Objects(o, box, &map);
-  if (o.behind_test) {
-    LookBehind(o, cam, box, left_grey, right_grey, w, &map);
+  if (o.behind_test || o.occlusion_test) {
+    const HalfView half = ReduceTwice(cam, box, left_grey, right_grey, w, map);
+    if (half.roi.area() > 0) {
+      if (o.behind_test) LookBehind(o, half, w, &map);
+      if (o.occlusion_test) SeeOcclusions(o, half, disparity, &map);
+    }
     result.timings.Add("volume_behind", MsSince(start));
     start = SteadyClock::now();
   }

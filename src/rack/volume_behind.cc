@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -111,6 +112,75 @@ cv::Mat ClearlyBehind(const BehindTest& t, const cv::Mat& left, const cv::Mat& r
     }
   }
   return behind;
+}
+
+cv::Mat NoMatchInside(const InsideMatchTest& t, const cv::Mat& left, const cv::Mat& right,
+                      const cv::Range& rows, const cv::Rect& roi, const cv::Mat& enter_px,
+                      const cv::Mat& leave_px, const cv::Mat& test) {
+  cv::Mat none(roi.size(), CV_8U, cv::Scalar(0));
+  const int r = t.block_px / 2;
+  const int n = t.block_px * t.block_px;
+  const float margin = static_cast<float>(t.margin_px);
+  const float texture_noise = static_cast<float>(t.min_texture_noise);
+  const float min_spread = static_cast<float>(t.min_gradient_grey);
+  std::vector<float> block(n);
+
+  for (int y = 0; y < roi.height; ++y) {
+    const int cy = roi.y + y;
+    // The block's rows must all be filled.
+    if (cy - r < rows.start || cy + r >= rows.end) continue;
+    const uint8_t* want = test.ptr<uint8_t>(y);
+    const float* enter = enter_px.ptr<float>(y);
+    const float* leave = leave_px.ptr<float>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      const int cx = roi.x + x;
+      if (!want[x] || !std::isfinite(enter[x]) || !std::isfinite(leave[x])) continue;
+      if (cx - r < 0 || cx + r >= left.cols) continue;
+      // The left block, less its mean.
+      double sum = 0;
+      for (int dy = -r, k = 0; dy <= r; ++dy) {
+        const float* row = left.ptr<float>(cy + dy);
+        for (int dx = -r; dx <= r; ++dx, ++k) {
+          block[k] = row[cx + dx];
+          sum += block[k];
+        }
+      }
+      const float mean = static_cast<float>(sum / n);
+      double power = 0;
+      for (float& v : block) {
+        v -= mean;
+        power += static_cast<double>(v) * v;
+      }
+      const float spread = static_cast<float>(std::sqrt(power / n));
+      const float sigma = std::sqrt(t.noise.At(mean));
+      if (!(spread >= min_spread && spread >= texture_noise * sigma)) continue;
+      const int d0 = std::max(0, static_cast<int>(std::floor(leave[x] - margin)));
+      const int d1 = static_cast<int>(std::ceil(enter[x] + margin));
+      // A disparity whose block leaves the right image: not ruled out.
+      bool matched = d1 + 1 > cx - r;
+      // Whole and half disparities (the half: the mean of the two columns either side), so a
+      // surface between two whole disparities is not missed.
+      for (int twice = 2 * d0; twice <= 2 * d1 && !matched; ++twice) {
+        const int d = twice / 2;
+        const bool half = twice % 2 == 1;
+        double rs = 0, rq = 0, cross = 0;
+        for (int dy = -r, k = 0; dy <= r; ++dy) {
+          const float* row = right.ptr<float>(cy + dy) + (cx - d);
+          for (int dx = -r; dx <= r; ++dx, ++k) {
+            const double v = half ? 0.5 * (row[dx] + row[dx - 1]) : row[dx];
+            rs += v;
+            rq += v * v;
+            cross += block[k] * v;
+          }
+        }
+        const double right_power = rq - rs * rs / n;
+        const double zncc = right_power > 0 ? cross / std::sqrt(power * right_power) : 0.0;
+        matched = zncc >= t.max_zncc;
+      }
+      if (!matched) none.at<uint8_t>(y, x) = 255;
+    }
+  }
+  return none;
 }
 
 }  // namespace pallet::volume_internal

@@ -36,4 +36,24 @@ cv::Mat ClearlyBehind(const BehindTest& t, const cv::Mat& left, const cv::Mat& r
                       const cv::Range& rows, const cv::Rect& roi, const cv::Mat& leave_px,
                       const cv::Mat& test, int min_disparity_px, int max_disparity_px);
 
+// The occlusion test's second part (VolumeOptions::occlusion_test): for each pixel of `roi` whose
+// `test` is set, whether its block (block_px, grey levels) shows texture (its spread at least
+// min_texture_noise times the noise's sigma at its grey level, and at least min_gradient_grey)
+// and matches nowhere in the box: its normalised cross-correlation with the right image's block
+// stays below max_zncc at every whole and half disparity from `leave_px` - margin_px to
+// `enter_px` + margin_px (where its line of sight leaves and enters the box; CV_32F, roi's size).
+// Images and rows as for ClearlyBehind. Returns CV_8U of roi's size, 255 where no match inside was
+// found.
+struct InsideMatchTest {
+  int block_px = 7;
+  double margin_px = 0.5;
+  double max_zncc = 0.6;
+  double min_gradient_grey = 1.0;
+  double min_texture_noise = 2.0;
+  NoiseModel noise;
+};
+cv::Mat NoMatchInside(const InsideMatchTest& t, const cv::Mat& left, const cv::Mat& right,
+                      const cv::Range& rows, const cv::Rect& roi, const cv::Mat& enter_px,
+                      const cv::Mat& leave_px, const cv::Mat& test);
+
 }  // namespace pallet::volume_internal

@@ -114,6 +114,45 @@ TEST(Volume, TheSecondLookSeesADimWallBehindTheBoxButNotAFaintBoxInIt) {
   EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
 }
 
+TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
+  // A textured post just right of a box of air, before a textured wall 2.6 m away (the lamp on
+  // the left: the post's shadow falls right of it): the strip of wall left of the post that the
+  // left camera sees and the right one cannot (the post hides it, 34 px wide) runs through the
+  // box's image and has no match. Without the occlusion test a cube could hide there; with it
+  // the box is free.
+  const std::string post =
+      "base: short_empty_slot.yaml\n"
+      "rack: {wall_material: {type: concrete, albedo: 0.5, texture_contrast: 0.4, "
+      "feature_size_mm: 12}}\n"
+      "lights: [{name: truck_lamp, position_mm: [-250, -150, 0], intensity: 2500},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 20000}]\n"
+      "boxes: [{name: post, frame: camera, position_mm: [320, -150, 1300], size_mm: [100, 400, "
+      "100], material: {type: cardboard, albedo: 0.5, texture_contrast: 0.3}}";
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  VolumeOptions with, without;
+  without.occlusion_test = false;
+  const RenderedFrame f = Render(post + "]\n");
+  const VolumeResult first = VolumeChecker(f.rig, without).Check(f.left, f.right, box);
+  const VolumeResult second = VolumeChecker(f.rig, with).Check(f.left, f.right, box);
+  EXPECT_EQ(first.status, VolumeStatus::kCannotTell) << first.message;
+  EXPECT_TRUE(first.hiding_place_found) << first.message;
+  EXPECT_EQ(second.status, VolumeStatus::kFree) << second.message;
+  // A 50 mm cube in the box, in that strip, textured or not: never free.
+  for (const char* material :
+       {"{type: cardboard, albedo: 0.3, texture_contrast: 0.3}", "{type: textureless, albedo: 0.4}",
+        "{type: textureless, albedo: 0.25}"}) {
+    const RenderedFrame cube =
+        Render(post +
+               ",\n         {name: cube, frame: camera, position_mm: [215, -150, 1280], size_mm: "
+               "[50, 50, 50], material: " +
+               material + "}]\n");
+    const VolumeResult r = VolumeChecker(cube.rig, with).Check(cube.left, cube.right, box);
+    EXPECT_NE(r.status, VolumeStatus::kFree) << material << ": " << r.message;
+  }
+}
+
 TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
   // A board of flat paint lying in a box of air before the textured wall: its face is a strip
   // the depth stage cannot measure. With the cube's square test made too coarse to see it

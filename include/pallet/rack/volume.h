@@ -114,6 +114,28 @@ struct VolumeOptions {
   double behind_min_texture_noise = 3.0;
   double behind_min_separation_noise = 3.0;
 
+  // The runs of unmeasured pixels along a row that lie between a surface measured on their left
+  // and a nearer one on their right, and are no wider than the difference of their disparities
+  // plus occlusion_tolerance_px (full size; the depth stage loses up to a block's half-width at
+  // each end), are where the left camera sees the far surface past the near one's edge and the
+  // right camera sees the near one (a neighbour's pallet beside the slot hides a strip of the
+  // wall from the right camera, some 40 px wide on the long side). Such a pixel becomes seen
+  // when, on the images reduced twice, its block of occlusion_block_px (whose half-width there
+  // is at most match_reach_px) shows texture (a grey-level spread of at least
+  // occlusion_min_texture_noise times the noise's sigma and behind_min_gradient_grey) and
+  // matches nowhere inside the box: normalised cross-correlation below occlusion_max_zncc at
+  // every whole and half disparity from where its line of sight leaves the box to where it
+  // enters it (with behind_margin_px). A textured object in the box would match: nothing beside
+  // the box hides a point of it from either camera, and a block of spread 2 sigma matches its
+  // own image with a correlation of about 1 - 1 / 2^2 = 0.75, where two unrelated blocks of 49
+  // pixels rarely reach 0.5. An object without texture matches itself away from its edges (a
+  // flat block fails the texture test), so its image less the reach stays unseen.
+  bool occlusion_test = true;
+  double occlusion_tolerance_px = 16.0;
+  int occlusion_block_px = 7;
+  double occlusion_max_zncc = 0.6;
+  double occlusion_min_texture_noise = 2.0;
+
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, no place in
   // the box lets a cube of smallest_object_mm stand with the image of its front face unmeasured
