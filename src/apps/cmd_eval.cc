@@ -20,7 +20,8 @@ namespace {
 
 const char kUsage[] =
     "usage: pallet eval SUITE.yaml [SUITE.yaml ...] --out DIR [--jobs N]\n"
-    "                   [--variants full,coarse_only,no_subpixel] [--frames-dir DIR] [--list]\n"
+    "                   [--variants full,coarse_only,no_subpixel] [--frames-dir DIR]\n"
+    "                   [--follow-hint] [--list]\n"
     "  renders every frame of the suites, localises each with every variant, compares with\n"
     "  the ground truth, and writes DIR/frames.csv, frames.jsonl, summary.md, summary.json and\n"
     "  plots/*.png\n"
@@ -30,6 +31,9 @@ const char kUsage[] =
     "  --frames-dir  keeps every frame there (left/right/rig/truth, as `pallet render` writes\n"
     "              them) and reads it back instead of rendering when it is there from a run of\n"
     "              the same suite, group, scene, seeds and placement\n"
+    "  --follow-hint  beam and volume groups: a frame whose result has a camera hint is taken\n"
+    "              again at the hinted exposure (rendered again) and checked again; the report\n"
+    "              gives the groups both ways\n"
     "  --list      reads the suites and prints their groups and frame counts, renders nothing\n"
     "exit status: 0 every group's requirements met, 3 a requirement not met, 1 bad input\n"
     "  (a suite or scene file: the message names the file and the key), 2 usage\n";
@@ -42,16 +46,18 @@ struct EvalArgs {
   int jobs = 1;
   std::vector<Variant> variants;  // empty: the suites' own
   bool list = false;
+  bool follow_hint = false;
   std::string frames_dir;
   std::string command;
 };
 
 EvalArgs ParseArgs(const Args& args) {
-  const ArgParser parser(args, {"out", "jobs", "variants", "frames-dir"}, {"list"});
+  const ArgParser parser(args, {"out", "jobs", "variants", "frames-dir"}, {"list", "follow-hint"});
   EvalArgs parsed;
   parsed.suites = parser.Positional();
   if (parsed.suites.empty()) throw UsageError("give at least one suite file");
   parsed.list = parser.Has("list");
+  parsed.follow_hint = parser.Has("follow-hint");
   if (!parsed.list) parsed.out = parser.Get("out");
   parsed.jobs = parser.GetInt("jobs", 1);
   parsed.frames_dir = parser.Get("frames-dir", "");
@@ -145,6 +151,7 @@ int Run(const EvalArgs& args) {
   EvaluationOptions options;
   options.jobs = args.jobs;
   options.frames_directory = args.frames_dir;
+  options.follow_hint = args.follow_hint;
   std::vector<EvaluationResult> results;
   for (const Suite& suite : suites) {
     ProgressPrinter printer(suite.name);
@@ -164,6 +171,14 @@ int Run(const EvalArgs& args) {
                   g.name.c_str(), ToString(s.variant), s.frames, s.correct,
                   ExpectedText(g).c_str());
       if (g.kind == GroupKind::kVolume) std::printf(", %d free that are not", s.false_free);
+      if (s.hinted > 0) {
+        std::printf(" (following the hint on %d: %d as expected", s.hinted,
+                    s.correct_following_hint);
+        if (g.kind == GroupKind::kVolume) {
+          std::printf(", %d free that are not", s.false_free_following_hint);
+        }
+        std::printf(")");
+      }
       if (s.accuracy.count > 0) {
         std::printf(", RMS %.3f / %.3f / %.3f mm, yaw %.4f deg", s.accuracy.rms[0],
                     s.accuracy.rms[1], s.accuracy.rms[2], s.accuracy.rms[3]);

@@ -180,6 +180,10 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
         json.Key("volume_seen_share").Value(r.volume_seen_share);  // null when not checked
         json.Key("volume_object_mm").Value(r.volume_object_mm);
       }
+      if (g.kind == GroupKind::kVolume || g.kind == GroupKind::kBeam) {
+        json.Key("hint_factor").Value(r.hint_factor);
+        if (!r.after_hint_status.empty()) json.Key("after_hint_status").Value(r.after_hint_status);
+      }
       json.Key("stages_ms").BeginObject();
       for (const auto& [stage, ms] : r.stages.stages_ms) json.Key(stage).Value(ms);
       json.EndObject().EndObject();
@@ -213,6 +217,13 @@ std::string SummaryJson(const std::vector<EvaluationResult>& results, const Repo
       json.Key("frames").Value(s.frames).Key("correct").Value(s.correct);
       json.Key("found").Value(s.found).Key("false_found").Value(s.false_found);
       if (g.kind == GroupKind::kVolume) json.Key("false_free").Value(s.false_free);
+      if (s.hinted > 0) {
+        json.Key("hinted").Value(s.hinted);
+        json.Key("correct_following_hint").Value(s.correct_following_hint);
+        if (g.kind == GroupKind::kVolume) {
+          json.Key("false_free_following_hint").Value(s.false_free_following_hint);
+        }
+      }
       json.Key("errors").Value(s.errors).Key("statuses").BeginObject();
       for (const auto& [status, n] : s.status_counts) json.Key(status).Value(n);
       json.EndObject();
@@ -365,6 +376,25 @@ void HeadlineTable(const std::vector<EvaluationResult>& results, std::ostringstr
 
 std::string Cell3(const std::array<double, 4>& v, int decimals) {
   return Fixed(v[0], decimals) + " / " + Fixed(v[1], decimals) + " / " + Fixed(v[2], decimals);
+}
+
+// The beam and volume groups as a camera that follows the camera hint gives them (`pallet eval
+// --follow-hint`): a hinted frame taken again at the hinted exposure counts by that take.
+void HintTable(const EvaluationResult& result, std::ostringstream& md) {
+  bool any = false;
+  for (const GroupSummary& s : result.summaries) any = any || s.hinted > 0;
+  if (!any) return;
+  md << "\nFollowing the camera hint (each hinted frame taken again at the hinted exposure):\n\n"
+        "| group | frames | with a hint | as expected: first frame | as expected: following "
+        "the hint | free that are not: following the hint |\n|---|---|---|---|---|---|\n";
+  for (const GroupSummary& s : result.summaries) {
+    const SuiteGroup& g = result.suite.groups[s.group];
+    if (g.kind != GroupKind::kBeam && g.kind != GroupKind::kVolume) continue;
+    md << "| " << g.name << " | " << s.frames << " | " << s.hinted << " | " << s.correct << " | "
+       << s.correct_following_hint << " | "
+       << (g.kind == GroupKind::kVolume ? std::to_string(s.false_free_following_hint) : "-")
+       << " |\n";
+  }
 }
 
 void GroupTable(const EvaluationResult& result, std::ostringstream& md) {
@@ -529,6 +559,7 @@ std::string SummaryMarkdown(const std::vector<EvaluationResult>& results,
     md << "\n### Suite " << result.suite.name << " (" << result.suite.source_path << ")\n\n";
     if (!result.suite.description.empty()) md << result.suite.description << "\n\n";
     GroupTable(result, md);
+    HintTable(result, md);
     ExposureTable(result, md);
     AblationTable(result, md);
     StageTable(result, md);

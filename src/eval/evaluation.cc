@@ -206,6 +206,7 @@ void CheckRack(const SuiteGroup& group, const RenderedFrame& frame,
     record->status = ToString(beam.status);
     record->message = beam.message;
     record->stages = beam.timings;
+    if (beam.camera_hint.present) record->hint_factor = beam.camera_hint.exposure_factor;
   } else {
     const VolumeChecker checker(frame.rig, options.volume);
     const VolumeResult r =
@@ -215,6 +216,7 @@ void CheckRack(const SuiteGroup& group, const RenderedFrame& frame,
     record->volume_seen_share = r.seen_share;
     if (!r.objects.empty()) record->volume_object_mm = r.objects[0].size_mm.maxCoeff();
     record->stages = r.timings;
+    if (r.camera_hint.present) record->hint_factor = r.camera_hint.exposure_factor;
     if (r.on_beam) beam = r.beam;
   }
   record->localize_ms = MsSince(start);
@@ -277,6 +279,13 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
     // The localizer's variants do not apply: every variant gets the same record.
     try {
       CheckRack(group, frame, options, &base);
+      if (options.follow_hint && base.hint_factor > 0) {
+        Scene again = JobScene(group.scenes[job.scene], job, group.kind);
+        again.sensor.exposure_ms *= base.hint_factor;
+        FrameRecord second = base;
+        CheckRack(group, RenderStereoFrame(again, job.noise_seed), options, &second);
+        base.after_hint_status = second.status;
+      }
     } catch (const std::exception& e) {
       base.status = "error";
       base.message = std::string("the check failed: ") + e.what();
@@ -475,6 +484,12 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
         s.errors += r->status == "error";
         if (r->Found() && r->ExpectedText() != ToString(Status::kFound)) ++s.false_found;
         if (r->status == "free" && r->ExpectedText() != "free") ++s.false_free;
+        const bool taken_again = !r->after_hint_status.empty();
+        const std::string& final_status = taken_again ? r->after_hint_status : r->status;
+        s.hinted += taken_again;
+        s.correct_following_hint += final_status == r->ExpectedText();
+        s.false_free_following_hint +=
+            (r->status == "free" || final_status == "free") && r->ExpectedText() != "free";
         if (r->status != "error") {
           total_ms.push_back(r->localize_ms);
           for (const auto& [stage, ms] : r->stages.stages_ms) {

@@ -329,6 +329,43 @@ groups:
   EXPECT_NE(md.find("0 free"), std::string::npos);
 }
 
+// With follow_hint, a frame whose result has a camera hint is taken again at the hinted exposure
+// and the group is counted both ways.
+TEST(RackGroups, FollowingTheHintTakesTheDimFrameAgain) {
+  const Suite suite = ParseSuite(R"(
+seed: 5
+groups:
+  - name: dim
+    kind: volume
+    volume_mm: [830, 400, 1200]
+    scene: {base: short_empty_slot.yaml, name: dim,
+            lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 250},
+                     {name: ceiling, position_mm: [0, -3000, 500], intensity: 1400}]}
+    expect: free
+)",
+                                 "rack.yaml", kScenes);
+  EvaluationOptions options;
+  const EvaluationResult first = RunSuite(suite, options);
+  options.follow_hint = true;
+  const EvaluationResult result = RunSuite(suite, options);
+  ASSERT_EQ(result.records.size(), 1u);
+  const FrameRecord& r = result.records[0];
+  EXPECT_EQ(r.status, first.records[0].status);
+  EXPECT_NE(r.status, "free") << r.message;
+  EXPECT_GT(r.hint_factor, 2.0) << r.message;
+  EXPECT_TRUE(first.records[0].after_hint_status.empty());
+  ASSERT_FALSE(r.after_hint_status.empty());
+  const GroupSummary& s = result.summaries[0];
+  EXPECT_EQ(s.hinted, 1);
+  EXPECT_EQ(s.correct, 0);
+  EXPECT_EQ(s.correct_following_hint, r.after_hint_status == "free" ? 1 : 0);
+  EXPECT_EQ(first.summaries[0].hinted, 0);
+  const std::string md = SummaryMarkdown({result}, ReportContext());
+  EXPECT_NE(md.find("Following the camera hint"), std::string::npos) << md;
+  EXPECT_EQ(SummaryMarkdown({first}, ReportContext()).find("Following the camera hint"),
+            std::string::npos);
+}
+
 // A volume group counts the frames called free that are not, and checks its limit.
 TEST(Summarise, CountsFalseFreeVolumes) {
   Suite suite = ParseSuite(

@@ -61,6 +61,11 @@ struct FrameRecord {
   // size of the largest object (mm, 0 for none).
   double volume_seen_share = std::nan("");
   double volume_object_mm = 0.0;
+  // Beam and volume groups: the exposure factor of the result's camera hint (0: no hint) and,
+  // with EvaluationOptions::follow_hint, the status of the frame taken again at that exposure
+  // (empty when not taken).
+  double hint_factor = 0.0;
+  std::string after_hint_status;
 
   // What was expected, as the status is written: the verdict, or ToString(expected).
   std::string ExpectedText() const {
@@ -101,6 +106,12 @@ struct GroupSummary {
   int false_found = 0;  // found where the truth has no usable pallet (expected is not found)
   int false_free = 0;   // volume: free where it is not
   int errors = 0;       // frames that could not be made or localised
+  // With EvaluationOptions::follow_hint: the frames with a camera hint, and the group's frames
+  // as a camera that follows the hint gives them (a hinted frame counts by its second take):
+  // as expected, and free where the volume is not.
+  int hinted = 0;
+  int correct_following_hint = 0;
+  int false_free_following_hint = 0;
   std::vector<std::pair<std::string, int>> status_counts;
   // Frames that CountsForAccuracy: estimate - truth. For a repeatability group, the
   // errors' std_dev is the spread of the estimates (the truth does not move).
@@ -128,6 +139,10 @@ struct EvaluationOptions {
   // was made for the same scene name, seeds and placement (eval_key.txt). Clear the folder when
   // a scene file changes.
   std::string frames_directory;
+  // Beam and volume groups: a frame whose result carries a camera hint is rendered again with
+  // the sensor's exposure times the hint's factor (the frame a camera that follows the hint takes
+  // next, the same scene and noise seed) and checked again (FrameRecord::after_hint_status).
+  bool follow_hint = false;
 };
 
 struct EvaluationProgress {
