@@ -23,6 +23,15 @@ RenderedFrame Render(const std::string& text) {
 const Eigen::Vector3d kExpectedEdge(0.0, 0.072, 1.0);
 const Eigen::Vector3d kPalletVolume(0.88, 0.4, 1.2);
 
+// A box of air in front of the empty slot's wall (2.6 m away), 500 x 250 x 600 mm, its centre
+// 1.5 m ahead and 150 mm above the camera's axis.
+VolumeBox BoxOfAir() {
+  VolumeBox box;
+  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
+  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  return box;
+}
+
 TEST(Volume, BoxInTheSlotIsOccupiedWhereItStands) {
   // A 300 mm cardboard box on the beams, 200 mm left of the slot's centre, 400 mm in.
   const RenderedFrame f = Render(
@@ -72,9 +81,7 @@ TEST(Volume, VolumeBeforeATexturedWallIsFree) {
   // A box of air in front of the empty slot's concrete wall: every line of sight reaches it.
   const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
   const VolumeChecker checker(f.rig);
-  VolumeBox box;
-  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeBox box = BoxOfAir();
   const VolumeResult r = checker.Check(f.left, f.right, box);
   EXPECT_EQ(r.status, VolumeStatus::kFree) << r.message;
   EXPECT_GT(r.seen_share, 0.95);
@@ -92,9 +99,7 @@ TEST(Volume, TheSecondLookSeesADimWallBehindTheBoxButNotAFaintBoxInIt) {
       "feature_size_mm: 28}}\n"
       "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 875},\n"
       "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 4800}]\n";
-  VolumeBox box;
-  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeBox box = BoxOfAir();
   VolumeOptions with, without;
   with.behind_test = true;
   without.behind_test = false;
@@ -128,9 +133,7 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
       "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 20000}]\n"
       "boxes: [{name: post, frame: camera, position_mm: [320, -150, 1300], size_mm: [100, 400, "
       "100], material: {type: cardboard, albedo: 0.5, texture_contrast: 0.3}}";
-  VolumeBox box;
-  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeBox box = BoxOfAir();
   VolumeOptions with, without;
   without.occlusion_test = false;
   const RenderedFrame f = Render(post + "]\n");
@@ -161,9 +164,7 @@ TEST(Volume, FlatBoardWithoutTextureIsNotFree) {
       "base: short_empty_slot.yaml\n"
       "boxes: [{name: board, frame: camera, position_mm: [0, -150, 1500],\n"
       "         size_mm: [300, 22, 100], material: {type: textureless, albedo: 0.35}}]\n");
-  VolumeBox box;
-  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeBox box = BoxOfAir();
   VolumeOptions options;
   options.smallest_object_mm = 100.0;
   const VolumeResult r = VolumeChecker(f.rig, options).Check(f.left, f.right, box);
@@ -188,9 +189,7 @@ TEST(Volume, CubeWithoutTextureAtTheFarEndIsNeverFree) {
                position +
                ", size_mm: [50, 50, 50],\n"
                "         material: {type: textureless, albedo: 0.45}}]\n");
-    VolumeBox box;
-    box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-    box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+    const VolumeBox box = BoxOfAir();
     const VolumeResult r = VolumeChecker(f.rig).Check(f.left, f.right, box);
     ASSERT_NE(r.status, VolumeStatus::kFree) << position << ": " << r.message;
     if (r.status == VolumeStatus::kCannotTell) {
@@ -247,9 +246,7 @@ TEST(Volume, ADimSlotSaysHowToExposeItAndTheHintHelps) {
       "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 250},\n"
       "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 1400}]\n",
       "volume_test.yaml", kScenes);
-  VolumeBox box;
-  box.camera_from_volume = Pose(Eigen::Translation3d(0.0, -0.15, 1.5));
-  box.size_m = Eigen::Vector3d(0.5, 0.25, 0.6);
+  const VolumeBox box = BoxOfAir();
   const RenderedFrame dim = RenderStereoFrame(scene, 31);
   const VolumeResult r = VolumeChecker(dim.rig).Check(dim.left, dim.right, box);
   ASSERT_EQ(r.status, VolumeStatus::kCannotTell) << r.message;
