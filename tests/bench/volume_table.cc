@@ -19,6 +19,8 @@
 // times the hint's factor, as a camera that follows it would take the next frame, and checked
 // again; its statuses then are printed beside the first ones.)
 // (--no-behind: VolumeOptions::behind_test off.)
+// (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
+// frame as `pallet render` writes one, for `pallet check-volume --overlay`.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
@@ -155,6 +157,8 @@ int main(int argc, char** argv) {
   int empty = 100, occupied = 100;
   uint64_t seed = 1;
   bool verbose = false, follow_hint = false;
+  int only = -1;
+  std::string write_to;
   VolumeOptions options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--empty") && i + 1 < argc) {
@@ -173,10 +177,15 @@ int main(int argc, char** argv) {
       follow_hint = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
+      only = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--write") && i + 1 < argc) {
+      write_to = argv[++i];
     } else {
       std::fprintf(stderr,
                    "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-                   "[--min-measured SHARE] [--no-behind] [--follow-hint] [--verbose]\n");
+                   "[--min-measured SHARE] [--no-behind] [--follow-hint] [--verbose] "
+                   "[--only I [--write DIR]]\n");
       return 2;
     }
   }
@@ -233,9 +242,11 @@ int main(int argc, char** argv) {
       extra = Occupant((i - empty) / 2 % 6, side, width, height, depth, rack_pose, rng, &kind);
     }
     if (extra.rfind("pallet:", 0) != 0) extra = "pallet: {present: false}\n" + extra;
+    if (only >= 0 && i != only) continue;  // (its draws made: the later frames stay the same)
     const Scene scene = ParseScene(std::string(text) + extra, "volume.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);
+    if (!write_to.empty()) WriteRenderedFrame(frame, write_to);
     const VolumeChecker checker(frame.rig, options);
     const Eigen::Vector3d expected = NominalBeamEdgeM(side);
     const Eigen::Vector3d size(width / 1000.0, height / 1000.0, depth / 1000.0);

@@ -135,6 +135,7 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
       "100], material: {type: cardboard, albedo: 0.5, texture_contrast: 0.3}}";
   const VolumeBox box = BoxOfAir();
   VolumeOptions with, without;
+  with.occlusion_test = true;
   without.occlusion_test = false;
   const RenderedFrame f = Render(post + "]\n");
   const VolumeResult first = VolumeChecker(f.rig, without).Check(f.left, f.right, box);

@@ -130,7 +130,12 @@ struct VolumeOptions {
   // own image with a correlation of about 1 - 1 / 2^2 = 0.75, where two unrelated blocks of 49
   // pixels rarely reach 0.5. An object without texture matches itself away from its edges (a
   // flat block fails the texture test), so its image less the reach stays unseen.
-  bool occlusion_test = true;
+  // Off by default: on the held-out slots (tests/bench/volume_table) it turned 2 of 204 occupied
+  // slots free, each a fallen board 22 mm high lying at the box's floor, of which only the 2 mm
+  // above floor_margin_mm rise above what passes for the floor; the places where a cube could
+  // hide beside the neighbours had kept those frames cannot_tell. The floor's margin must first
+  // be kept to where the beams are (docs/RESULTS.md).
+  bool occlusion_test = false;
   double occlusion_tolerance_px = 16.0;
   int occlusion_block_px = 7;
   double occlusion_max_zncc = 0.6;
