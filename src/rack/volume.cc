@@ -442,6 +442,15 @@ ScaleWindow PlanWindow(const VolumeOptions& o, const Camera& cam, const Eigen::V
   w.window.max_depth_m = z_far + o.background_reach_mm / 1000.0;
   w.window.min_disparity_px = cam.fb / w.window.max_depth_m / scale;
   w.window.max_disparity_px = cam.fb / w.window.min_depth_m / scale;
+  // The background's reach gives way to the range's limit (a box whose front is near: its own
+  // disparities span much of it), down to the box's far end; only a box whose own disparities
+  // exceed the limit asks too much.
+  const double most_px = o.max_disparity_range_px / scale;
+  if (w.window.max_disparity_px - w.window.min_disparity_px > most_px) {
+    w.window.min_disparity_px =
+        std::min(cam.fb / z_far / scale, w.window.max_disparity_px - most_px);
+    w.window.max_depth_m = cam.fb / (w.window.min_disparity_px * scale);
+  }
   const double range_px = (w.window.max_disparity_px - w.window.min_disparity_px) * scale;
   const cv::Rect roi = w.window.roi_px;
   if (roi.area() > o.max_window_px || range_px > o.max_disparity_range_px) {
@@ -684,8 +693,7 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
       << "% of the volume's image (at least " << Fixed(o.min_measured_share * 100, 1) << "%; "
       << Fixed(r->hidden_share * 100, 1) << "% hidden by something in front of it, "
       << Fixed(r->unmeasured_share * 100, 1) << "% without a match: a surface without "
-      << "texture, too dark, or further than " << Fixed(o.background_reach_mm, 0)
-      << " mm behind it)";
+      << "texture, too dark, or beyond the depth stage's reach behind it)";
   } else if (r->hiding_place_found) {
     m << "a patch of the volume's image was not seen (hidden or without a match) where a "
       << Fixed(o.smallest_object_mm, 0) << " mm object " << Fixed(r->hiding_place_depth_mm, 0)

@@ -70,7 +70,9 @@ struct VolumeOptions {
   // its near end. A surface further away is not measured: the reach is a warehouse's depth, not
   // the slot's (with 2000 mm the wall behind the rack's next row, 2.05-2.45 m behind the suite's
   // volumes, was never measured and its slots could not be free: docs/RESULTS.md); it costs a
-  // few disparities (the far ones are small).
+  // few disparities (the far ones are small). Where the disparities from the box's front to
+  // there would span more than max_disparity_range_px, the reach is shortened to fit (down to
+  // the box's far end).
   double background_reach_mm = 10000.0;
   double foreground_reach_mm = 100.0;
   // The most work a check may ask for: the matched window's pixels (at matching_scale) and the
