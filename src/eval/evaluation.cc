@@ -488,8 +488,8 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
         const std::string& final_status = taken_again ? r->after_hint_status : r->status;
         s.hinted += taken_again;
         s.correct_following_hint += final_status == r->ExpectedText();
-        s.false_free_following_hint +=
-            (r->status == "free" || final_status == "free") && r->ExpectedText() != "free";
+        // (A hinted frame was not free: hints come with cannot_tell and low_confidence.)
+        s.false_free_following_hint += final_status == "free" && r->ExpectedText() != "free";
         if (r->status != "error") {
           total_ms.push_back(r->localize_ms);
           for (const auto& [stage, ms] : r->stages.stages_ms) {

@@ -496,6 +496,8 @@ struct HalfView {
   cv::Range rows;
   cv::Rect roi;
   cv::Mat enter_px, leave_px;
+  cv::Mat unmeasured;  // CV_8U, roi's size: the map's unmeasured pixels there
+  NoiseModel noise;    // of `left` over roi
   // A map pixel's pixel in roi.
   cv::Point Of(const SightMap& map, int x, int y) const {
     const int s = map.scale;
@@ -542,7 +544,8 @@ HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& lef
           cv::Rect(0, v.rows.start, half.width, v.rows.size());
   if (v.roi.area() == 0) return v;
   // (Only the unmeasured pixels are looked at again.)
-  const cv::Mat unmeasured = HalfMask(v, map, map.sight == Sight::kUnmeasured);
+  v.unmeasured = HalfMask(v, map, map.sight == Sight::kUnmeasured);
+  v.noise = EstimateNoise(v.left(v.roi));
   const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
   const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -550,7 +553,7 @@ HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& lef
   v.leave_px = cv::Mat(v.roi.size(), CV_32F, cv::Scalar(nan));
   for (int y = 0; y < v.roi.height; ++y) {
     for (int x = 0; x < v.roi.width; ++x) {
-      if (!unmeasured.at<uint8_t>(y, x)) continue;
+      if (!v.unmeasured.at<uint8_t>(y, x)) continue;
       const double u = (v.roi.x + x + 0.5) * kReduce - 0.5,
                    vv = (v.roi.y + y + 0.5) * kReduce - 0.5;
       const Passage p = Through(origin, box_from_camera * cam.Ray(u, vv), box.size_m / 2);
@@ -582,7 +585,6 @@ void SeeWhere(const HalfView& v, const cv::Mat& half_mask, SightMap* map) {
 void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w, SightMap* map) {
   constexpr int kReduce = HalfView::kReduce;
   const int s = map->scale;
-  const cv::Mat test = HalfMask(v, *map, map->sight == Sight::kUnmeasured);
   volume_internal::BehindTest t;
   t.block_px = o.behind_block_px;
   t.margin_px = o.behind_margin_px / kReduce;
@@ -590,12 +592,12 @@ void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w,
   t.min_gradient_grey = o.behind_min_gradient_grey;
   t.min_texture_noise = o.behind_min_texture_noise;
   t.min_separation_noise = o.behind_min_separation_noise;
-  t.noise = EstimateNoise(v.left(v.roi));
+  t.noise = v.noise;
   const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
   const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
   SeeWhere(v,
-           volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px, test,
-                                          min_d, max_d),
+           volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px,
+                                          v.unmeasured, min_d, max_d),
            map);
 }
 
@@ -615,7 +617,7 @@ float RunEndDisparity(const float* d, const uint8_t* valid, const uint8_t* sight
 }
 
 // The occlusion test (VolumeOptions::occlusion_test): a run of unmeasured pixels along a row,
-// between a surface seen behind the box on its left and a nearer one on its right, no wider than
+// between a surface measured on its left and a nearer one on its right, no wider than
 // the difference of their disparities (plus occlusion_tolerance_px), is where the left camera
 // sees the far surface and the right camera the near one's side: no match there is the
 // geometry's, not something unseen. Its pixels become seen where their block shows texture and
@@ -659,9 +661,9 @@ void SeeOcclusions(const VolumeOptions& o, const HalfView& v, const DisparityMap
   t.block_px = o.occlusion_block_px;
   t.margin_px = o.behind_margin_px / kReduce;
   t.max_zncc = o.occlusion_max_zncc;
-  t.min_gradient_grey = o.behind_min_gradient_grey;
+  t.min_spread_grey = o.behind_min_gradient_grey;
   t.min_texture_noise = o.occlusion_min_texture_noise;
-  t.noise = EstimateNoise(v.left(v.roi));
+  t.noise = v.noise;
   SeeWhere(v,
            volume_internal::NoMatchInside(t, v.left, v.right, v.rows, v.roi, v.enter_px, v.leave_px,
                                           HalfMask(v, *map, explained)),

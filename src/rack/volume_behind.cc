@@ -122,9 +122,8 @@ cv::Mat NoMatchInside(const InsideMatchTest& t, const cv::Mat& left, const cv::M
   const int n = t.block_px * t.block_px;
   const float margin = static_cast<float>(t.margin_px);
   const float texture_noise = static_cast<float>(t.min_texture_noise);
-  const float min_spread = static_cast<float>(t.min_gradient_grey);
+  const float min_spread = static_cast<float>(t.min_spread_grey);
   std::vector<float> block(n);
-
   for (int y = 0; y < roi.height; ++y) {
     const int cy = roi.y + y;
     // The block's rows must all be filled.

@@ -38,7 +38,7 @@ cv::Mat ClearlyBehind(const BehindTest& t, const cv::Mat& left, const cv::Mat& r
 
 // The occlusion test's second part (VolumeOptions::occlusion_test): for each pixel of `roi` whose
 // `test` is set, whether its block (block_px, grey levels) shows texture (its spread at least
-// min_texture_noise times the noise's sigma at its grey level, and at least min_gradient_grey)
+// min_texture_noise times the noise's sigma at its grey level, and at least min_spread_grey)
 // and matches nowhere in the box: its normalised cross-correlation with the right image's block
 // stays below max_zncc at every whole and half disparity from `leave_px` - margin_px to
 // `enter_px` + margin_px (where its line of sight leaves and enters the box; CV_32F, roi's size).
@@ -48,7 +48,7 @@ struct InsideMatchTest {
   int block_px = 7;
   double margin_px = 0.5;
   double max_zncc = 0.6;
-  double min_gradient_grey = 1.0;
+  double min_spread_grey = 1.0;
   double min_texture_noise = 2.0;
   NoiseModel noise;
 };
