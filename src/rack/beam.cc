@@ -60,8 +60,11 @@ void BeamOptions::Check() const {
           "min_band_zncc must be in (0, 1), peak_offset_px > 0, peak_share, below_share and "
           "above_share in (0, 1]");
   Require(std::isfinite(face_pitch_deg) && std::abs(face_pitch_deg) < 30 &&
-              face_pitch_sigma_deg > 0 && face_pitch_sigma_deg < 30,
-          kBeam, "face_pitch_deg must be within +-30 and face_pitch_sigma_deg in (0, 30)");
+              face_pitch_sigma_deg > 0 && face_pitch_sigma_deg < 30 &&
+              max_face_pitch_offset_deg > 0 && max_face_pitch_offset_deg <= 90,
+          kBeam,
+          "face_pitch_deg must be within +-30, face_pitch_sigma_deg in (0, 30) and "
+          "max_face_pitch_offset_deg in (0, 90]");
   Require(outline_strip_px >= 2 && max_align_iterations >= 1, kBeam,
           "outline_strip_px must be >= 2 and max_align_iterations >= 1");
   Require(min_measured_share_for_no_rack > 0 && min_measured_share_for_no_rack <= 1, kBeam,
@@ -223,6 +226,16 @@ void SetPose(const BeamOptions& o, const EdgePose& pose, BeamResult* result) {
     result->message = "cannot tell where the beam is: " + message.str() +
                       " is turned beyond the +-" + Fixed(o.max_face_tilt_deg, 1) +
                       " deg looked for (the face's texture did not hold the fit)";
+    return;
+  }
+  if (std::abs(result->angles.pitch_deg - o.face_pitch_deg) > o.max_face_pitch_offset_deg) {
+    // A beam's face is vertical: a plane pitched far from the prior is something else (a board
+    // lying on the beam with its face over the beam's face).
+    result->status = Status::kLowConfidence;
+    result->message = "cannot tell where the beam is: " + message.str() + ", the face found is " +
+                      "pitched " + Fixed(result->angles.pitch_deg, 1) + " deg (a beam's face " +
+                      Fixed(o.face_pitch_deg, 1) + " +- " + Fixed(o.max_face_pitch_offset_deg, 1) +
+                      " deg): not a beam's face, or something lies on it";
     return;
   }
   if (!cov.allFinite() || result->height_sigma_mm > o.max_height_sigma_mm ||

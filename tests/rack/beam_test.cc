@@ -130,6 +130,32 @@ TEST(Beam, EdgeHiddenByAPalletOnTheBeamCannotTell) {
   EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
 }
 
+TEST(Beam, APalletStandingOnTheLongSidesBeamIsNotTakenForIt) {
+  // Frame 209 of tests/bench/volume_table (--seed 2): a pallet, long side first, standing on the
+  // beam. The locator took the pallet's face and the beam's below it for one face, pitched 42.7
+  // deg, and reported "found" with the edge at 1345 mm depth and 58 mm below the camera (the
+  // truth 1405 and 82). A face pitched so far from the vertical is not the beam's.
+  const RenderedFrame f = RenderStereoFrame(
+      ParseScene(
+          "base: long_nominal.yaml\ntexture_seed: 7209\n"
+          "rack: {position_mm: [2.289, 9.796, 1355.442], yaw_deg: 1.1830, roll_deg: 0.1472, back: "
+          "wall, back_distance_mm: 1565.7, wall_material: {type: concrete, albedo: 0.369, "
+          "texture_contrast: 0.159, feature_size_mm: 18.08}, beam_material: {type: rack_paint, "
+          "albedo: 0.544, texture_contrast: 0.066}}\n"
+          "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 2960.3}, {name: "
+          "ceiling, position_mm: [0, -3000, 900], intensity: 38522.7}]\n"
+          "pallet: {present: true, side: long, position_mm: [2.289, 9.796, 1355.442], yaw_deg: "
+          "1.1830, roll_deg: 0.1472, material: wood_dirty}\n",
+          "beam_test.yaml", kScenes),
+      2 * 1000 + 209);
+  ASSERT_TRUE(f.pallet_present);
+  BeamOptions options;
+  options.expected_edge_m = NominalBeamEdgeM(PalletSide::kLong);
+  const BeamResult r = BeamLocator(f.rig, options).Locate(f.left, f.right);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+  EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
+}
+
 TEST(Beam, AFitThatRunsOffBeyondTheTurnsLookedForCannotTell) {
   // Frame 1 of scenes/suites/rack.yaml's short_beam group (its texture seed and placement): a
   // beam of faint paint (contrast 0.036) under a dimmed lamp, whose face fit ran off to a yaw of

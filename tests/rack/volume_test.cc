@@ -226,6 +226,36 @@ TEST(Volume, TheSuitesFarCubeThatPassedForFreeIsNot) {
   }
 }
 
+TEST(Volume, ABoardLyingAlongTheSlotOnTheBeamIsNotTakenForTheBeam) {
+  // Frame 301 of tests/bench/volume_table (--seed 2), taken again at its camera hint's exposure
+  // (4.68 times): a plastic board 100 x 22 x 711 mm lying along the slot on the front beam, its
+  // front face 17 mm before the beam's. The beam locator took the board's face and the beam's
+  // for one face pitched 15.5 deg (the truth 0), the box put on that "beam" rose over the board
+  // towards its far end, and the check said "free". A face pitched so far is not a beam's.
+  Scene scene = ParseScene(
+      "base: long_nominal.yaml\n"
+      "rack: {position_mm: [-4.976, -3.663, 1351.713], yaw_deg: 0.7683, roll_deg: 0.0587, back: "
+      "pallet, back_distance_mm: 2061.7, wall_material: {type: concrete, albedo: 0.467, "
+      "texture_contrast: 0.212, feature_size_mm: 38.14}, beam_material: {type: rack_paint, "
+      "albedo: 0.181, texture_contrast: 0.047}}\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 505.3}, {name: "
+      "ceiling, position_mm: [0, -3000, 900], intensity: 7037.4}]\n"
+      "pallet: {present: false}\n"
+      "boxes: [{name: board, frame: rack, position_mm: [182.2, 61.0, 388.3], size_mm: [100.0, "
+      "22, 711.3], material: {type: plastic, albedo: 0.454}}]\n",
+      "volume_test.yaml", kScenes);
+  scene.texture_seed = 7301;
+  scene.sensor.exposure_ms *= 4.684443;
+  const RenderedFrame f = RenderStereoFrame(scene, 2 * 1000 + 301);
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r =
+      checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.222734, 0.397669, 0.8),
+                          NominalBeamEdgeM(PalletSide::kLong));
+  EXPECT_EQ(r.beam.status, Status::kLowConfidence) << r.beam.message;
+  EXPECT_NE(r.beam.message.find("pitched"), std::string::npos) << r.beam.message;
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+}
+
 TEST(Volume, SlotWithAFlatBackIsCannotTellWithTheReason) {
   // The back wall without texture: the lines of sight through the slot measure nothing.
   const RenderedFrame f = Render(

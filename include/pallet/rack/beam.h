@@ -102,6 +102,12 @@ struct BeamOptions {
   // poorly, and the edge's depth is the plane's at the band's top.
   double face_pitch_deg = 0.0;
   double face_pitch_sigma_deg = 1.0;
+  // A face whose pitch (as BeamResult::angles gives it) is further than this from
+  // face_pitch_deg is not taken for the beam's: low_confidence. (On scenes/suites/rack.yaml the
+  // beams found lie within -2.6 and +2.9 deg; a board lying along the slot on the beam, its face
+  // over the beam's, gave a "beam" pitched 15.5 deg, and the box put on it tilted over the board:
+  // docs/RESULTS.md.)
+  double max_face_pitch_offset_deg = 5.0;
   // Without a face, the frame is no_rack only when the depth stage measured at least this share
   // of the window and no plane facing the camera in it (something else is there); otherwise
   // "cannot tell" (a face without texture cannot be measured, and a plane whose outline was not
