@@ -88,6 +88,8 @@ void VolumeOptions::Check() const {
           kVolume,
           "target_mean_grey must be in (0, 255], max_saturated_share in [0, 1] and "
           "saturation_share_of_full_scale in (0, 1]");
+  Require(floor_margin_depth_mm >= 0 && floor_margin_depth_mm <= 10000,
+          "floor_margin_depth_mm must be in [0, 10000]");
   Require(match_reach_px >= 0 && match_reach_px <= 50 && floor_margin_mm < smallest_object_mm,
           kVolume,
           "match_reach_px must be in [0, 50] and floor_margin_mm less than smallest_object_mm");
@@ -104,6 +106,7 @@ namespace {
 using Camera = RectifiedCamera;
 using Sight = VolumeResult::Sight;
 using volume_internal::Corners;
+using volume_internal::FloorMarginM;
 using volume_internal::Follow;
 using volume_internal::InViewShare;
 using volume_internal::Passage;
@@ -256,16 +259,15 @@ bool CrossSectionImage(const Camera& cam, const VolumeBox& box, double hx, doubl
 // Where in the box a cube of smallest_object_mm could stand with its image unseen: every place
 // with the cube inside the box (its front face from the box's front to its far end, in steps of
 // half the cube). Anywhere in the box, its front face's image must be unseen; resting on the
-// box's floor, only the part above floor_margin_mm (below it a measured point passes for the
-// floor). Each image is taken match_reach_px smaller at each side. Fills the result's hiding
-// place.
+// box's floor, only the part above the floor's margin there (FloorMarginM: below it a measured
+// point passes for the floor). Each image is taken match_reach_px smaller at each side. Fills the
+// result's hiding place.
 void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
                      const cv::Mat& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
                      VolumeResult* r) {
   // (A box smaller than the cube: an object of that size reaching into it hides in its image as
   // a cube of the box's smallest side would.)
   const double side = std::min(o.smallest_object_mm / 1000.0, box.size_m.minCoeff());
-  const double floor_margin = o.floor_margin_mm / 1000.0;
   const Eigen::Vector3d half = box.size_m / 2;
   const double reach = 2 * o.match_reach_px;
   r->hiding_place_found = false;
@@ -322,6 +324,7 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     }
     // On the floor: the part of its face above the floor's margin, its centre on a line across
     // the box at that depth.
+    const double floor_margin = FloorMarginM(o, half, t, t + side);
     const double centre_y = half.y() - (side + floor_margin) / 2;
     const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
     const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
@@ -339,30 +342,30 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
 
 // Whether a board lying flat (flat_object_width_mm along the box's width, flat_object_height_mm
 // high) could lie in the box with the image of its front face unseen, less the reach at each
-// side: anywhere in the box but on its floor (a board lying there within floor_margin_mm passes
-// for the floor, measured or not), its front face from the box's front to its far end in steps
-// of the board's height. `unseen` at matching scale, its window at `roi`.
+// side, its front face from the box's front to its far end in steps of the board's height:
+// anywhere above the floor's margin there (FloorMarginM), its whole face; lying on the floor,
+// the part of its face above that margin (below it a measured point passes for the floor; over
+// the beams, with floor_margin_mm of 20, none). `unseen` at matching scale, its window at `roi`.
 bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
                     const cv::Mat& unseen, const cv::Rect& roi, int scale) {
   const double width = o.flat_object_width_mm / 1000.0, height = o.flat_object_height_mm / 1000.0;
   const Eigen::Vector3d half = box.size_m / 2;
   const double reach = 2 * o.match_reach_px;
   const double hx = half.x() - width / 2;
-  const double top = -half.y() + height / 2,
-               bottom = half.y() - o.floor_margin_mm / 1000.0 - height / 2;
-  if (hx < 0 || bottom < top) return false;
+  const double top = -half.y() + height / 2;
+  if (hx < 0 || unseen.empty()) return false;
   // The board's smallest image (at the far end) finds the candidates; each is then checked with
   // the board's image where it would stand (a sum over the unseen mask).
   const double far = (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
   const cv::Size least(std::max(1, static_cast<int>((width * cam.f / far - reach) / scale)),
                        std::max(1, static_cast<int>((height * cam.fy / far - reach) / scale)));
-  if (unseen.cols < least.width || unseen.rows < least.height) return false;
-  cv::Mat eroded;
-  cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, least), cv::Point(-1, -1), 1,
-            cv::BORDER_CONSTANT, cv::Scalar(0));
   std::vector<cv::Point> candidates;
-  cv::findNonZero(eroded, candidates);
-  if (candidates.empty()) return false;
+  if (unseen.cols >= least.width && unseen.rows >= least.height) {
+    cv::Mat eroded;
+    cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, least), cv::Point(-1, -1),
+              1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::findNonZero(eroded, candidates);
+  }
   cv::Mat sum;
   cv::integral(unseen / 255, sum, CV_32S);
   auto all_unseen = [&](cv::Point centre, cv::Size size) {
@@ -376,16 +379,36 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
   const int steps = static_cast<int>(std::ceil(box.size_m.z() / height));
   for (int i = 0; i <= steps; ++i) {
     const double t = std::min(-half.z() + i * height, half.z() - 1e-3);
-    std::array<Eigen::Vector2d, 4> quad;
-    double deepest = 0;
-    if (!CrossSectionImage(cam, box, hx, top, bottom, t, &quad, &deepest)) return true;
-    for (Eigen::Vector2d& q : quad) {  // to the map's pixels
-      q = Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x, (q.y() + 0.5) / scale - 0.5 - roi.y);
+    const double floor_margin = FloorMarginM(o, half, t, t);
+    const double bottom = half.y() - floor_margin - height / 2;
+    if (bottom >= top && !candidates.empty()) {
+      std::array<Eigen::Vector2d, 4> quad;
+      double deepest = 0;
+      if (!CrossSectionImage(cam, box, hx, top, bottom, t, &quad, &deepest)) return true;
+      for (Eigen::Vector2d& q : quad) {  // to the map's pixels
+        q = Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x,
+                            (q.y() + 0.5) / scale - 0.5 - roi.y);
+      }
+      const cv::Size size(
+          std::max(1, static_cast<int>((width * cam.f / deepest - reach) / scale)),
+          std::max(1, static_cast<int>((height * cam.fy / deepest - reach) / scale)));
+      for (const cv::Point& c : candidates) {
+        if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(c, size))
+          return true;
+      }
     }
-    const cv::Size size(std::max(1, static_cast<int>((width * cam.f / deepest - reach) / scale)),
-                        std::max(1, static_cast<int>((height * cam.fy / deepest - reach) / scale)));
-    for (const cv::Point& c : candidates) {
-      if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(c, size))
+    if (height > floor_margin) {
+      // On the floor: the part above the margin, its centre on a line across the box.
+      const double part = height - floor_margin, centre_y = half.y() - floor_margin - part / 2;
+      const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
+      const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
+      if (!(left.z() > 0) || !(right.z() > 0)) return true;
+      const double deepest = std::max(left.z(), right.z());
+      const cv::Size size(
+          static_cast<int>(std::max(1.0, std::floor(width * cam.f / deepest) - reach)),
+          static_cast<int>(std::max(1.0, std::floor(part * cam.fy / deepest) - reach)));
+      Eigen::Vector2d centre;
+      if (UnseenOnSegment(unseen, roi, scale, size, cam.Project(left), cam.Project(right), &centre))
         return true;
     }
   }

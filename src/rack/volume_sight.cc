@@ -73,6 +73,12 @@ double InViewShare(const RectifiedCamera& cam, const VolumeBox& box, cv::Size im
   return static_cast<double>(in_view) / (kGrid * kGrid * kGrid);
 }
 
+double FloorMarginM(const VolumeOptions& o, const Eigen::Vector3d& half, double z0, double z1) {
+  const double zone = o.floor_margin_depth_mm / 1000.0;
+  const bool over_a_beam = z0 < -half.z() + zone || z1 > half.z() - zone;
+  return (over_a_beam ? o.floor_margin_mm : o.inside_margin_mm) / 1000.0;
+}
+
 // Follows each pixel's line of sight through the box. `disparity` is at matching scale.
 SightMap Follow(const VolumeOptions& o, const RectifiedCamera& cam, const VolumeBox& box,
                 const DisparityMap& disparity, int scale) {
@@ -84,7 +90,7 @@ SightMap Follow(const VolumeOptions& o, const RectifiedCamera& cam, const Volume
   const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
   const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
   const Eigen::Vector3d half = box.size_m / 2;
-  const double margin = o.inside_margin_mm / 1000.0, floor_margin = o.floor_margin_mm / 1000.0;
+  const double margin = o.inside_margin_mm / 1000.0;
   for (int y = 0; y < map.roi.height; ++y) {
     const float* d = disparity.disparity_px.ptr<float>(y);
     const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
@@ -114,6 +120,7 @@ SightMap Follow(const VolumeOptions& o, const RectifiedCamera& cam, const Volume
       // Inside along the line (from just before its entry: a surface on the entry face is in the
       // box); inside the other faces by the margin.
       const Eigen::Vector3d q = origin + direction * z;
+      const double floor_margin = FloorMarginM(o, half, q.z(), q.z());
       bool inside = true;
       for (int i = 0; i < 3 && inside; ++i) {
         const bool entry = i == p.entry_axis;

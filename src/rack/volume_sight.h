@@ -42,6 +42,11 @@ struct SightMap {
   cv::Rect roi;  // at matching scale
 };
 
+// The margin (metres) above the box's floor for something whose depth along the box (box
+// frame, metres) spans [z0, z1]: floor_margin_mm where that reaches within floor_margin_depth_mm
+// of the box's front or far end (the beams' tops), inside_margin_mm elsewhere.
+double FloorMarginM(const VolumeOptions& o, const Eigen::Vector3d& half, double z0, double z1);
+
 // Follows each pixel's line of sight through the box. `disparity` is at matching scale.
 SightMap Follow(const VolumeOptions& o, const RectifiedCamera& cam, const VolumeBox& box,
                 const DisparityMap& disparity, int scale);

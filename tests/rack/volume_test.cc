@@ -2,6 +2,7 @@
 // (a box, a pallet, a 50 mm cube on the beam) makes it occupied, found where it truly is; a
 // volume whose lines of sight reach a textured wall is free; a slot whose back cannot be measured
 // is cannot_tell, never free; bad input is bad_input.
+#include <algorithm>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -224,6 +225,40 @@ TEST(Volume, TheSuitesFarCubeThatPassedForFreeIsNot) {
   if (r.status == VolumeStatus::kCannotTell) {
     EXPECT_TRUE(r.hiding_place_found) << r.message;
   }
+}
+
+TEST(Volume, ABoardLyingAcrossTheSlotBetweenTheBeamsIsNeverFree) {
+  // Frame 56 of scenes/suites/rack.yaml's long_volume_occupied (noise seed 789747163, texture
+  // seed 556903229), taken again at its camera hint's exposure (2.90 times) as `pallet eval
+  // --follow-hint` takes it: a board 1000 x 22 x 100 mm lying across the slot 250 mm behind its
+  // front, between the beams, in good light. With the floor's margin (20 mm) over the whole
+  // floor, all but 2 mm of the board passed for the floor, and the check said "free".
+  Scene scene = ParseScene(
+      "base: long_empty_slot.yaml\n"
+      "appearance: {rack_random: true}\n"
+      "boxes: [{name: board, frame: rack, position_mm: [0, 61, 300], size_mm: [1000, 22, 100]}]\n",
+      "volume_test.yaml", kScenes);
+  scene.texture_seed = 556903229;
+  MoveRack(Eigen::Vector3d(-16.27598815, -17.73226749, -7.388325347), -0.3871915362, 0.4194866289,
+           &scene);
+  scene.sensor.exposure_ms *= 2.896128787;
+  const RenderedFrame f = RenderStereoFrame(scene, 789747163);
+  const VolumeChecker checker(f.rig);
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.24, 0.4, 0.8),
+                                             Eigen::Vector3d(0.0, 0.072, 1.4));
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
+  ASSERT_EQ(r.status, VolumeStatus::kOccupied) << r.message;
+  // Found where it lies, in pieces (its wood's grain runs along it): across most of the slot's
+  // width, its front face 150 mm behind the box's front (400 mm before its centre), at most the
+  // board's 22 mm less the margin above the box's floor (200 mm below its centre).
+  double left = 1e9, right = -1e9;
+  for (const VolumeObject& o : r.objects) {
+    left = std::min(left, o.min_mm.x());
+    right = std::max(right, o.max_mm.x());
+    EXPECT_NEAR(o.min_mm.z(), -150.0, 20.0) << o.min_mm.transpose();
+    EXPECT_GT(o.min_mm.y(), 200.0 - 22.0 - 5.0) << o.min_mm.transpose();
+  }
+  EXPECT_GT(right - left, 700.0);
 }
 
 TEST(Volume, ABoardLyingAlongTheSlotOnTheBeamIsNotTakenForTheBeam) {

@@ -91,6 +91,13 @@ struct VolumeOptions {
   // down, and the beam's height is known to a few millimetres (a flat thing lower than this on
   // the beam, such as a board lying flat, is found only where it rises above it).
   double floor_margin_mm = 20.0;
+  // The beams' tops are at the box's ends: the front beam's from its front to front_overhang_mm
+  // plus the beam's depth (50 mm) behind it, the rear beam's likewise at the far end. So the
+  // floor's margin holds only within floor_margin_depth_mm of the box's front and far ends (the
+  // overhang, the beam and its scatter); between them the box's floor is air over the slot, and
+  // what is measured there above inside_margin_mm is in the box (with the margin everywhere, a
+  // board 22 mm high lying across the slot there passed for the floor: docs/RESULTS.md).
+  double floor_margin_depth_mm = 150.0;
   // Pixels in the box (8-connected, at matching_scale) form an object when they are at least
   // min_object_area_px (at full size) together; fewer are the depth stage's outliers.
   double min_object_area_px = 60.0;
@@ -146,11 +153,11 @@ struct VolumeOptions {
   // Free only where: at least min_in_view_share of the box lies in the camera's view (sampled on
   // a grid), at least min_measured_share of the box's image (in view) was measured, no place in
   // the box lets a cube of smallest_object_mm stand with the image of its front face unmeasured
-  // or hidden (resting on the box's floor: of its part above floor_margin_mm, below which a
-  // measured point passes for the floor), and no place above its floor lets a board lying flat,
+  // or hidden (resting on the box's floor: of its part above the floor's margin there, below
+  // which a measured point passes for the floor), and no place lets a board lying flat,
   // flat_object_width_mm wide and flat_object_height_mm high, lie with its front face's image
   // unseen (a flat board without texture shows only as a strip the depth stage cannot measure;
-  // on the floor, within floor_margin_mm, it passes for the floor). Each image is taken
+  // on the floor, only its part above the margin: over a beam, none). Each image is taken
   // match_reach_px smaller at each side: the depth stage's block gives the pixels of a surface
   // without texture the disparity of a textured one beside it up to its half-width away (7 px
   // for the block of 15 at matching_scale 1), so a textureless object's unseen image can be that
