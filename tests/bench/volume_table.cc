@@ -20,7 +20,8 @@
 // again; its statuses then are printed beside the first ones.)
 // (--no-behind: VolumeOptions::behind_test off.)
 // (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
-// frame as `pallet render` writes one, for `pallet check-volume --overlay`.)
+// frame as `pallet render` writes one, for `pallet check-volume --overlay`, and with
+// --follow-hint the frame taken at its hint in DIR/after_hint.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
@@ -270,11 +271,15 @@ int main(int argc, char** argv) {
                   r.unmeasured_share, r.largest_unseen_square_px, r.smallest_object_image_px, ms,
                   r.message.c_str());
     if (wrong) t.notes.push_back(line);
-    if (verbose) std::printf("%s\n%s%s\n", line, text, extra.c_str());
+    if (verbose) {
+      std::printf("%s\nvolume %.3f x %.3f x %.0f mm\n%s%s\n", line, width, height, depth, text,
+                  extra.c_str());
+    }
     if (follow_hint && r.camera_hint.present) {
       Scene again = scene;
       again.sensor.exposure_ms *= r.camera_hint.exposure_factor;
       const RenderedFrame next = RenderStereoFrame(again, seed * 1000 + i);
+      if (!write_to.empty()) WriteRenderedFrame(next, write_to + "/after_hint");
       const VolumeResult r2 = checker.CheckOnBeam(next.left, next.right, size, expected);
       ++t.hinted;
       ++t.after_hint[ToString(r2.status)];
@@ -282,7 +287,7 @@ int main(int argc, char** argv) {
         t.notes.push_back(key + " #" + std::to_string(i) + " after the camera hint: free");
       }
       if (verbose) {
-        std::printf("  after the camera hint (x%.2f): %s: %s\n", r.camera_hint.exposure_factor,
+        std::printf("  after the camera hint (x%.6f): %s: %s\n", r.camera_hint.exposure_factor,
                     ToString(r2.status), r2.message.c_str());
       }
     }
