@@ -33,6 +33,25 @@ VolumeBox BoxOfAir() {
   return box;
 }
 
+// A frame of scenes/suites/rack.yaml's long-side volume groups: the scene with the suite's
+// rack look, its texture seed, the rack moved as the suite jittered it, the exposure times
+// `exposure_factor` (a frame taken at a camera hint), rendered with its noise seed.
+RenderedFrame LongSuiteFrame(const std::string& boxes, uint32_t texture_seed,
+                             const Eigen::Vector3d& offset_mm, double yaw_deg, double roll_deg,
+                             uint32_t noise_seed, double exposure_factor = 1.0) {
+  Scene scene = ParseScene(
+      "base: long_empty_slot.yaml\nappearance: {rack_random: true}\nboxes: [" + boxes + "]\n",
+      "volume_test.yaml", kScenes);
+  scene.texture_seed = texture_seed;
+  MoveRack(offset_mm, yaw_deg, roll_deg, &scene);
+  scene.sensor.exposure_ms *= exposure_factor;
+  return RenderStereoFrame(scene, noise_seed);
+}
+
+// The suite's long-side volume and where it expects the beam's edge.
+const Eigen::Vector3d kLongVolume(1.24, 0.4, 0.8);
+const Eigen::Vector3d kLongExpectedEdge(0.0, 0.072, 1.4);
+
 TEST(Volume, BoxInTheSlotIsOccupiedWhereItStands) {
   // A 300 mm cardboard box on the beams, 200 mm left of the slot's centre, 400 mm in.
   const RenderedFrame f = Render(
@@ -207,19 +226,13 @@ TEST(Volume, TheSuitesFarCubeThatPassedForFreeIsNot) {
   // it and gave the beam's disparity to the lowest rows of its image, so the largest unseen
   // square (31 px) fell just short of the cube's image at the volume's far end (32 px), and the
   // check said "free".
-  Scene scene = ParseScene(
-      "base: long_empty_slot.yaml\n"
-      "appearance: {rack_random: true}\n"
-      "boxes: [{name: cube, frame: rack, position_mm: [450, 47, 700], size_mm: [50, 50, 50]}]\n",
-      "volume_test.yaml", kScenes);
-  scene.texture_seed = 1897132368;
-  // The suite's jitter of that frame: the rack moved and turned about its origin.
-  MoveRack(Eigen::Vector3d(-22.624727480341434, 17.102532678711107, 9.2391160405960342),
-           0.87123502583760537, -0.40057217459058786, &scene);
-  const RenderedFrame f = RenderStereoFrame(scene, 1505546417);
+  // (The suite's jitter of that frame: the rack moved and turned about its origin.)
+  const RenderedFrame f = LongSuiteFrame(
+      "{name: cube, frame: rack, position_mm: [450, 47, 700], size_mm: [50, 50, 50]}", 1897132368,
+      Eigen::Vector3d(-22.624727480341434, 17.102532678711107, 9.2391160405960342),
+      0.87123502583760537, -0.40057217459058786, 1505546417);
   const VolumeChecker checker(f.rig);
-  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.24, 0.4, 0.8),
-                                             Eigen::Vector3d(0.0, 0.072, 1.4));
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
   ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
   EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
   if (r.status == VolumeStatus::kCannotTell) {
@@ -233,19 +246,12 @@ TEST(Volume, ABoardLyingAcrossTheSlotBetweenTheBeamsIsNeverFree) {
   // --follow-hint` takes it: a board 1000 x 22 x 100 mm lying across the slot 250 mm behind its
   // front, between the beams, in good light. With the floor's margin (20 mm) over the whole
   // floor, all but 2 mm of the board passed for the floor, and the check said "free".
-  Scene scene = ParseScene(
-      "base: long_empty_slot.yaml\n"
-      "appearance: {rack_random: true}\n"
-      "boxes: [{name: board, frame: rack, position_mm: [0, 61, 300], size_mm: [1000, 22, 100]}]\n",
-      "volume_test.yaml", kScenes);
-  scene.texture_seed = 556903229;
-  MoveRack(Eigen::Vector3d(-16.27598815, -17.73226749, -7.388325347), -0.3871915362, 0.4194866289,
-           &scene);
-  scene.sensor.exposure_ms *= 2.896128787;
-  const RenderedFrame f = RenderStereoFrame(scene, 789747163);
+  const RenderedFrame f = LongSuiteFrame(
+      "{name: board, frame: rack, position_mm: [0, 61, 300], size_mm: [1000, 22, 100]}", 556903229,
+      Eigen::Vector3d(-16.27598815, -17.73226749, -7.388325347), -0.3871915362, 0.4194866289,
+      789747163, 2.896128787);
   const VolumeChecker checker(f.rig);
-  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.24, 0.4, 0.8),
-                                             Eigen::Vector3d(0.0, 0.072, 1.4));
+  const VolumeResult r = checker.CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
   ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
   ASSERT_EQ(r.status, VolumeStatus::kOccupied) << r.message;
   // Found where it lies, in pieces (its wood's grain runs along it): across most of the slot's
