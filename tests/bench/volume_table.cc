@@ -14,11 +14,11 @@
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
 // Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
-//                     [--no-behind] [--follow-hint] [--verbose]
+//                     [--no-behind] [--no-occlusion] [--follow-hint] [--verbose]
 // (--follow-hint: a frame whose result has a camera hint is rendered again with the exposure
 // times the hint's factor, as a camera that follows it would take the next frame, and checked
 // again; its statuses then are printed beside the first ones.)
-// (--no-behind: VolumeOptions::behind_test off.)
+// (--no-behind, --no-occlusion: VolumeOptions::behind_test, occlusion_test off.)
 // (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
 // frame as `pallet render` writes one, for `pallet check-volume --overlay`, and with
 // --follow-hint the frame taken at its hint in DIR/after_hint.)
@@ -172,6 +172,8 @@ int main(int argc, char** argv) {
       options.disparity.block_size_px = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--min-measured") && i + 1 < argc) {
       options.min_measured_share = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--no-occlusion")) {
+      options.occlusion_test = false;
     } else if (!std::strcmp(argv[i], "--no-behind")) {
       options.behind_test = false;
     } else if (!std::strcmp(argv[i], "--follow-hint")) {
@@ -183,10 +185,11 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--write") && i + 1 < argc) {
       write_to = argv[++i];
     } else {
-      std::fprintf(stderr,
-                   "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-                   "[--min-measured SHARE] [--no-behind] [--follow-hint] [--verbose] "
-                   "[--only I [--write DIR]]\n");
+      std::fprintf(
+          stderr,
+          "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
+          "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--follow-hint] [--verbose] "
+          "[--only I [--write DIR]]\n");
       return 2;
     }
   }
