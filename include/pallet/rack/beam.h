@@ -104,7 +104,7 @@ struct BeamOptions {
   double face_pitch_sigma_deg = 1.0;
   // A face whose pitch (as BeamResult::angles gives it) is further than this from
   // face_pitch_deg is not taken for the beam's: low_confidence. (On scenes/suites/rack.yaml the
-  // beams found lie within -2.6 and +2.9 deg; a board lying along the slot on the beam, its face
+  // beams found lie within -4.0 and +2.9 deg; a board lying along the slot on the beam, its face
   // over the beam's, gave a "beam" pitched 15.5 deg, and the box put on it tilted over the board:
   // docs/RESULTS.md.)
   double max_face_pitch_offset_deg = 5.0;

@@ -139,12 +139,12 @@ struct VolumeOptions {
   // own image with a correlation of about 1 - 1 / 2^2 = 0.75, where two unrelated blocks of 49
   // pixels rarely reach 0.5. An object without texture matches itself away from its edges (a
   // flat block fails the texture test), so its image less the reach stays unseen.
-  // Off by default: on the held-out slots (tests/bench/volume_table) it turned 2 of 204 occupied
-  // slots free, each a fallen board 22 mm high lying at the box's floor, of which only the 2 mm
-  // above floor_margin_mm rise above what passes for the floor; the places where a cube could
-  // hide beside the neighbours had kept those frames cannot_tell. The floor's margin must first
-  // be kept to where the beams are (docs/RESULTS.md).
-  bool occlusion_test = false;
+  // (It was off while floor_margin_mm held over the whole floor: on the held-out slots of
+  // tests/bench/volume_table it then turned 2 of 204 occupied slots free, each a board 22 mm high
+  // lying on the box's floor, of which only 2 mm rose above the margin; with the margin kept to
+  // the beams and a face pitched beyond max_face_pitch_offset_deg refused as the beam's, none of
+  // 204 held out nor 209 on the suite: docs/RESULTS.md.)
+  bool occlusion_test = true;
   double occlusion_tolerance_px = 16.0;
   int occlusion_block_px = 7;
   double occlusion_max_zncc = 0.6;
