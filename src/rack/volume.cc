@@ -88,7 +88,7 @@ void VolumeOptions::Check() const {
           kVolume,
           "target_mean_grey must be in (0, 255], max_saturated_share in [0, 1] and "
           "saturation_share_of_full_scale in (0, 1]");
-  Require(floor_margin_depth_mm >= 0 && floor_margin_depth_mm <= 10000,
+  Require(floor_margin_depth_mm >= 0 && floor_margin_depth_mm <= 10000, kVolume,
           "floor_margin_depth_mm must be in [0, 10000]");
   Require(match_reach_px >= 0 && match_reach_px <= 50 && floor_margin_mm < smallest_object_mm,
           kVolume,
@@ -240,6 +240,24 @@ bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::
   return false;
 }
 
+// Whether something `width` wide lying on the box's floor with its front face at depth t (box
+// frame), its centre anywhere across the box within hx of the middle, could have the image of
+// its face's part `part` high above the floor's margin `floor_margin` unseen, less the reach at
+// each side, the image taken at camera depth `deepest`: that image's size in *size (full size)
+// and, where so, its centre in *centre.
+bool UnseenOnTheFloor(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
+                      const cv::Mat& unseen, const cv::Rect& roi, int scale, double hx, double t,
+                      double width, double part, double floor_margin, double deepest,
+                      cv::Size* size, Eigen::Vector2d* centre) {
+  const double reach = 2 * o.match_reach_px;
+  const double centre_y = box.size_m.y() / 2 - floor_margin - part / 2;
+  const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
+  const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
+  *size = cv::Size(static_cast<int>(std::max(1.0, std::floor(width * cam.f / deepest) - reach)),
+                   static_cast<int>(std::max(1.0, std::floor(part * cam.fy / deepest) - reach)));
+  return UnseenOnSegment(unseen, roi, scale, *size, cam.Project(left), cam.Project(right), centre);
+}
+
 // The image (full-size pixels) of the rectangle x in [-hx, hx], y in [y0, y1] of the box's
 // cross-section at depth t (box frame), corners in order around it, and the largest camera depth
 // of its corners; false when a corner is not in front of the camera.
@@ -325,14 +343,10 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     // On the floor: the part of its face above the floor's margin, its centre on a line across
     // the box at that depth.
     const double floor_margin = FloorMarginM(o, half, t, t + side);
-    const double centre_y = half.y() - (side + floor_margin) / 2;
-    const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
-    const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
-    const cv::Size part(static_cast<int>(std::max(1.0, std::floor(side * cam.f / deepest) - reach)),
-                        static_cast<int>(std::max(
-                            1.0, std::floor((side - floor_margin) * cam.fy / deepest) - reach)));
+    cv::Size part;
     Eigen::Vector2d centre;
-    if (UnseenOnSegment(unseen, roi, scale, part, cam.Project(left), cam.Project(right), &centre)) {
+    if (UnseenOnTheFloor(o, cam, box, unseen, roi, scale, hx, t, side, side - floor_margin,
+                         floor_margin, deepest, &part, &centre)) {
       found(centre, part);
       return;
     }
@@ -400,16 +414,15 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
     if (height > floor_margin) {
       // On the floor: the part above the margin, its centre on a line across the box.
       const double part = height - floor_margin, centre_y = half.y() - floor_margin - part / 2;
-      const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
-      const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
-      if (!(left.z() > 0) || !(right.z() > 0)) return true;
-      const double deepest = std::max(left.z(), right.z());
-      const cv::Size size(
-          static_cast<int>(std::max(1.0, std::floor(width * cam.f / deepest) - reach)),
-          static_cast<int>(std::max(1.0, std::floor(part * cam.fy / deepest) - reach)));
+      std::array<Eigen::Vector2d, 4> line;
+      double deepest = 0;
+      if (!CrossSectionImage(cam, box, hx, centre_y, centre_y, t, &line, &deepest)) return true;
+      cv::Size size;
       Eigen::Vector2d centre;
-      if (UnseenOnSegment(unseen, roi, scale, size, cam.Project(left), cam.Project(right), &centre))
+      if (UnseenOnTheFloor(o, cam, box, unseen, roi, scale, hx, t, width, part, floor_margin,
+                           deepest, &size, &centre)) {
         return true;
+      }
     }
   }
   return false;
