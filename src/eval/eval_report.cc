@@ -182,7 +182,10 @@ std::string JsonLines(const std::vector<EvaluationResult>& results) {
       }
       if (g.kind == GroupKind::kVolume || g.kind == GroupKind::kBeam) {
         json.Key("hint_factor").Value(r.hint_factor);
-        if (!r.after_hint_status.empty()) json.Key("after_hint_status").Value(r.after_hint_status);
+        if (!r.after_hint_status.empty()) {
+          json.Key("after_hint_status").Value(r.after_hint_status);
+          json.Key("after_hint_message").Value(r.after_hint_message);
+        }
       }
       json.Key("stages_ms").BeginObject();
       for (const auto& [stage, ms] : r.stages.stages_ms) json.Key(stage).Value(ms);

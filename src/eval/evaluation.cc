@@ -285,6 +285,7 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
         FrameRecord second = base;
         CheckRack(group, RenderStereoFrame(again, job.noise_seed), options, &second);
         base.after_hint_status = second.status;
+        base.after_hint_message = second.message;
       }
     } catch (const std::exception& e) {
       base.status = "error";

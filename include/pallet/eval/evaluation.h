@@ -62,10 +62,11 @@ struct FrameRecord {
   double volume_seen_share = std::nan("");
   double volume_object_mm = 0.0;
   // Beam and volume groups: the exposure factor of the result's camera hint (0: no hint) and,
-  // with EvaluationOptions::follow_hint, the status of the frame taken again at that exposure
-  // (empty when not taken).
+  // with EvaluationOptions::follow_hint, the status and message of the frame taken again at that
+  // exposure (empty when not taken).
   double hint_factor = 0.0;
   std::string after_hint_status;
+  std::string after_hint_message;
 
   // What was expected, as the status is written: the verdict, or ToString(expected).
   std::string ExpectedText() const {
