@@ -13,6 +13,7 @@
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
+#include "../core/grey_scale.h"
 #include "../core/require.h"
 #include "../core/steady_clock.h"
 #include "../core/text.h"
@@ -93,6 +94,9 @@ void VolumeOptions::Check() const {
   Require(match_reach_px >= 0 && match_reach_px <= 50 && floor_margin_mm < smallest_object_mm,
           kVolume,
           "match_reach_px must be in [0, 50] and floor_margin_mm less than smallest_object_mm");
+  Require(rim_block_px >= 3 && rim_block_px <= 21 && rim_block_px % 2 == 1 && rim_reach_px >= 0 &&
+              rim_reach_px <= match_reach_px,
+          kVolume, "rim_block_px must be odd, 3..21, and rim_reach_px in [0, match_reach_px]");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0 && flat_object_width_mm > 0 &&
               flat_object_height_mm > 0,
@@ -185,6 +189,23 @@ bool InsideQuad(const std::array<Eigen::Vector2d, 4>& quad, const Eigen::Vector2
   return true;
 }
 
+// Where an object without texture could stand unseen, at matching scale: its image less the
+// reach (match_reach_px: how far a block fills it in from a textured surface behind it) at each
+// side lies in `core`, the hidden or unmeasured pixels; with the rim check, its image less
+// rim_reach_px at each side lies in `rim`, the core and the seen pixels near it that a small
+// block did not see through (LookAtTheRims). Without the rim check both are the same.
+struct Unseen {
+  cv::Mat core, rim;  // CV_8U, the map's size
+  double reach_px = 0, rim_reach_px = 0;
+  // An image of `size` full-size pixels less each reach at each side (at least 1 px).
+  cv::Size Core(cv::Size2d size) const { return Less(size, reach_px); }
+  cv::Size Rim(cv::Size2d size) const { return Less(size, rim_reach_px); }
+  static cv::Size Less(cv::Size2d size, double reach) {
+    return cv::Size(static_cast<int>(std::max(1.0, std::floor(size.width) - 2 * reach)),
+                    static_cast<int>(std::max(1.0, std::floor(size.height) - 2 * reach)));
+  }
+};
+
 // The chessboard distance of each unseen pixel (at matching scale) to the nearest pixel that is
 // not unseen (beyond the window's border too: a patch beyond the image is what in_view_share
 // covers): a pixel at distance k is the centre of an unseen square of 2k - 1 pixels.
@@ -204,12 +225,16 @@ int LargestUnseenSquare(const cv::Mat& distance, int scale) {
   return most > 0 ? static_cast<int>(std::lround(2 * most - 1)) * scale : 0;
 }
 
-// Whether an unseen rectangle of `size_px` (full size) has its centre on the segment from `a` to
-// `b` (full-size pixels) in `unseen` (matching scale `scale`, its window at `roi`); `centre` gets
-// where (full size).
-bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::Size size_px,
-                     const Eigen::Vector2d& a, const Eigen::Vector2d& b, Eigen::Vector2d* centre) {
-  const cv::Size kernel(std::max(1, size_px.width / scale), std::max(1, size_px.height / scale));
+// Whether a rectangle of `core_px` in the unseen core and of `rim_px` in its rim (full size; the
+// same centre) has its centre on the segment from `a` to `b` (full-size pixels), the masks at
+// matching scale `scale`, their window at `roi`; `centre` gets where (full size).
+bool UnseenOnSegment(const Unseen& unseen_masks, const cv::Rect& roi, int scale, cv::Size core_px,
+                     cv::Size rim_px, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                     Eigen::Vector2d* centre) {
+  const cv::Mat& unseen = unseen_masks.rim;
+  const cv::Size core_kernel(std::max(1, core_px.width / scale),
+                             std::max(1, core_px.height / scale));
+  const cv::Size kernel(std::max(1, rim_px.width / scale), std::max(1, rim_px.height / scale));
   auto map = [&](const Eigen::Vector2d& q) {  // full size to the map's pixels
     return Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x,
                            (q.y() + 0.5) / scale - 0.5 - roi.y);
@@ -219,9 +244,13 @@ bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::
   const int bottom = static_cast<int>(std::ceil(std::max(ma.y(), mb.y()))) + kernel.height / 2 + 3;
   const cv::Range rows(std::max(0, top), std::min(unseen.rows, bottom));
   if (rows.size() < kernel.height || unseen.cols < kernel.width) return false;
-  cv::Mat eroded;
+  cv::Mat eroded, core;
   cv::erode(unseen.rowRange(rows), eroded, cv::getStructuringElement(cv::MORPH_RECT, kernel),
             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::erode(unseen_masks.core.rowRange(rows), core,
+            cv::getStructuringElement(cv::MORPH_RECT, core_kernel), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
+  eroded &= core;
   const int x0 = std::max(0, static_cast<int>(std::floor(std::min(ma.x(), mb.x()))));
   const int x1 = std::min(unseen.cols - 1, static_cast<int>(std::ceil(std::max(ma.x(), mb.x()))));
   for (int x = x0; x <= x1; ++x) {
@@ -245,17 +274,17 @@ bool UnseenOnSegment(const cv::Mat& unseen, const cv::Rect& roi, int scale, cv::
 // its face's part `part` high above the floor's margin `floor_margin` unseen, less the reach at
 // each side, the image taken at camera depth `deepest`: that image's size in *size (full size)
 // and, where so, its centre in *centre.
-bool UnseenOnTheFloor(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                      const cv::Mat& unseen, const cv::Rect& roi, int scale, double hx, double t,
-                      double width, double part, double floor_margin, double deepest,
-                      cv::Size* size, Eigen::Vector2d* centre) {
-  const double reach = 2 * o.match_reach_px;
+bool UnseenOnTheFloor(const Camera& cam, const VolumeBox& box, const Unseen& unseen,
+                      const cv::Rect& roi, int scale, double hx, double t, double width,
+                      double part, double floor_margin, double deepest, cv::Size* size,
+                      Eigen::Vector2d* centre) {
   const double centre_y = box.size_m.y() / 2 - floor_margin - part / 2;
   const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
   const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
-  *size = cv::Size(static_cast<int>(std::max(1.0, std::floor(width * cam.f / deepest) - reach)),
-                   static_cast<int>(std::max(1.0, std::floor(part * cam.fy / deepest) - reach)));
-  return UnseenOnSegment(unseen, roi, scale, *size, cam.Project(left), cam.Project(right), centre);
+  const cv::Size2d image(width * cam.f / deepest, part * cam.fy / deepest);
+  *size = unseen.Core(image);
+  return UnseenOnSegment(unseen, roi, scale, *size, unseen.Rim(image), cam.Project(left),
+                         cam.Project(right), centre);
 }
 
 // The image (full-size pixels) of the rectangle x in [-hx, hx], y in [y0, y1] of the box's
@@ -278,36 +307,39 @@ bool CrossSectionImage(const Camera& cam, const VolumeBox& box, double hx, doubl
 // with the cube inside the box (its front face from the box's front to its far end, in steps of
 // half the cube). Anywhere in the box, its front face's image must be unseen; resting on the
 // box's floor, only the part above the floor's margin there (FloorMarginM: below it a measured
-// point passes for the floor). Each image is taken match_reach_px smaller at each side. Fills the
-// result's hiding place.
+// point passes for the floor). Each image is taken the reach smaller at each side in the unseen
+// core, and the rim's reach smaller in its rim (Unseen). Fills the result's hiding place.
 void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                     const cv::Mat& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
-                     VolumeResult* r) {
+                     const Unseen& unseen, const cv::Rect& roi, int scale, VolumeResult* r) {
   // (A box smaller than the cube: an object of that size reaching into it hides in its image as
   // a cube of the box's smallest side would.)
   const double side = std::min(o.smallest_object_mm / 1000.0, box.size_m.minCoeff());
   const Eigen::Vector3d half = box.size_m / 2;
-  const double reach = 2 * o.match_reach_px;
   r->hiding_place_found = false;
   r->smallest_object_image_px = 0;
-  // The unseen squares' centres (full size) and sides (full size), of those that could hold the
-  // smallest image looked for (the cube's at the far end, less the reach).
+  // The unseen squares' centres (full size) and sides (full size) in the core and in the rim, of
+  // those that could hold the smallest image looked for (the cube's at the far end, less the
+  // reaches).
   struct Candidate {
     Eigen::Vector2d centre;
-    double side_px;
+    double side_px, rim_side_px;
   };
   std::vector<Candidate> candidates;
   const double far_image =
       side * cam.f / (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
-  const double least = std::max(1.0, std::floor(far_image) - reach);
+  const cv::Size least = unseen.Core(cv::Size2d(far_image, far_image));
+  const cv::Size rim_least = unseen.Rim(cv::Size2d(far_image, far_image));
+  const cv::Mat distance = UnseenDistance(unseen.core);
+  const cv::Mat rim_distance = UnseenDistance(unseen.rim);
   for (int y = 0; y < distance.rows; ++y) {
     const float* d = distance.ptr<float>(y);
+    const float* e = rim_distance.ptr<float>(y);
     for (int x = 0; x < distance.cols; ++x) {
-      const double square = (2.0 * d[x] - 1) * scale;
-      if (d[x] > 0 && square >= least) {
+      const double square = (2.0 * d[x] - 1) * scale, rim_square = (2.0 * e[x] - 1) * scale;
+      if (d[x] > 0 && square >= least.width && rim_square >= rim_least.width) {
         candidates.push_back(
             {Eigen::Vector2d((roi.x + x + 0.5) * scale - 0.5, (roi.y + y + 0.5) * scale - 0.5),
-             square});
+             square, rim_square});
       }
     }
   }
@@ -332,11 +364,12 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
                                     static_cast<int>(std::lround(centre.y() - size.height / 2.0)),
                                     size.width, size.height);
     };
-    const double needed = std::max(1.0, image - reach);
+    const cv::Size needed = unseen.Core(cv::Size2d(image, image));
+    const cv::Size rim_needed = unseen.Rim(cv::Size2d(image, image));
     for (const Candidate& c : candidates) {
-      if (c.side_px >= needed && InsideQuad(quad, c.centre, 1.0)) {
-        const int n = static_cast<int>(needed);
-        found(c.centre, cv::Size(n, n));
+      if (c.side_px >= needed.width && c.rim_side_px >= rim_needed.width &&
+          InsideQuad(quad, c.centre, 1.0)) {
+        found(c.centre, needed);
         return;
       }
     }
@@ -345,7 +378,7 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     const double floor_margin = FloorMarginM(o, half, t, t + side);
     cv::Size part;
     Eigen::Vector2d centre;
-    if (UnseenOnTheFloor(o, cam, box, unseen, roi, scale, hx, t, side, side - floor_margin,
+    if (UnseenOnTheFloor(cam, box, unseen, roi, scale, hx, t, side, side - floor_margin,
                          floor_margin, deepest, &part, &centre)) {
       found(centre, part);
       return;
@@ -361,33 +394,41 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
 // the part of its face above that margin (below it a measured point passes for the floor; over
 // the beams, with floor_margin_mm of 20, none). `unseen` at matching scale, its window at `roi`.
 bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                    const cv::Mat& unseen, const cv::Rect& roi, int scale) {
+                    const Unseen& unseen, const cv::Rect& roi, int scale) {
   const double width = o.flat_object_width_mm / 1000.0, height = o.flat_object_height_mm / 1000.0;
   const Eigen::Vector3d half = box.size_m / 2;
-  const double reach = 2 * o.match_reach_px;
   const double hx = half.x() - width / 2;
   const double top = -half.y() + height / 2;
-  if (hx < 0 || unseen.empty()) return false;
+  if (hx < 0 || unseen.core.empty()) return false;
+  // The board's image at camera depth z less `reach` at each side, in the map's pixels.
+  auto image_at = [&](double z, double reach) {
+    return cv::Size(std::max(1, static_cast<int>((width * cam.f / z - 2 * reach) / scale)),
+                    std::max(1, static_cast<int>((height * cam.fy / z - 2 * reach) / scale)));
+  };
   // The board's smallest image (at the far end) finds the candidates; each is then checked with
-  // the board's image where it would stand (a sum over the unseen mask).
+  // the board's image where it would stand (sums over the unseen masks).
   const double far = (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
-  const cv::Size least(std::max(1, static_cast<int>((width * cam.f / far - reach) / scale)),
-                       std::max(1, static_cast<int>((height * cam.fy / far - reach) / scale)));
+  const cv::Size least = image_at(far, unseen.reach_px);
+  const cv::Size rim_least = image_at(far, unseen.rim_reach_px);
   std::vector<cv::Point> candidates;
-  if (unseen.cols >= least.width && unseen.rows >= least.height) {
-    cv::Mat eroded;
-    cv::erode(unseen, eroded, cv::getStructuringElement(cv::MORPH_RECT, least), cv::Point(-1, -1),
-              1, cv::BORDER_CONSTANT, cv::Scalar(0));
-    cv::findNonZero(eroded, candidates);
+  const cv::Mat& core = unseen.core;
+  if (core.cols >= rim_least.width && core.rows >= rim_least.height) {
+    cv::Mat eroded, rim_eroded;
+    cv::erode(core, eroded, cv::getStructuringElement(cv::MORPH_RECT, least), cv::Point(-1, -1), 1,
+              cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::erode(unseen.rim, rim_eroded, cv::getStructuringElement(cv::MORPH_RECT, rim_least),
+              cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::findNonZero(eroded & rim_eroded, candidates);
   }
-  cv::Mat sum;
-  cv::integral(unseen / 255, sum, CV_32S);
-  auto all_unseen = [&](cv::Point centre, cv::Size size) {
+  cv::Mat sum, rim_sum;
+  cv::integral(core / 255, sum, CV_32S);
+  cv::integral(unseen.rim / 255, rim_sum, CV_32S);
+  auto all_unseen = [&](const cv::Mat& s, cv::Point centre, cv::Size size) {
     const cv::Rect r =
         cv::Rect(centre.x - size.width / 2, centre.y - size.height / 2, size.width, size.height);
-    if ((r & cv::Rect(0, 0, unseen.cols, unseen.rows)) != r) return false;
-    const int total = sum.at<int>(r.br()) - sum.at<int>(r.y, r.br().x) -
-                      sum.at<int>(r.br().y, r.x) + sum.at<int>(r.y, r.x);
+    if ((r & cv::Rect(0, 0, core.cols, core.rows)) != r) return false;
+    const int total = s.at<int>(r.br()) - s.at<int>(r.y, r.br().x) - s.at<int>(r.br().y, r.x) +
+                      s.at<int>(r.y, r.x);
     return total == r.area();
   };
   const int steps = static_cast<int>(std::ceil(box.size_m.z() / height));
@@ -403,12 +444,13 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
         q = Eigen::Vector2d((q.x() + 0.5) / scale - 0.5 - roi.x,
                             (q.y() + 0.5) / scale - 0.5 - roi.y);
       }
-      const cv::Size size(
-          std::max(1, static_cast<int>((width * cam.f / deepest - reach) / scale)),
-          std::max(1, static_cast<int>((height * cam.fy / deepest - reach) / scale)));
+      const cv::Size size = image_at(deepest, unseen.reach_px);
+      const cv::Size rim_size = image_at(deepest, unseen.rim_reach_px);
       for (const cv::Point& c : candidates) {
-        if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(c, size))
+        if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(sum, c, size) &&
+            all_unseen(rim_sum, c, rim_size)) {
           return true;
+        }
       }
     }
     if (height > floor_margin) {
@@ -419,8 +461,8 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
       if (!CrossSectionImage(cam, box, hx, centre_y, centre_y, t, &line, &deepest)) return true;
       cv::Size size;
       Eigen::Vector2d centre;
-      if (UnseenOnTheFloor(o, cam, box, unseen, roi, scale, hx, t, width, part, floor_margin,
-                           deepest, &size, &centre)) {
+      if (UnseenOnTheFloor(cam, box, unseen, roi, scale, hx, t, width, part, floor_margin, deepest,
+                           &size, &centre)) {
         return true;
       }
     }
@@ -557,6 +599,8 @@ cv::Mat HalfMask(const HalfView& v, const SightMap& map, const cv::Mat& of_map) 
   return mask;
 }
 
+void FollowLines(const Camera& cam, const VolumeBox& box, const cv::Mat& mask, HalfView* view);
+
 // The half view; empty (roi.area() == 0) when the window has no rows there. The lines of sight
 // are followed for the map's unmeasured pixels only.
 HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& left_grey,
@@ -582,14 +626,23 @@ HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& lef
   // (Only the unmeasured pixels are looked at again.)
   v.unmeasured = HalfMask(v, map, map.sight == Sight::kUnmeasured);
   v.noise = EstimateNoise(v.left(v.roi));
-  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
-  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   v.enter_px = cv::Mat(v.roi.size(), CV_32F, cv::Scalar(nan));
   v.leave_px = cv::Mat(v.roi.size(), CV_32F, cv::Scalar(nan));
+  FollowLines(cam, box, v.unmeasured, &v);
+  return v;
+}
+
+// Where the lines of sight of the half view's pixels set in `mask` enter and leave the box
+// (HalfView::enter_px, leave_px).
+void FollowLines(const Camera& cam, const VolumeBox& box, const cv::Mat& mask, HalfView* view) {
+  constexpr int kReduce = HalfView::kReduce;
+  HalfView& v = *view;
+  const Eigen::Matrix3d box_from_camera = box.camera_from_volume.linear().transpose();
+  const Eigen::Vector3d origin = -(box_from_camera * box.camera_from_volume.translation());
   for (int y = 0; y < v.roi.height; ++y) {
     for (int x = 0; x < v.roi.width; ++x) {
-      if (!v.unmeasured.at<uint8_t>(y, x)) continue;
+      if (!mask.at<uint8_t>(y, x)) continue;
       const double u = (v.roi.x + x + 0.5) * kReduce - 0.5,
                    vv = (v.roi.y + y + 0.5) * kReduce - 0.5;
       const Passage p = Through(origin, box_from_camera * cam.Ray(u, vv), box.size_m / 2);
@@ -600,7 +653,6 @@ HalfView ReduceTwice(const Camera& cam, const VolumeBox& box, const cv::Mat& lef
       }
     }
   }
-  return v;
 }
 
 // The unmeasured map pixels whose pixel in the half view is set in `half_mask` become seen.
@@ -635,6 +687,46 @@ void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w,
            volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px,
                                           v.unmeasured, min_d, max_d),
            map);
+}
+
+// The rim check (VolumeOptions::rim_check): `unseen` (the map's hidden or unmeasured pixels)
+// grown by the seen pixels within match_reach_px - rim_reach_px of it that a block of
+// rim_block_px on the half view does not see through (ClearlyBehind): Unseen::rim.
+cv::Mat LookAtTheRims(const VolumeOptions& o, const Camera& cam, const VolumeBox& box, HalfView* v,
+                      const ScaleWindow& w, const SightMap& map, const cv::Mat& unseen) {
+  constexpr int kReduce = HalfView::kReduce;
+  const int s = map.scale;
+  const int reach = static_cast<int>(std::ceil((o.match_reach_px - o.rim_reach_px) / s));
+  if (reach <= 0) return unseen.clone();
+  cv::Mat near_unseen;
+  cv::dilate(unseen, near_unseen,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * reach + 1, 2 * reach + 1)));
+  const cv::Mat rim = near_unseen & (map.sight == Sight::kSeen);
+  if (cv::countNonZero(rim) == 0) return unseen.clone();
+  const cv::Mat rim_half = HalfMask(*v, map, rim);
+  FollowLines(cam, box, rim_half, v);
+  volume_internal::BehindTest t;
+  t.block_px = o.rim_block_px;
+  t.margin_px = o.behind_margin_px / kReduce;
+  t.cost_ratio = o.behind_cost_ratio;
+  t.min_gradient_grey = o.behind_min_gradient_grey;
+  t.min_texture_noise = o.behind_min_texture_noise;
+  t.min_separation_noise = o.behind_min_separation_noise;
+  t.noise = v->noise;
+  const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
+  const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
+  const cv::Mat sure = volume_internal::ClearlyBehind(t, v->left, v->right, v->rows, v->roi,
+                                                      v->leave_px, rim_half, min_d, max_d);
+  cv::Mat could_hide = unseen.clone();
+  for (int y = 0; y < rim.rows; ++y) {
+    const uint8_t* in_rim = rim.ptr<uint8_t>(y);
+    uint8_t* out = could_hide.ptr<uint8_t>(y);
+    for (int x = 0; x < rim.cols; ++x) {
+      const cv::Point q = v->Of(map, x, y);
+      if (in_rim[x] && !(v->Holds(q) && sure.at<uint8_t>(q))) out[x] = 255;
+    }
+  }
+  return could_hide;
 }
 
 // The median of the first `count` valid disparities of a row's pixels from `from` on in `step`
@@ -754,17 +846,42 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
 
 // A box too little of whose image was measured: when the image is dim (mean grey below half
 // of target_mean_grey) or saturated, the camera hint and its advice in the message.
-void HintExposure(const VolumeOptions& o, VolumeResult* r) {
+// A dim image's factor is at most `max_factor` (the beam's headroom, BeamHeadroom).
+void HintExposure(const VolumeOptions& o, double max_factor, VolumeResult* r) {
   CameraHint& hint = r->camera_hint;
   if (hint.exposure_region_px.area() == 0) return;
   const bool bright = hint.saturated_share > o.max_saturated_share;
   if (!bright && !(hint.mean_grey < o.target_mean_grey / 2)) return;
-  AimExposure(o.target_mean_grey, bright, "the volume's image", &hint);
+  const char* kRegion = "the volume's image";
+  AimExposure(o.target_mean_grey, bright, kRegion, &hint);
+  if (!bright) {
+    CapExposure(max_factor, kRegion,
+                "more would saturate the beam's face, which the volume stands on", &hint);
+  }
   std::ostringstream m;
   m << "; its image is " << (bright ? "saturated" : "dim") << " (mean grey "
     << Fixed(hint.mean_grey, 1) << ", " << Fixed(hint.saturated_share * 100, 1)
     << "% saturated): " << hint.advice;
   r->message += m.str();
+}
+
+// How far the exposure may rise before more than the beam's max_saturated_share of its window
+// reaches saturated_grey: the box stands on the beam found at this exposure, and a hint metered
+// on the box's image alone can turn a bright beam's face white in the frame taken at it (held out,
+// the beam was then lost: docs/RESULTS.md). Infinite without the beam's window.
+// `depth`: the input's OpenCV depth (its full scale).
+double BeamHeadroom(const BeamOptions& o, const BeamResult& beam, int depth) {
+  const cv::Mat& roi = beam.left_rectified_roi;
+  if (roi.empty()) return std::numeric_limits<double>::infinity();
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(roi, &lo, &hi);
+  const double to_eight_bit = 255.0 / FullScale(depth, hi);
+  std::vector<float> grey(roi.begin<float>(), roi.end<float>());
+  const size_t k =
+      std::min(grey.size() - 1,
+               static_cast<size_t>(std::floor((1.0 - o.max_saturated_share) * grey.size())));
+  std::nth_element(grey.begin(), grey.begin() + static_cast<std::ptrdiff_t>(k), grey.end());
+  return o.saturated_grey / std::max(grey[k] * to_eight_bit, 1.0);
 }
 
 }  // namespace
@@ -808,7 +925,9 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
   const bool found = beam.status == Status::kFound;
   const Pose camera_from_beam =
       found ? beam.camera_from_beam : Pose(Eigen::Translation3d(expected_edge_m));
-  result = Check(left, right, BoxOnBeam(camera_from_beam, size_m));
+  const double headroom = found ? BeamHeadroom(options_.beam, beam, left.depth())
+                                : std::numeric_limits<double>::infinity();
+  result = CheckBox(left, right, BoxOnBeam(camera_from_beam, size_m), headroom);
   result.on_beam = true;
   StageTimings timings = beam.timings;
   for (const auto& stage : result.timings.stages_ms) timings.Add(stage.first, stage.second);
@@ -831,6 +950,11 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
 
 VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
                                   const VolumeBox& box) const {
+  return CheckBox(left, right, box, std::numeric_limits<double>::infinity());
+}
+
+VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
+                                     const VolumeBox& box, double max_exposure_factor) const {
   const VolumeOptions& o = options_;
   VolumeResult result;
   result.box = box;
@@ -902,14 +1026,15 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &disparity, &error)) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the depth stage could not measure the volume's image (" + error + ")";
-    HintExposure(o, &result);
+    HintExposure(o, max_exposure_factor, &result);
     return result;
   }
   result.timings.Add("volume_match", MsSince(start));
   start = SteadyClock::now();
   result.objects = Objects(o, box, &map);
-  if (o.behind_test || o.occlusion_test) {
-    const HalfView half = ReduceTwice(cam, box, left_grey, right_grey, w, map);
+  HalfView half;
+  if (o.behind_test || o.occlusion_test || o.rim_check) {
+    half = ReduceTwice(cam, box, left_grey, right_grey, w, map);
     if (half.roi.area() > 0) {
       if (o.behind_test) LookBehind(o, half, w, &map);
       if (o.occlusion_test) SeeOcclusions(o, half, disparity, &map);
@@ -931,10 +1056,20 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   result.occupied_share = share(Sight::kInside);
   result.hidden_share = share(Sight::kHidden);
   result.unmeasured_share = share(Sight::kUnmeasured);
-  const cv::Mat unseen = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
-  const cv::Mat distance = UnseenDistance(unseen);
-  result.largest_unseen_square_px = LargestUnseenSquare(distance, s);
-  FindHidingPlace(o, cam, box, unseen, distance, map.roi, s, &result);
+  // Where an object without texture could stand unseen.
+  Unseen unseen;
+  unseen.core = (map.sight == Sight::kHidden) | (map.sight == Sight::kUnmeasured);
+  unseen.reach_px = o.match_reach_px;
+  unseen.rim = unseen.core;
+  unseen.rim_reach_px = o.match_reach_px;
+  if (o.rim_check && half.roi.area() > 0) {
+    unseen.rim = LookAtTheRims(o, cam, box, &half, w, map, unseen.core);
+    unseen.rim_reach_px = o.rim_reach_px;
+    result.timings.Add("volume_rims", MsSince(start));
+    start = SteadyClock::now();
+  }
+  result.largest_unseen_square_px = LargestUnseenSquare(UnseenDistance(unseen.core), s);
+  FindHidingPlace(o, cam, box, unseen, map.roi, s, &result);
   result.flat_object_image_px =
       cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
                static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
@@ -945,7 +1080,7 @@ VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
   Judge(o, &result);
   if (result.status == VolumeStatus::kCannotTell && result.in_view_share >= o.min_in_view_share &&
       result.seen_share < o.min_measured_share) {
-    HintExposure(o, &result);
+    HintExposure(o, max_exposure_factor, &result);
   }
   return result;
 }

@@ -14,14 +14,15 @@
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
 // Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
-//                     [--no-behind] [--no-occlusion] [--follow-hint] [--verbose]
+//                     [--no-behind] [--no-occlusion] [--no-rim] [--follow-hint] [--verbose]
 // (--follow-hint: a frame whose result has a camera hint is rendered again with the exposure
 // times the hint's factor, as a camera that follows it would take the next frame, and checked
 // again; its statuses then are printed beside the first ones.)
-// (--no-behind, --no-occlusion: VolumeOptions::behind_test, occlusion_test off.)
+// (--no-behind, --no-occlusion, --no-rim: VolumeOptions::behind_test, occlusion_test, rim_check
+// off.)
 // (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
 // frame as `pallet render` writes one, for `pallet check-volume --overlay`, and with
-// --follow-hint the frame taken at its hint in DIR/after_hint.)
+// --follow-hint the frame taken at its hint in DIR/after_hint; with --verbose its scene's text.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
@@ -174,6 +175,8 @@ int main(int argc, char** argv) {
       options.min_measured_share = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--no-occlusion")) {
       options.occlusion_test = false;
+    } else if (!std::strcmp(argv[i], "--no-rim")) {
+      options.rim_check = false;
     } else if (!std::strcmp(argv[i], "--no-behind")) {
       options.behind_test = false;
     } else if (!std::strcmp(argv[i], "--follow-hint")) {
@@ -188,7 +191,8 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-          "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--follow-hint] [--verbose] "
+          "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--no-rim] [--follow-hint] "
+          "[--verbose] "
           "[--only I [--write DIR]]\n");
       return 2;
     }
@@ -247,6 +251,9 @@ int main(int argc, char** argv) {
     }
     if (extra.rfind("pallet:", 0) != 0) extra = "pallet: {present: false}\n" + extra;
     if (only >= 0 && i != only) continue;  // (its draws made: the later frames stay the same)
+    if (only >= 0 && verbose)
+      std::printf("scene (noise seed %llu):\n%s%s",
+                  static_cast<unsigned long long>(seed * 1000 + i), text, extra.c_str());
     const Scene scene = ParseScene(std::string(text) + extra, "volume.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);

@@ -143,8 +143,9 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
   // A textured post just right of a box of air, before a textured wall 2.6 m away (the lamp on
   // the left: the post's shadow falls right of it): the strip of wall left of the post that the
   // left camera sees and the right one cannot (the post hides it, 34 px wide) runs through the
-  // box's image and has no match. Without the occlusion test a cube could hide there; with it
-  // the box is free.
+  // box's image and has no match. Without the occlusion test (and without the rim check, which
+  // alone clears enough of the strip's edges here) a cube could hide there; with it the box is
+  // free.
   const std::string post =
       "base: short_empty_slot.yaml\n"
       "rack: {wall_material: {type: concrete, albedo: 0.5, texture_contrast: 0.4, "
@@ -157,6 +158,7 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
   VolumeOptions with, without;
   with.occlusion_test = true;
   without.occlusion_test = false;
+  without.rim_check = false;
   const RenderedFrame f = Render(post + "]\n");
   const VolumeResult first = VolumeChecker(f.rig, without).Check(f.left, f.right, box);
   const VolumeResult second = VolumeChecker(f.rig, with).Check(f.left, f.right, box);
@@ -332,6 +334,47 @@ TEST(Volume, ADimSlotSaysHowToExposeItAndTheHintHelps) {
   EXPECT_GT(again.seen_share, r.seen_share + 0.1) << r.seen_share << " -> " << again.seen_share;
   EXPECT_NEAR(again.camera_hint.mean_grey, 110.0, 40.0);
   EXPECT_FALSE(again.camera_hint.present) << again.message;
+}
+
+TEST(Volume, TheHintKeepsTheBeamTheVolumeStandsOnUnsaturated) {
+  // Frame 4 of tests/bench/volume_table (--seed 2; its scene printed by --only 4 --verbose): a
+  // dim empty slot whose beam is painted bright. Metered on the volume's image alone, the hint
+  // (2.72 times) turned the beam's face white in the frame taken at it, and the beam was lost;
+  // the hint stops where the beam's window would saturate, and at it the beam is found.
+  Scene scene = ParseScene(
+      "base: short_nominal.yaml\n"
+      "texture_seed: 7004\n"
+      "rack: {position_mm: [13.041, -13.517, 942.253], yaw_deg: 1.7527, roll_deg: -0.2377, back: "
+      "wall, back_distance_mm: 2652.9, wall_material: {type: concrete, albedo: 0.338, "
+      "texture_contrast: 0.326, feature_size_mm: 22.45}, beam_material: {type: rack_paint, "
+      "albedo: 0.579, texture_contrast: 0.061}}\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 1489.7}, {name: "
+      "ceiling, position_mm: [0, -3000, 500], intensity: 17230.5}]\n"
+      "pallet: {present: false}\n",
+      "volume_test.yaml", kScenes);
+  const Eigen::Vector3d volume(0.8405, 0.3511, 1.2);
+  const RenderedFrame dim = RenderStereoFrame(scene, 2004);
+  const VolumeChecker checker(dim.rig);
+  const VolumeResult r = checker.CheckOnBeam(dim.left, dim.right, volume, kExpectedEdge);
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.message;
+  ASSERT_EQ(r.status, VolumeStatus::kCannotTell) << r.message;
+  ASSERT_TRUE(r.camera_hint.present) << r.message;
+  const double uncapped = checker.options().target_mean_grey / r.camera_hint.mean_grey;
+  EXPECT_GT(r.camera_hint.exposure_factor, 1.2) << r.message;
+  EXPECT_LT(r.camera_hint.exposure_factor, uncapped - 0.3) << r.message;
+  EXPECT_NE(r.camera_hint.advice.find("saturate the beam"), std::string::npos)
+      << r.camera_hint.advice;
+  auto taken_at = [&](double factor) {
+    Scene again = scene;
+    again.sensor.exposure_ms *= factor;
+    const RenderedFrame f = RenderStereoFrame(again, 2004);
+    return checker.CheckOnBeam(f.left, f.right, volume, kExpectedEdge);
+  };
+  const VolumeResult capped = taken_at(r.camera_hint.exposure_factor);
+  EXPECT_EQ(capped.beam.status, Status::kFound) << capped.message;
+  EXPECT_GT(capped.camera_hint.mean_grey, r.camera_hint.mean_grey * 1.2);
+  // (At the uncapped factor the beam is lost: what the cap is for.)
+  EXPECT_NE(taken_at(uncapped).beam.status, Status::kFound);
 }
 
 TEST(Volume, BadInputIsBadInput) {

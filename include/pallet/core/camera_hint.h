@@ -28,4 +28,10 @@ struct CameraHint {
 void AimExposure(double target_mean_grey, bool overexposed, const std::string& region,
                  CameraHint* hint);
 
+// Caps a present hint's factor at `max_factor` (not below 1) where it is higher, and rewrites its
+// advice (for `region`, as AimExposure named it) to say so and why (`because`: another region
+// the frame needs would saturate, say).
+void CapExposure(double max_factor, const std::string& region, const std::string& because,
+                 CameraHint* hint);
+
 }  // namespace pallet

@@ -164,6 +164,18 @@ struct VolumeOptions {
   // much smaller than the object (a 50 mm cube on the rear beam passed for free when the rows
   // of its image nearest the beam took the beam's disparity: docs/RESULTS.md).
   double match_reach_px = 7.0;
+  // The rim check: an object without texture leaves its image less match_reach_px at each side
+  // unseen, and the rest of it, its rim, seen only by blocks reaching over its edges into the
+  // textured surface behind it. So the seen pixels within match_reach_px - rim_reach_px of an
+  // unseen patch are looked at again on the images reduced twice, with a block of rim_block_px
+  // there and the second look's criteria (behind_*): a place the searches above find must also
+  // hold the object's image less rim_reach_px at each side (the small block's half-width, 1 px
+  // at that size, and the reduction's own pixel, at full size) in the unseen pixels and those
+  // rim pixels that block did not see through. (With the whole reach alone, any patch of 2 x 2
+  // px unseen at the short side's far end could hide a 50 mm cube there, 16 px across.)
+  bool rim_check = true;
+  int rim_block_px = 3;
+  double rim_reach_px = 3.0;
   // A box that is cannot_tell for too little of its image measured gets a camera hint
   // (VolumeResult::camera_hint) when more than max_saturated_share of its image is saturated, or
   // when its image's mean grey level is below half of target_mean_grey (the exposure's factor
@@ -268,6 +280,10 @@ class VolumeChecker {
   VolumeBox BoxOnBeam(const Pose& camera_from_beam, const Eigen::Vector3d& size_m) const;
 
  private:
+  // Check, a dim image's camera hint at most max_exposure_factor.
+  VolumeResult CheckBox(const cv::Mat& left, const cv::Mat& right, const VolumeBox& box,
+                        double max_exposure_factor) const;
+
   VolumeOptions options_;
   BeamLocator beam_;
   StereoMatcher stereo_;  // rectifies the frame
