@@ -670,23 +670,28 @@ void SeeWhere(const HalfView& v, const cv::Mat& half_mask, SightMap* map) {
 
 // The second look (VolumeOptions::behind_test): the unmeasured lines of sight whose surface is
 // clearly behind the box, on the images reduced twice, become seen.
-void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w, SightMap* map) {
+// Which of the half view's pixels set in `test` see a surface clearly behind the box
+// (ClearlyBehind with the second look's criteria and a block of `block_px` there), the window's
+// disparities at matching scale `scale` searched.
+cv::Mat ClearlyBehindOnHalf(const VolumeOptions& o, int block_px, const HalfView& v,
+                            const ScaleWindow& w, int scale, const cv::Mat& test) {
   constexpr int kReduce = HalfView::kReduce;
-  const int s = map->scale;
   volume_internal::BehindTest t;
-  t.block_px = o.behind_block_px;
+  t.block_px = block_px;
   t.margin_px = o.behind_margin_px / kReduce;
   t.cost_ratio = o.behind_cost_ratio;
   t.min_gradient_grey = o.behind_min_gradient_grey;
   t.min_texture_noise = o.behind_min_texture_noise;
   t.min_separation_noise = o.behind_min_separation_noise;
   t.noise = v.noise;
-  const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
-  const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
-  SeeWhere(v,
-           volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px,
-                                          v.unmeasured, min_d, max_d),
-           map);
+  const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * scale / kReduce)) - 1;
+  const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * scale / kReduce)) + 1;
+  return volume_internal::ClearlyBehind(t, v.left, v.right, v.rows, v.roi, v.leave_px, test, min_d,
+                                        max_d);
+}
+
+void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w, SightMap* map) {
+  SeeWhere(v, ClearlyBehindOnHalf(o, o.behind_block_px, v, w, map->scale, v.unmeasured), map);
 }
 
 // The rim check (VolumeOptions::rim_check): `unseen` (the map's hidden or unmeasured pixels)
@@ -694,7 +699,6 @@ void LookBehind(const VolumeOptions& o, const HalfView& v, const ScaleWindow& w,
 // rim_block_px on the half view does not see through (ClearlyBehind): Unseen::rim.
 cv::Mat LookAtTheRims(const VolumeOptions& o, const Camera& cam, const VolumeBox& box, HalfView* v,
                       const ScaleWindow& w, const SightMap& map, const cv::Mat& unseen) {
-  constexpr int kReduce = HalfView::kReduce;
   const int s = map.scale;
   const int reach = static_cast<int>(std::ceil((o.match_reach_px - o.rim_reach_px) / s));
   if (reach <= 0) return unseen.clone();
@@ -705,18 +709,7 @@ cv::Mat LookAtTheRims(const VolumeOptions& o, const Camera& cam, const VolumeBox
   if (cv::countNonZero(rim) == 0) return unseen.clone();
   const cv::Mat rim_half = HalfMask(*v, map, rim);
   FollowLines(cam, box, rim_half, v);
-  volume_internal::BehindTest t;
-  t.block_px = o.rim_block_px;
-  t.margin_px = o.behind_margin_px / kReduce;
-  t.cost_ratio = o.behind_cost_ratio;
-  t.min_gradient_grey = o.behind_min_gradient_grey;
-  t.min_texture_noise = o.behind_min_texture_noise;
-  t.min_separation_noise = o.behind_min_separation_noise;
-  t.noise = v->noise;
-  const int min_d = static_cast<int>(std::floor(w.window.min_disparity_px * s / kReduce)) - 1;
-  const int max_d = static_cast<int>(std::ceil(w.window.max_disparity_px * s / kReduce)) + 1;
-  const cv::Mat sure = volume_internal::ClearlyBehind(t, v->left, v->right, v->rows, v->roi,
-                                                      v->leave_px, rim_half, min_d, max_d);
+  const cv::Mat sure = ClearlyBehindOnHalf(o, o.rim_block_px, *v, w, s, rim_half);
   cv::Mat could_hide = unseen.clone();
   for (int y = 0; y < rim.rows; ++y) {
     const uint8_t* in_rim = rim.ptr<uint8_t>(y);
