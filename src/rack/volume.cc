@@ -821,8 +821,12 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
     m << "a patch of the volume's image was not seen (hidden or without a match) where a "
       << Fixed(o.smallest_object_mm, 0) << " mm object " << Fixed(r->hiding_place_depth_mm, 0)
       << " mm into the volume would be " << r->smallest_object_image_px << " px across (less "
-      << Fixed(o.match_reach_px, 0) << " px at each side that a block can fill from behind "
-      << "it); the largest unseen patch is " << r->largest_unseen_square_px << " px";
+      << Fixed(o.match_reach_px, 0) << " px at each side that a block can fill from behind it";
+    if (o.rim_check) {
+      m << ", and less " << Fixed(o.rim_reach_px, 0)
+        << " px where a small block did not see through its rim";
+    }
+    m << "); the largest unseen patch is " << r->largest_unseen_square_px << " px";
   } else if (r->unseen_flat_strip) {
     m << "a strip of the volume's image was not seen (hidden or without a match) where a "
       << Fixed(o.flat_object_width_mm, 0) << " x " << Fixed(o.flat_object_height_mm, 0)
