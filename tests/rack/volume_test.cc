@@ -34,13 +34,15 @@ VolumeBox BoxOfAir() {
 }
 
 // A frame of scenes/suites/rack.yaml's long-side volume groups: the scene with the suite's
-// rack look, its texture seed, the rack moved as the suite jittered it, the exposure times
-// `exposure_factor` (a frame taken at a camera hint), rendered with its noise seed.
+// rack look (`appearance`: the occupied groups'; the empty ones' draw no other wall), its
+// texture seed, the rack moved as the suite jittered it, the exposure times `exposure_factor` (a
+// frame taken at a camera hint), rendered with its noise seed.
 RenderedFrame LongSuiteFrame(const std::string& boxes, uint32_t texture_seed,
                              const Eigen::Vector3d& offset_mm, double yaw_deg, double roll_deg,
-                             uint32_t noise_seed, double exposure_factor = 1.0) {
+                             uint32_t noise_seed, double exposure_factor = 1.0,
+                             const std::string& appearance = "{rack_random: true}") {
   Scene scene = ParseScene(
-      "base: long_empty_slot.yaml\nappearance: {rack_random: true}\nboxes: [" + boxes + "]\n",
+      "base: long_empty_slot.yaml\nappearance: " + appearance + "\nboxes: [" + boxes + "]\n",
       "volume_test.yaml", kScenes);
   scene.texture_seed = texture_seed;
   MoveRack(offset_mm, yaw_deg, roll_deg, &scene);
@@ -375,6 +377,27 @@ TEST(Volume, TheHintKeepsTheBeamTheVolumeStandsOnUnsaturated) {
   EXPECT_GT(capped.camera_hint.mean_grey, r.camera_hint.mean_grey * 1.2);
   // (At the uncapped factor the beam is lost: what the cap is for.)
   EXPECT_NE(taken_at(uncapped).beam.status, Status::kFound);
+}
+
+TEST(Volume, TheRimCheckLetsAnEmptySlotWhoseWallHasSmallHolesBeFree) {
+  // Frame 12 of scenes/suites/rack.yaml's long_volume_empty when its two empty groups are run
+  // alone (noise seed 456841225, texture seed 2113054933; the wall 1.6 m behind the face): the
+  // wall's small unmeasured patches were each large enough for a 50 mm cube's image less 7 px
+  // at each side. A block of 3 px on the reduced images sees the wall through their rims, so
+  // no cube's image less 3 px fits: free with the rim check, cannot_tell without it.
+  const RenderedFrame f = LongSuiteFrame(
+      "", 2113054933, Eigen::Vector3d(11.24309617, -9.961135146, -15.20584312), -1.42618556,
+      0.4025804637, 456841225, 1.0, "{rack_random: true, any_wall_share: 0}");
+  VolumeOptions without;
+  without.rim_check = false;
+  const VolumeResult r =
+      VolumeChecker(f.rig).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
+  const VolumeResult old =
+      VolumeChecker(f.rig, without).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
+  EXPECT_EQ(r.status, VolumeStatus::kFree) << r.message;
+  EXPECT_EQ(old.status, VolumeStatus::kCannotTell) << old.message;
+  EXPECT_TRUE(old.hiding_place_found) << old.message;
 }
 
 TEST(Volume, BadInputIsBadInput) {
