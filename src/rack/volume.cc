@@ -310,7 +310,8 @@ bool CrossSectionImage(const Camera& cam, const VolumeBox& box, double hx, doubl
 // point passes for the floor). Each image is taken the reach smaller at each side in the unseen
 // core, and the rim's reach smaller in its rim (Unseen). Fills the result's hiding place.
 void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                     const Unseen& unseen, const cv::Rect& roi, int scale, VolumeResult* r) {
+                     const Unseen& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
+                     VolumeResult* r) {
   // (A box smaller than the cube: an object of that size reaching into it hides in its image as
   // a cube of the box's smallest side would.)
   const double side = std::min(o.smallest_object_mm / 1000.0, box.size_m.minCoeff());
@@ -329,8 +330,8 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
       side * cam.f / (box.camera_from_volume * Eigen::Vector3d(0, 0, half.z())).z();
   const cv::Size least = unseen.Core(cv::Size2d(far_image, far_image));
   const cv::Size rim_least = unseen.Rim(cv::Size2d(far_image, far_image));
-  const cv::Mat distance = UnseenDistance(unseen.core);
-  const cv::Mat rim_distance = UnseenDistance(unseen.rim);
+  const cv::Mat rim_distance =
+      unseen.rim.data == unseen.core.data ? distance : UnseenDistance(unseen.rim);
   for (int y = 0; y < distance.rows; ++y) {
     const float* d = distance.ptr<float>(y);
     const float* e = rim_distance.ptr<float>(y);
@@ -843,25 +844,6 @@ void Judge(const VolumeOptions& o, VolumeResult* r) {
 
 // A box too little of whose image was measured: when the image is dim (mean grey below half
 // of target_mean_grey) or saturated, the camera hint and its advice in the message.
-// A dim image's factor is at most `max_factor` (the beam's headroom, BeamHeadroom).
-void HintExposure(const VolumeOptions& o, double max_factor, VolumeResult* r) {
-  CameraHint& hint = r->camera_hint;
-  if (hint.exposure_region_px.area() == 0) return;
-  const bool bright = hint.saturated_share > o.max_saturated_share;
-  if (!bright && !(hint.mean_grey < o.target_mean_grey / 2)) return;
-  const char* kRegion = "the volume's image";
-  AimExposure(o.target_mean_grey, bright, kRegion, &hint);
-  if (!bright) {
-    CapExposure(max_factor, kRegion,
-                "more would saturate the beam's face, which the volume stands on", &hint);
-  }
-  std::ostringstream m;
-  m << "; its image is " << (bright ? "saturated" : "dim") << " (mean grey "
-    << Fixed(hint.mean_grey, 1) << ", " << Fixed(hint.saturated_share * 100, 1)
-    << "% saturated): " << hint.advice;
-  r->message += m.str();
-}
-
 // How far the exposure may rise before more than the beam's max_saturated_share of its window
 // reaches saturated_grey: the box stands on the beam found at this exposure, and a hint metered
 // on the box's image alone can turn a bright beam's face white in the frame taken at it (held out,
@@ -879,6 +861,26 @@ double BeamHeadroom(const BeamOptions& o, const BeamResult& beam, int depth) {
                static_cast<size_t>(std::floor((1.0 - o.max_saturated_share) * grey.size())));
   std::nth_element(grey.begin(), grey.begin() + static_cast<std::ptrdiff_t>(k), grey.end());
   return o.saturated_grey / std::max(grey[k] * to_eight_bit, 1.0);
+}
+
+// A dim image's factor is at most the headroom of the beam the box stands on (`beam`: null for a
+// box given in the camera frame; `depth`: the input's OpenCV depth).
+void HintExposure(const VolumeOptions& o, const BeamResult* beam, int depth, VolumeResult* r) {
+  CameraHint& hint = r->camera_hint;
+  if (hint.exposure_region_px.area() == 0) return;
+  const bool bright = hint.saturated_share > o.max_saturated_share;
+  if (!bright && !(hint.mean_grey < o.target_mean_grey / 2)) return;
+  const char* kRegion = "the volume's image";
+  AimExposure(o.target_mean_grey, bright, kRegion, &hint);
+  if (!bright && beam) {
+    CapExposure(BeamHeadroom(o.beam, *beam, depth), kRegion,
+                "more would saturate the beam's face, which the volume stands on", &hint);
+  }
+  std::ostringstream m;
+  m << "; its image is " << (bright ? "saturated" : "dim") << " (mean grey "
+    << Fixed(hint.mean_grey, 1) << ", " << Fixed(hint.saturated_share * 100, 1)
+    << "% saturated): " << hint.advice;
+  r->message += m.str();
 }
 
 }  // namespace
@@ -922,9 +924,7 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
   const bool found = beam.status == Status::kFound;
   const Pose camera_from_beam =
       found ? beam.camera_from_beam : Pose(Eigen::Translation3d(expected_edge_m));
-  const double headroom = found ? BeamHeadroom(options_.beam, beam, left.depth())
-                                : std::numeric_limits<double>::infinity();
-  result = CheckBox(left, right, BoxOnBeam(camera_from_beam, size_m), headroom);
+  result = CheckBox(left, right, BoxOnBeam(camera_from_beam, size_m), found ? &beam : nullptr);
   result.on_beam = true;
   StageTimings timings = beam.timings;
   for (const auto& stage : result.timings.stages_ms) timings.Add(stage.first, stage.second);
@@ -947,11 +947,11 @@ VolumeResult VolumeChecker::CheckOnBeam(const cv::Mat& left, const cv::Mat& righ
 
 VolumeResult VolumeChecker::Check(const cv::Mat& left, const cv::Mat& right,
                                   const VolumeBox& box) const {
-  return CheckBox(left, right, box, std::numeric_limits<double>::infinity());
+  return CheckBox(left, right, box, nullptr);
 }
 
 VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
-                                     const VolumeBox& box, double max_exposure_factor) const {
+                                     const VolumeBox& box, const BeamResult* beam) const {
   const VolumeOptions& o = options_;
   VolumeResult result;
   result.box = box;
@@ -1023,7 +1023,7 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &disparity, &error)) {
     result.status = VolumeStatus::kCannotTell;
     result.message = "the depth stage could not measure the volume's image (" + error + ")";
-    HintExposure(o, max_exposure_factor, &result);
+    HintExposure(o, beam, left.depth(), &result);
     return result;
   }
   result.timings.Add("volume_match", MsSince(start));
@@ -1065,8 +1065,9 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
     result.timings.Add("volume_rims", MsSince(start));
     start = SteadyClock::now();
   }
-  result.largest_unseen_square_px = LargestUnseenSquare(UnseenDistance(unseen.core), s);
-  FindHidingPlace(o, cam, box, unseen, map.roi, s, &result);
+  const cv::Mat distance = UnseenDistance(unseen.core);
+  result.largest_unseen_square_px = LargestUnseenSquare(distance, s);
+  FindHidingPlace(o, cam, box, unseen, distance, map.roi, s, &result);
   result.flat_object_image_px =
       cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
                static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
@@ -1077,7 +1078,7 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   Judge(o, &result);
   if (result.status == VolumeStatus::kCannotTell && result.in_view_share >= o.min_in_view_share &&
       result.seen_share < o.min_measured_share) {
-    HintExposure(o, max_exposure_factor, &result);
+    HintExposure(o, beam, left.depth(), &result);
   }
   return result;
 }

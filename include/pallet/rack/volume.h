@@ -280,9 +280,10 @@ class VolumeChecker {
   VolumeBox BoxOnBeam(const Pose& camera_from_beam, const Eigen::Vector3d& size_m) const;
 
  private:
-  // Check, a dim image's camera hint at most max_exposure_factor.
+  // Check; for a box standing on `beam` (null: none), a dim image's camera hint no higher than
+  // keeps the beam's face unsaturated.
   VolumeResult CheckBox(const cv::Mat& left, const cv::Mat& right, const VolumeBox& box,
-                        double max_exposure_factor) const;
+                        const BeamResult* beam) const;
 
   VolumeOptions options_;
   BeamLocator beam_;
