@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -20,6 +22,7 @@
 #include "pallet/core/rectified_camera.h"
 #include "pallet/stereo/image_noise.h"
 #include "volume_behind.h"
+#include "volume_right_view.h"
 #include "volume_sight.h"
 
 namespace pallet {
@@ -97,6 +100,8 @@ void VolumeOptions::Check() const {
   Require(rim_block_px >= 3 && rim_block_px <= 21 && rim_block_px % 2 == 1 && rim_reach_px >= 0 &&
               rim_reach_px <= match_reach_px,
           kVolume, "rim_block_px must be odd, 3..21, and rim_reach_px in [0, match_reach_px]");
+  Require(right_view_behind_px >= 0 && right_view_behind_px <= 10, kVolume,
+          "right_view_behind_px must be in [0, 10]");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0 && flat_object_width_mm > 0 &&
               flat_object_height_mm > 0,
@@ -114,6 +119,7 @@ using volume_internal::FloorMarginM;
 using volume_internal::Follow;
 using volume_internal::InViewShare;
 using volume_internal::Passage;
+using volume_internal::RightView;
 using volume_internal::SightMap;
 using volume_internal::Through;
 
@@ -227,9 +233,11 @@ int LargestUnseenSquare(const cv::Mat& distance, int scale) {
 
 // Whether a rectangle of `core_px` in the unseen core and of `rim_px` in its rim (full size; the
 // same centre) has its centre on the segment from `a` to `b` (full-size pixels), the masks at
-// matching scale `scale`, their window at `roi`; `centre` gets where (full size).
+// matching scale `scale`, their window at `roi`; `centre` gets where (full size). A centre that
+// `ruled_out` (when given) rules out is passed over.
 bool UnseenOnSegment(const Unseen& unseen_masks, const cv::Rect& roi, int scale, cv::Size core_px,
                      cv::Size rim_px, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                     const std::function<bool(const Eigen::Vector2d&)>& ruled_out,
                      Eigen::Vector2d* centre) {
   const cv::Mat& unseen = unseen_masks.rim;
   const cv::Size core_kernel(std::max(1, core_px.width / scale),
@@ -262,7 +270,7 @@ bool UnseenOnSegment(const Unseen& unseen_masks, const cv::Rect& roi, int scale,
       if (y + dy >= 0 && y + dy < eroded.rows && eroded.at<uint8_t>(y + dy, x)) {
         *centre = Eigen::Vector2d((roi.x + x + 0.5) * scale - 0.5,
                                   (roi.y + rows.start + y + dy + 0.5) * scale - 0.5);
-        return true;
+        if (!ruled_out || !ruled_out(*centre)) return true;
       }
     }
   }
@@ -272,19 +280,26 @@ bool UnseenOnSegment(const Unseen& unseen_masks, const cv::Rect& roi, int scale,
 // Whether something `width` wide lying on the box's floor with its front face at depth t (box
 // frame), its centre anywhere across the box within hx of the middle, could have the image of
 // its face's part `part` high above the floor's margin `floor_margin` unseen, less the reach at
-// each side, the image taken at camera depth `deepest`: that image's size in *size (full size)
-// and, where so, its centre in *centre.
+// each side, the image taken at camera depth `deepest`, and the right view (when given) not
+// ruling that part of its face out there: that image's size in *size (full size) and, where so,
+// its centre in *centre.
 bool UnseenOnTheFloor(const Camera& cam, const VolumeBox& box, const Unseen& unseen,
-                      const cv::Rect& roi, int scale, double hx, double t, double width,
-                      double part, double floor_margin, double deepest, cv::Size* size,
-                      Eigen::Vector2d* centre) {
+                      const RightView* right, const cv::Rect& roi, int scale, double hx, double t,
+                      double width, double part, double floor_margin, double deepest,
+                      cv::Size* size, Eigen::Vector2d* centre) {
   const double centre_y = box.size_m.y() / 2 - floor_margin - part / 2;
   const Eigen::Vector3d left = box.camera_from_volume * Eigen::Vector3d(-hx, centre_y, t);
-  const Eigen::Vector3d right = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
+  const Eigen::Vector3d right_end = box.camera_from_volume * Eigen::Vector3d(hx, centre_y, t);
   const cv::Size2d image(width * cam.f / deepest, part * cam.fy / deepest);
   *size = unseen.Core(image);
+  std::function<bool(const Eigen::Vector2d&)> ruled_out;
+  if (right) {
+    ruled_out = [&](const Eigen::Vector2d& c) {
+      return right->RulesOut(t, c, Eigen::Vector2d(width, part));
+    };
+  }
   return UnseenOnSegment(unseen, roi, scale, *size, unseen.Rim(image), cam.Project(left),
-                         cam.Project(right), centre);
+                         cam.Project(right_end), ruled_out, centre);
 }
 
 // The image (full-size pixels) of the rectangle x in [-hx, hx], y in [y0, y1] of the box's
@@ -308,10 +323,11 @@ bool CrossSectionImage(const Camera& cam, const VolumeBox& box, double hx, doubl
 // half the cube). Anywhere in the box, its front face's image must be unseen; resting on the
 // box's floor, only the part above the floor's margin there (FloorMarginM: below it a measured
 // point passes for the floor). Each image is taken the reach smaller at each side in the unseen
-// core, and the rim's reach smaller in its rim (Unseen). Fills the result's hiding place.
+// core, and the rim's reach smaller in its rim (Unseen); a place the right view (when given)
+// rules out is passed over. Fills the result's hiding place.
 void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                     const Unseen& unseen, const cv::Mat& distance, const cv::Rect& roi, int scale,
-                     VolumeResult* r) {
+                     const Unseen& unseen, const RightView* right, const cv::Mat& distance,
+                     const cv::Rect& roi, int scale, VolumeResult* r) {
   // (A box smaller than the cube: an object of that size reaching into it hides in its image as
   // a cube of the box's smallest side would.)
   const double side = std::min(o.smallest_object_mm / 1000.0, box.size_m.minCoeff());
@@ -369,7 +385,8 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     const cv::Size rim_needed = unseen.Rim(cv::Size2d(image, image));
     for (const Candidate& c : candidates) {
       if (c.side_px >= needed.width && c.rim_side_px >= rim_needed.width &&
-          InsideQuad(quad, c.centre, 1.0)) {
+          InsideQuad(quad, c.centre, 1.0) &&
+          !(right && right->RulesOut(t, c.centre, Eigen::Vector2d(side, side)))) {
         found(c.centre, needed);
         return;
       }
@@ -379,7 +396,7 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
     const double floor_margin = FloorMarginM(o, half, t, t + side);
     cv::Size part;
     Eigen::Vector2d centre;
-    if (UnseenOnTheFloor(cam, box, unseen, roi, scale, hx, t, side, side - floor_margin,
+    if (UnseenOnTheFloor(cam, box, unseen, right, roi, scale, hx, t, side, side - floor_margin,
                          floor_margin, deepest, &part, &centre)) {
       found(centre, part);
       return;
@@ -395,7 +412,7 @@ void FindHidingPlace(const VolumeOptions& o, const Camera& cam, const VolumeBox&
 // the part of its face above that margin (below it a measured point passes for the floor; over
 // the beams, with floor_margin_mm of 20, none). `unseen` at matching scale, its window at `roi`.
 bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& box,
-                    const Unseen& unseen, const cv::Rect& roi, int scale) {
+                    const Unseen& unseen, const RightView* right, const cv::Rect& roi, int scale) {
   const double width = o.flat_object_width_mm / 1000.0, height = o.flat_object_height_mm / 1000.0;
   const Eigen::Vector3d half = box.size_m / 2;
   const double hx = half.x() - width / 2;
@@ -449,7 +466,11 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
       const cv::Size rim_size = image_at(deepest, unseen.rim_reach_px);
       for (const cv::Point& c : candidates) {
         if (InsideQuad(quad, Eigen::Vector2d(c.x, c.y), 1.0 / scale) && all_unseen(sum, c, size) &&
-            all_unseen(rim_sum, c, rim_size)) {
+            all_unseen(rim_sum, c, rim_size) &&
+            !(right && right->RulesOut(t,
+                                       Eigen::Vector2d((roi.x + c.x + 0.5) * scale - 0.5,
+                                                       (roi.y + c.y + 0.5) * scale - 0.5),
+                                       Eigen::Vector2d(width, height)))) {
           return true;
         }
       }
@@ -462,8 +483,8 @@ bool BoardCouldHide(const VolumeOptions& o, const Camera& cam, const VolumeBox& 
       if (!CrossSectionImage(cam, box, hx, centre_y, centre_y, t, &line, &deepest)) return true;
       cv::Size size;
       Eigen::Vector2d centre;
-      if (UnseenOnTheFloor(cam, box, unseen, roi, scale, hx, t, width, part, floor_margin, deepest,
-                           &size, &centre)) {
+      if (UnseenOnTheFloor(cam, box, unseen, right, roi, scale, hx, t, width, part, floor_margin,
+                           deepest, &size, &centre)) {
         return true;
       }
     }
@@ -1067,11 +1088,16 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   }
   const cv::Mat distance = UnseenDistance(unseen.core);
   result.largest_unseen_square_px = LargestUnseenSquare(distance, s);
-  FindHidingPlace(o, cam, box, unseen, distance, map.roi, s, &result);
+  std::optional<RightView> right_image;
+  if (o.right_view_check) {
+    right_image.emplace(cam, box, disparity, s, o.match_reach_px, o.right_view_behind_px);
+  }
+  const RightView* right_view = right_image ? &*right_image : nullptr;
+  FindHidingPlace(o, cam, box, unseen, right_view, distance, map.roi, s, &result);
   result.flat_object_image_px =
       cv::Size(static_cast<int>(std::floor(o.flat_object_width_mm / 1000.0 * cam.f / z_far)),
                static_cast<int>(std::floor(o.flat_object_height_mm / 1000.0 * cam.fy / z_far)));
-  result.unseen_flat_strip = BoardCouldHide(o, cam, box, unseen, map.roi, s);
+  result.unseen_flat_strip = BoardCouldHide(o, cam, box, unseen, right_view, map.roi, s);
   result.sight = map.sight;
   result.timings.Add("volume_judge", MsSince(start));
 

@@ -14,12 +14,13 @@
 // Prints per kind of slot how many were free, occupied and cannot-tell (with the reasons), and
 // the median time of the check.
 // Usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] [--min-measured SHARE]
-//                     [--no-behind] [--no-occlusion] [--no-rim] [--follow-hint] [--verbose]
+//                     [--no-behind] [--no-occlusion] [--no-rim] [--no-right-view]
+//                     [--follow-hint] [--verbose]
 // (--follow-hint: a frame whose result has a camera hint is rendered again with the exposure
 // times the hint's factor, as a camera that follows it would take the next frame, and checked
 // again; its statuses then are printed beside the first ones.)
-// (--no-behind, --no-occlusion, --no-rim: VolumeOptions::behind_test, occlusion_test, rim_check
-// off.)
+// (--no-behind, --no-occlusion, --no-rim, --no-right-view: VolumeOptions::behind_test,
+// occlusion_test, rim_check, right_view_check off.)
 // (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
 // frame as `pallet render` writes one, for `pallet check-volume --overlay`, and with
 // --follow-hint the frame taken at its hint in DIR/after_hint; with --verbose its scene's text.)
@@ -177,6 +178,8 @@ int main(int argc, char** argv) {
       options.occlusion_test = false;
     } else if (!std::strcmp(argv[i], "--no-rim")) {
       options.rim_check = false;
+    } else if (!std::strcmp(argv[i], "--no-right-view")) {
+      options.right_view_check = false;
     } else if (!std::strcmp(argv[i], "--no-behind")) {
       options.behind_test = false;
     } else if (!std::strcmp(argv[i], "--follow-hint")) {
@@ -191,8 +194,8 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
-          "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--no-rim] [--follow-hint] "
-          "[--verbose] "
+          "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--no-rim] [--no-right-view] "
+          "[--follow-hint] [--verbose] "
           "[--only I [--write DIR]]\n");
       return 2;
     }

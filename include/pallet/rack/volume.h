@@ -176,6 +176,15 @@ struct VolumeOptions {
   bool rim_check = true;
   int rim_block_px = 3;
   double rim_reach_px = 3.0;
+  // The right view check: an object without texture covers its image in the right camera too,
+  // shifted by its own disparity. A place the searches above find is ruled out where a pixel of
+  // the left image, matched at a disparity at least right_view_behind_px (full size) below the
+  // object's (a surface behind it), has its match land in the right image on the object's face
+  // less match_reach_px at each side: the block matched there would lie whole on the object's
+  // plain face, which cannot give a unique match of a block the matcher found textured. (A
+  // surface right behind the object moves with it and rules out little.)
+  bool right_view_check = true;
+  double right_view_behind_px = 1.0;
   // A box that is cannot_tell for too little of its image measured gets a camera hint
   // (VolumeResult::camera_hint) when more than max_saturated_share of its image is saturated, or
   // when its image's mean grey level is below half of target_mean_grey (the exposure's factor
