@@ -65,8 +65,8 @@ void BeamOptions::Check() const {
           kBeam,
           "face_pitch_deg must be within +-30, face_pitch_sigma_deg in (0, 30) and "
           "max_face_pitch_offset_deg in (0, 90]");
-  Require(outline_strip_px >= 2 && max_align_iterations >= 1, kBeam,
-          "outline_strip_px must be >= 2 and max_align_iterations >= 1");
+  Require(outline_strip_px >= 2 && max_align_iterations >= 1 && strip_segment_px >= 8, kBeam,
+          "outline_strip_px must be >= 2, max_align_iterations >= 1 and strip_segment_px >= 8");
   Require(min_measured_share_for_no_rack > 0 && min_measured_share_for_no_rack <= 1, kBeam,
           "min_measured_share_for_no_rack must be in (0, 1]");
   Require(target_mean_grey > 0 && target_mean_grey <= 255 && max_saturated_share >= 0 &&

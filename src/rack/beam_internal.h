@@ -117,6 +117,13 @@ std::vector<cv::Point> BandPixels(const BeamFrame& f, const Line& line, double f
 double PlaneZncc(const BeamFrame& f, const std::vector<cv::Point>& pixels,
                  const Eigen::Vector3d& abc, int step = 1);
 
+// PlaneZncc per run of `segment_px` columns of the pixels (those with at least 16 of them), the
+// median over the runs: a strip's agreement as most of its length has it, not as its most
+// contrasted part (a small box on the beam, its face on the beam's plane, is a few per cent of
+// the strip above the beam's edge and would give a whole strip's ZNCC its own); 0 for none.
+double MedianPlaneZncc(const BeamFrame& f, const std::vector<cv::Point>& pixels,
+                       const Eigen::Vector3d& abc, int segment_px);
+
 // Gauss-Newton on the band's grey levels: L(u, v) = gain R(u - d(u, v), v) + offset, with Huber
 // weights; the covariance of (a, b, c) cluster-robust over tiles.
 PhotometricPlane AlignPlane(const BeamOptions& o, const BeamFrame& f,

@@ -231,9 +231,10 @@ OutlineSearch FindOutline(const BeamOptions& o, const BeamFrame& f,
                                 PlaneZncc(f, band, fitted.abc - shift, 2));
     if (off > o.peak_share * fitted.zncc) continue;
     // The face reaches up to the outline, and what is above it is not on the face.
-    const double below = PlaneZncc(f, strip_below, fitted.abc);
+    const double below = MedianPlaneZncc(f, strip_below, fitted.abc, o.strip_segment_px);
     const double above =
-        PlaneZncc(f, BandPixels(f, c.line, -2.0 - o.outline_strip_px, -2.0, margin), fitted.abc);
+        MedianPlaneZncc(f, BandPixels(f, c.line, -2.0 - o.outline_strip_px, -2.0, margin),
+                        fitted.abc, o.strip_segment_px);
     if (below < o.below_share * fitted.zncc || above > o.above_share * below) continue;
     // The outline's own points must make a line across the window.
     const std::vector<Eigen::Vector2d> points = EdgePoints(o, f, c);

@@ -159,6 +159,26 @@ double PlaneZncc(const BeamFrame& f, const std::vector<cv::Point>& pixels,
   return vl > 1e-9 && vr > 1e-9 ? cov / std::sqrt(vl * vr) : 0.0;
 }
 
+double MedianPlaneZncc(const BeamFrame& f, const std::vector<cv::Point>& pixels,
+                       const Eigen::Vector3d& abc, int segment_px) {
+  if (pixels.empty() || segment_px < 1) return 0.0;
+  int lo = pixels[0].x, hi = pixels[0].x;
+  for (const cv::Point& p : pixels) {
+    lo = std::min(lo, p.x);
+    hi = std::max(hi, p.x);
+  }
+  std::vector<std::vector<cv::Point>> runs(static_cast<size_t>((hi - lo) / segment_px + 1));
+  for (const cv::Point& p : pixels) runs[static_cast<size_t>((p.x - lo) / segment_px)].push_back(p);
+  std::vector<double> agreement;
+  for (const std::vector<cv::Point>& run : runs) {
+    if (run.size() >= 16) agreement.push_back(PlaneZncc(f, run, abc));
+  }
+  if (agreement.empty()) return 0.0;
+  const auto middle = agreement.begin() + static_cast<std::ptrdiff_t>(agreement.size() / 2);
+  std::nth_element(agreement.begin(), middle, agreement.end());
+  return *middle;
+}
+
 // Gauss-Newton on the band's grey levels: L(u, v) = gain R(u - d(u, v), v) + offset, with Huber
 // weights; the covariance of (a, b, c) cluster-robust over tiles.
 PhotometricPlane AlignPlane(const BeamOptions& o, const BeamFrame& f,

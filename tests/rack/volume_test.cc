@@ -146,8 +146,9 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
   // the left: the post's shadow falls right of it): the strip of wall left of the post that the
   // left camera sees and the right one cannot (the post hides it, 34 px wide) runs through the
   // box's image and has no match. Without the occlusion test (and without the rim check, which
-  // alone clears enough of the strip's edges here) a cube could hide there; with it the box is
-  // free.
+  // alone clears enough of the strip's edges here, and the right view check, which sees the wall
+  // where a cube in the strip would stand in the right image) a cube could hide there; with it
+  // the box is free.
   const std::string post =
       "base: short_empty_slot.yaml\n"
       "rack: {wall_material: {type: concrete, albedo: 0.5, texture_contrast: 0.4, "
@@ -161,6 +162,7 @@ TEST(Volume, TheStripOnlyTheLeftCameraSeesIsSeenThroughButNotAnObjectInIt) {
   with.occlusion_test = true;
   without.occlusion_test = false;
   without.rim_check = false;
+  without.right_view_check = false;
   const RenderedFrame f = Render(post + "]\n");
   const VolumeResult first = VolumeChecker(f.rig, without).Check(f.left, f.right, box);
   const VolumeResult second = VolumeChecker(f.rig, with).Check(f.left, f.right, box);
@@ -276,7 +278,10 @@ TEST(Volume, ABoardLyingAlongTheSlotOnTheBeamIsNotTakenForTheBeam) {
   // (4.68 times): a plastic board 100 x 22 x 711 mm lying along the slot on the front beam, its
   // front face 17 mm before the beam's. The beam locator took the board's face and the beam's
   // for one face pitched 15.5 deg (the truth 0), the box put on that "beam" rose over the board
-  // towards its far end, and the check said "free". A face pitched so far is not a beam's.
+  // towards its far end, and the check said "free". A face pitched so far is not a beam's; and
+  // since the rows above and below the edge are judged by the median over runs of columns
+  // (BeamOptions::strip_segment_px), the board, 7% of the edge, no longer hides the beam's edge
+  // from the locator: the beam is found where it is.
   Scene scene = ParseScene(
       "base: long_nominal.yaml\n"
       "rack: {position_mm: [-4.976, -3.663, 1351.713], yaw_deg: 0.7683, roll_deg: 0.0587, back: "
@@ -296,8 +301,12 @@ TEST(Volume, ABoardLyingAlongTheSlotOnTheBeamIsNotTakenForTheBeam) {
   const VolumeResult r =
       checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.222734, 0.397669, 0.8),
                           NominalBeamEdgeM(PalletSide::kLong));
-  EXPECT_EQ(r.beam.status, Status::kLowConfidence) << r.beam.message;
-  EXPECT_NE(r.beam.message.find("pitched"), std::string::npos) << r.beam.message;
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
+  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
+  const Eigen::Vector3d origin = f.camera_from_beam.translation();
+  const Eigen::Vector3d truth = origin + axis * (-origin.x() / axis.x());
+  EXPECT_NEAR(r.beam.edge_m.y(), truth.y(), 1.5e-3);
+  EXPECT_NEAR(r.beam.edge_m.z(), truth.z(), 1.5e-3);
   EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
 }
 
@@ -390,6 +399,7 @@ TEST(Volume, TheRimCheckLetsAnEmptySlotWhoseWallHasSmallHolesBeFree) {
       0.4025804637, 456841225, 1.0, "{rack_random: true, any_wall_share: 0}");
   VolumeOptions without;
   without.rim_check = false;
+  without.right_view_check = false;  // (which alone rules out those places here too)
   const VolumeResult r =
       VolumeChecker(f.rig).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
   const VolumeResult old =
@@ -398,6 +408,35 @@ TEST(Volume, TheRimCheckLetsAnEmptySlotWhoseWallHasSmallHolesBeFree) {
   EXPECT_EQ(r.status, VolumeStatus::kFree) << r.message;
   EXPECT_EQ(old.status, VolumeStatus::kCannotTell) << old.message;
   EXPECT_TRUE(old.hiding_place_found) << old.message;
+}
+
+TEST(Volume, ACubeOnTheBeamsEdgeDoesNotMoveTheBeamAndIsNeverFree) {
+  // Frame 2 of scenes/suites/rack.yaml's long_cube_near: a 50 mm wooden cube on the front beam,
+  // its face flush with the beam's. Its face, on the beam's plane, made the rows above the
+  // beam's true edge agree with the face as a whole (ZNCC over the strip), the rear beam's top
+  // edge seen over the front beam passed for the outline, 22 mm high, and the box put on it left
+  // the cube below its floor's margin: "free" (once the right view check had ruled out the
+  // other places). Judged by runs of columns, the cube is 4% of the strip.
+  const RenderedFrame f =
+      LongSuiteFrame("{name: cube, frame: rack, position_mm: [200, 47, 75], size_mm: [50, 50, 50]}",
+                     1095366862, Eigen::Vector3d(-24.13127188, 1.635819453, 21.43787892),
+                     -1.526689611, -0.1425366147, 437730839);
+  const VolumeResult r =
+      VolumeChecker(f.rig).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
+  ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
+  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
+  const Eigen::Vector3d origin = f.camera_from_beam.translation();
+  const Eigen::Vector3d truth = origin + axis * (-origin.x() / axis.x());
+  EXPECT_NEAR(r.beam.edge_m.y(), truth.y(), 1.5e-3);
+  EXPECT_NEAR(r.beam.edge_m.z(), truth.z(), 1.5e-3);
+  EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
+  // The strips judged whole (one run across the window), as before: the rear beam's edge.
+  VolumeOptions whole;
+  whole.beam.strip_segment_px = 1 << 20;
+  const VolumeResult old =
+      VolumeChecker(f.rig, whole).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
+  ASSERT_EQ(old.beam.status, Status::kFound) << old.beam.message;
+  EXPECT_LT(old.beam.edge_m.y(), truth.y() - 0.015);
 }
 
 TEST(Volume, BadInputIsBadInput) {

@@ -73,7 +73,10 @@ struct BeamOptions {
   // least min_band_zncc and falls to at most peak_share of it with the plane moved by
   // peak_offset_px either way (a unique match, not shading), the rows just below the outline
   // agree at least below_share as well as the band, and the rows just above it (behind the
-  // beam) at most above_share as well as those below.
+  // beam) at most above_share as well as those below. The rows below and above are each taken
+  // in runs of strip_segment_px columns, their agreement the median over the runs: a 50 mm box
+  // on the beam, its face on the beam's plane, made the rows above the edge agree as a whole
+  // and the rear beam's top edge passed for the front's, 22 mm high (docs/RESULTS.md).
   double plane_inlier_px = 0.5;
   int plane_ransac_iterations = 100;
   int min_seed_pixels = 200;
@@ -84,6 +87,7 @@ struct BeamOptions {
   double below_share = 0.5;
   double above_share = 0.5;
   int outline_strip_px = 8;
+  int strip_segment_px = 32;
   // The fit runs on both images smoothed by a Gaussian of this sigma, without the pixels at or
   // above saturated_grey (8-bit scale; 16-bit input on its window's maximum) and their
   // neighbours in the row, for at most max_align_iterations Gauss-Newton steps.
