@@ -164,6 +164,7 @@ groups:
   # alone. Never free; cannot_tell with the reason.
   - name: short_volume_unmeasurable
     kind: volume
+    empty: true  # (dark or flat, but empty: free at a hint's exposure is no false free)
     volume_mm: [830, 400, 1200]
     scenes:
       - {base: ../short_empty_slot.yaml, name: short_flat_wall,
@@ -178,6 +179,7 @@ groups:
     require: {min_detection_rate: 1, max_false_free: 0}
   - name: long_volume_unmeasurable
     kind: volume
+    empty: true  # (dark or flat, but empty: free at a hint's exposure is no false free)
     volume_mm: [1240, 400, 800]
     scenes:
       - {base: ../long_empty_slot.yaml, name: long_flat_wall,

@@ -243,7 +243,10 @@ std::vector<FrameRecord> RunJob(const Suite& suite, const FrameJob& job,
   base.offset_yaw_deg = job.offset_yaw_deg;
   base.offset_roll_deg = job.offset_roll_deg;
   base.expected = group.expected;
-  if (group.kind == GroupKind::kVolume) base.expected_verdict = group.expected_volume;
+  if (group.kind == GroupKind::kVolume) {
+    base.expected_verdict = group.expected_volume;
+    base.volume_empty = group.volume_empty;
+  }
   std::vector<FrameRecord> records(suite.variants.size(), base);
   RenderedFrame frame;
   try {
@@ -484,13 +487,15 @@ std::vector<GroupSummary> Summarise(const Suite& suite, const std::vector<FrameR
         s.found += r->Found();
         s.errors += r->status == "error";
         if (r->Found() && r->ExpectedText() != ToString(Status::kFound)) ++s.false_found;
-        if (r->status == "free" && r->ExpectedText() != "free") ++s.false_free;
+        // (A free on an empty slot is not a false free, even where the group expects
+        // cannot_tell: that is the detection rate's to count.)
+        if (r->status == "free" && !r->volume_empty) ++s.false_free;
         const bool taken_again = !r->after_hint_status.empty();
         const std::string& final_status = taken_again ? r->after_hint_status : r->status;
         s.hinted += taken_again;
         s.correct_following_hint += final_status == r->ExpectedText();
         // (A hinted frame was not free: hints come with cannot_tell and low_confidence.)
-        s.false_free_following_hint += final_status == "free" && r->ExpectedText() != "free";
+        s.false_free_following_hint += final_status == "free" && !r->volume_empty;
         if (r->status != "error") {
           total_ms.push_back(r->localize_ms);
           for (const auto& [stage, ms] : r->stages.stages_ms) {

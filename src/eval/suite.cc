@@ -140,7 +140,7 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
   r.CheckKeys(map, key,
               {"name", "kind", "side", "scene", "scenes", "expect", "frames", "jitter_mm",
                "jitter_yaw_deg", "jitter_roll_deg", "vary_texture", "lateral_mm", "vertical_mm",
-               "depth_mm", "timing_repeats", "volume_mm", "expected_edge_mm", "require"});
+               "depth_mm", "timing_repeats", "volume_mm", "expected_edge_mm", "empty", "require"});
   SuiteGroup g;
   if (!map["name"]) r.Missing(map, key + ".name");
   g.name = r.String(map["name"], key + ".name");
@@ -172,9 +172,10 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
   }
   if (const YAML::Node n = map["expect"]) ReadExpected(r, n, key + ".expect", &g);
   const bool rack_group = IsRackGroup(g.kind);
-  for (const char* name : {"volume_mm", "expected_edge_mm", "jitter_roll_deg"}) {
+  for (const char* name : {"volume_mm", "empty", "expected_edge_mm", "jitter_roll_deg"}) {
+    const std::string field = name;
     const bool allowed =
-        std::string(name) == "volume_mm" ? g.kind == GroupKind::kVolume : rack_group;
+        field == "volume_mm" || field == "empty" ? g.kind == GroupKind::kVolume : rack_group;
     if (map[name] && !allowed) {
       r.Fail(map[name], YamlReader::Join(key, name),
              std::string("not a key of a ") + ToString(g.kind) + " group");
@@ -186,6 +187,8 @@ SuiteGroup ReadGroup(const YamlReader& r, const YAML::Node& map, const std::stri
     if (g.volume_mm.minCoeff() < 10 || g.volume_mm.maxCoeff() > 5000) {
       r.Fail(map["volume_mm"], key + ".volume_mm", "each must be in [10, 5000] mm");
     }
+    g.volume_empty = g.expected_volume == "free";
+    if (const YAML::Node n = map["empty"]) g.volume_empty = r.Bool(n, key + ".empty");
   }
   if (const YAML::Node n = map["expected_edge_mm"]) {
     g.expected_edge_mm = r.Vector3(n, key + ".expected_edge_mm");

@@ -69,6 +69,22 @@ TEST(Suite, ReadsGroupsScenesAndRequirements) {
       4.0, 1e-9);
 }
 
+TEST(Suite, AVolumeGroupSaysWhetherItsSlotsAreEmpty) {
+  // By default what the group expects says it; an empty slot too dark to measure says so itself.
+  const Suite suite = Parse(
+      "groups:\n"
+      "  - {name: a, kind: volume, scene: short_empty_slot.yaml, volume_mm: [800, 400, 1200]}\n"
+      "  - {name: b, kind: volume, scene: short_empty_slot.yaml, volume_mm: [800, 400, 1200],\n"
+      "     expect: occupied}\n"
+      "  - {name: c, kind: volume, scene: short_empty_slot.yaml, volume_mm: [800, 400, 1200],\n"
+      "     expect: cannot_tell, empty: true}\n");
+  ASSERT_EQ(suite.groups.size(), 3u);
+  EXPECT_TRUE(suite.groups[0].volume_empty);
+  EXPECT_FALSE(suite.groups[1].volume_empty);
+  EXPECT_TRUE(suite.groups[2].volume_empty);
+  EXPECT_EQ(suite.groups[2].expected_volume, "cannot_tell");
+}
+
 TEST(Suite, TheProjectsSuitesParse) {
   for (const char* name : {"smoke", "short", "long", "rack"}) {
     const Suite suite = LoadSuite(kScenes + "/suites/" + name + ".yaml");
@@ -140,6 +156,11 @@ TEST(Suite, ErrorsNameTheFileTheLineAndTheKey) {
       {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml,\n"
        "     require: {max_false_free: -1}}\n",
        "key 'groups[0].require.max_false_free': must not be negative"},
+      {"groups:\n  - {name: a, kind: beam, scene: short_empty_slot.yaml, empty: true}\n",
+       "key 'groups[0].empty': not a key of a beam group"},
+      {"groups:\n  - {name: a, kind: volume, scene: short_empty_slot.yaml,\n"
+       "     volume_mm: [800, 400, 1200], empty: maybe}\n",
+       "key 'groups[0].empty'"},
       {"groups:\n  - {name: a, kind: placement, scene: short_nominal.yaml, frames: 1000,\n"
        "     lateral_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10], vertical_mm: [1, 2, 3, 4, 5, 6, 7, 8, 9, "
        "10]}\n",

@@ -32,6 +32,7 @@ struct FrameRecord {
   Status expected = Status::kFound;
   // A volume group's expected verdict ("free", "occupied", "cannot_tell"); empty otherwise.
   std::string expected_verdict;
+  bool volume_empty = false;  // a volume group's SuiteGroup::volume_empty
   // The localizer's (beam locator's, volume check's) status, or "error" with the message when the
   // frame could not be made or localised at all (it still counts, as a frame that is not what was
   // expected).

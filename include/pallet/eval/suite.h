@@ -69,6 +69,11 @@ struct SuiteGroup {
   // Volume: "free", "occupied" or "cannot_tell" (VolumeStatus), for a box of volume_mm (width
   // along the beam, height, depth into the rack) standing on the beam.
   std::string expected_volume = "free";
+  // Volume: whether nothing stands in the box (the scenes' truth; suite key `empty`, by default
+  // whether the group expects free). A `free` on such a frame is not a free volume that is not:
+  // an empty slot too dark to measure expects cannot_tell, and at the exposure its camera hint
+  // asks for may be measured and free.
+  bool volume_empty = true;
   Eigen::Vector3d volume_mm = Eigen::Vector3d::Zero();
   // Beam and volume: where the beam's top front edge is expected (camera frame, mm); NaN: the
   // side's nominal slot (a face at the envelope's nominal distance on a beam 50 mm behind it).
