@@ -50,6 +50,13 @@ RenderedFrame LongSuiteFrame(const std::string& boxes, uint32_t texture_seed,
   return RenderStereoFrame(scene, noise_seed);
 }
 
+// The true beam edge's point at camera x = 0.
+Eigen::Vector3d TrueEdge(const RenderedFrame& f) {
+  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
+  const Eigen::Vector3d origin = f.camera_from_beam.translation();
+  return origin + axis * (-origin.x() / axis.x());
+}
+
 // The suite's long-side volume and where it expects the beam's edge.
 const Eigen::Vector3d kLongVolume(1.24, 0.4, 0.8);
 const Eigen::Vector3d kLongExpectedEdge(0.0, 0.072, 1.4);
@@ -302,9 +309,7 @@ TEST(Volume, ABoardLyingAlongTheSlotOnTheBeamIsNotTakenForTheBeam) {
       checker.CheckOnBeam(f.left, f.right, Eigen::Vector3d(1.222734, 0.397669, 0.8),
                           NominalBeamEdgeM(PalletSide::kLong));
   ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
-  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
-  const Eigen::Vector3d origin = f.camera_from_beam.translation();
-  const Eigen::Vector3d truth = origin + axis * (-origin.x() / axis.x());
+  const Eigen::Vector3d truth = TrueEdge(f);
   EXPECT_NEAR(r.beam.edge_m.y(), truth.y(), 1.5e-3);
   EXPECT_NEAR(r.beam.edge_m.z(), truth.z(), 1.5e-3);
   EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
@@ -424,9 +429,7 @@ TEST(Volume, ACubeOnTheBeamsEdgeDoesNotMoveTheBeamAndIsNeverFree) {
   const VolumeResult r =
       VolumeChecker(f.rig).CheckOnBeam(f.left, f.right, kLongVolume, kLongExpectedEdge);
   ASSERT_EQ(r.beam.status, Status::kFound) << r.beam.message;
-  const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
-  const Eigen::Vector3d origin = f.camera_from_beam.translation();
-  const Eigen::Vector3d truth = origin + axis * (-origin.x() / axis.x());
+  const Eigen::Vector3d truth = TrueEdge(f);
   EXPECT_NEAR(r.beam.edge_m.y(), truth.y(), 1.5e-3);
   EXPECT_NEAR(r.beam.edge_m.z(), truth.z(), 1.5e-3);
   EXPECT_NE(r.status, VolumeStatus::kFree) << r.message;
