@@ -11,31 +11,28 @@ namespace pallet::volume_internal {
 RightView::RightView(const RectifiedCamera& cam, const VolumeBox& box,
                      const DisparityMap& disparity, int scale, double reach_px, double behind_px)
     : cam_(cam),
+      disparity_(disparity),
       box_(box),
       box_from_camera_(box.camera_from_volume.linear().transpose()),
       origin_(-(box_from_camera_ * box.camera_from_volume.translation())),
       roi_(disparity.roi_px),
       scale_(scale),
       reach_px_(reach_px),
-      behind_px_(behind_px) {
-  const cv::Mat& d = disparity.disparity_px;
-  const bool completion = !disparity.completed.empty();
+      behind_px_(behind_px) {}
+
+void RightView::MakeLanded() const {
+  const cv::Mat& d = disparity_.disparity_px;
   double most = 0;
-  for (int y = 0; y < d.rows; ++y) {
-    const float* row = d.ptr<float>(y);
-    const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
-    for (int x = 0; x < d.cols; ++x) {
-      if (valid[x] && std::isfinite(row[x])) most = std::max(most, static_cast<double>(row[x]));
-    }
-  }
-  const int reach = static_cast<int>(std::ceil(most)) + 1;
+  if (!d.empty()) cv::minMaxLoc(d, nullptr, &most, nullptr, nullptr, disparity_.valid);
+  const int reach = static_cast<int>(std::ceil(std::max(0.0, most))) + 1;
   x0_ = roi_.x - reach;
   landed_ =
       cv::Mat(d.rows, d.cols + reach, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  const bool completion = !disparity_.completed.empty();
   for (int y = 0; y < d.rows; ++y) {
     const float* row = d.ptr<float>(y);
-    const uint8_t* valid = disparity.valid.ptr<uint8_t>(y);
-    const uint8_t* completed = completion ? disparity.completed.ptr<uint8_t>(y) : nullptr;
+    const uint8_t* valid = disparity_.valid.ptr<uint8_t>(y);
+    const uint8_t* completed = completion ? disparity_.completed.ptr<uint8_t>(y) : nullptr;
     float* landed = landed_.ptr<float>(y);
     for (int x = 0; x < d.cols; ++x) {
       // A disparity a plane gave (completion) is not a match of the pixel's own block.
@@ -89,6 +86,7 @@ bool RightView::RulesOut(double t, const Eigen::Vector2d& centre_px,
   y_lo += reach_px_;
   y_hi -= reach_px_;
   if (!(x_lo <= x_hi && y_lo <= y_hi)) return false;
+  if (landed_.empty()) MakeLanded();
   // To the map's pixels (those whose centres lie in the rectangle).
   auto to_map = [&](double q) { return (q + 0.5) / scale_ - 0.5; };
   const int c0 = std::max(0, static_cast<int>(std::ceil(to_map(x_lo))) - x0_);

@@ -26,7 +26,8 @@ class RightView {
  public:
   // `disparity` at matching scale `scale` (its window the sight map's); reach_px: the matcher's
   // block's half-width (full size); behind_px: how much smaller a disparity must be than the
-  // object's to be behind it (full size).
+  // object's to be behind it (full size). The map of where matches land is made when a place is
+  // first asked about (most frames ask about none). `disparity` must outlive the view.
   RightView(const RectifiedCamera& cam, const VolumeBox& box, const DisparityMap& disparity,
             int scale, double reach_px, double behind_px);
 
@@ -36,15 +37,18 @@ class RightView {
   bool RulesOut(double t, const Eigen::Vector2d& centre_px, const Eigen::Vector2d& face_m) const;
 
  private:
+  void MakeLanded() const;
+
   const RectifiedCamera& cam_;
+  const DisparityMap& disparity_;
   const VolumeBox& box_;
   Eigen::Matrix3d box_from_camera_;
   Eigen::Vector3d origin_;  // the camera's centre in the box frame
   // Per pixel of the right image (the window's rows, columns from column x0_ on, at matching
   // scale): the smallest disparity (full size) of a left pixel whose own match landed there;
   // infinity where none did.
-  cv::Mat landed_;
-  int x0_ = 0;
+  mutable cv::Mat landed_;
+  mutable int x0_ = 0;
   cv::Rect roi_;
   int scale_ = 1;
   double reach_px_ = 0, behind_px_ = 0;
