@@ -67,6 +67,11 @@ void BeamOptions::Check() const {
           "max_face_pitch_offset_deg in (0, 90]");
   Require(outline_strip_px >= 2 && max_align_iterations >= 1 && strip_segment_px >= 8, kBeam,
           "outline_strip_px must be >= 2, max_align_iterations >= 1 and strip_segment_px >= 8");
+  Require(hidden_min_nearer_mm > 0 && hidden_max_nearer_mm > hidden_min_nearer_mm &&
+              hidden_min_zncc > 0 && hidden_min_zncc < 1,
+          kBeam,
+          "hidden_min_nearer_mm must be > 0, hidden_max_nearer_mm above it and hidden_min_zncc in "
+          "(0, 1)");
   Require(min_measured_share_for_no_rack > 0 && min_measured_share_for_no_rack <= 1, kBeam,
           "min_measured_share_for_no_rack must be in (0, 1]");
   Require(target_mean_grey > 0 && target_mean_grey <= 255 && max_saturated_share >= 0 &&
@@ -447,7 +452,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
 
   // Something nearer than the face just above the edge (a pallet's bottom board, a load) hides
   // the edge: what was found is that thing's lower edge.
-  const int hidden = HiddenColumns(f, outline);
+  const int hidden = HiddenColumns(o, f, outline);
   if (hidden > static_cast<int>(outline.points.size()) / 3) {
     result.status = Status::kLowConfidence;
     message << "cannot tell where the beam's top edge is: something nearer than the beam's face "

@@ -158,8 +158,10 @@ OutlineSearch FindOutline(const BeamOptions& o, const BeamFrame& f,
                           const std::optional<Eigen::Vector3d>& seed, double expected_z,
                           const SearchWindow& window);
 
-// The edge's columns where the depth stage measured something nearer than the face just above.
-int HiddenColumns(const BeamFrame& f, const Outline& outline);
+// The edge's columns where something nearer than the face lies just above the outline: the depth
+// stage measured it, or the rows above agree best, as a peak, through a plane parallel to the
+// face and hidden_min_nearer_mm to hidden_max_nearer_mm nearer (per run of strip_segment_px).
+int HiddenColumns(const BeamOptions& o, const BeamFrame& f, const Outline& outline);
 
 // The share of the band that the depth stage measured on the plane (for the record).
 double MeasuredShare(const BeamOptions& o, const BeamFrame& f, const Outline& outline);

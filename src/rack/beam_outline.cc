@@ -254,8 +254,52 @@ OutlineSearch FindOutline(const BeamOptions& o, const BeamFrame& f,
   return search;
 }
 
-// The edge's columns where the depth stage measured something nearer than the face just above.
-int HiddenColumns(const BeamFrame& f, const Outline& outline) {
+// Whether something nearer than the face lies on most of the edge, from both images: the rows
+// above the outline, in runs of strip_segment_px columns, through planes parallel to the face
+// from the face to hidden_max_nearer_mm nearer; their agreement at each plane the median over the
+// runs. Hidden where that median's best, hidden_min_nearer_mm nearer or more, reaches
+// hidden_min_zncc and the face plane's own is at most peak_share of it. A board grained along its
+// length (a pallet's bottom board on the beam) gives the depth stage nothing there, and its lower
+// edge passed for the beam's, 8 mm low. The median over the runs: one run's best plane is often
+// chance (0.2-0.5 over 256 pixels and some 30 planes), the median of 30 runs' much less so.
+bool NearerAbove(const BeamOptions& o, const BeamFrame& f, const Outline& outline) {
+  const double u_mid = f.roi.x + (f.roi.width - 1) / 2.0;
+  const double d0 = PlaneAt(outline.plane.abc, u_mid, outline.line.At(u_mid));
+  if (!(d0 > 0)) return false;
+  const double z0 = f.cam.fb / d0;
+  const double z_near = z0 - o.hidden_max_nearer_mm / 1000.0;
+  const double shift_min = f.cam.fb / (z0 - o.hidden_min_nearer_mm / 1000.0) - d0;
+  const double shift_max = z_near > 0.1 ? f.cam.fb / z_near - d0 : shift_min;
+  if (!(shift_max > shift_min)) return false;
+  constexpr double kStepPx = 0.5;
+  double d_max = 0;
+  for (int u : {f.roi.x, f.roi.x + f.roi.width - 1}) {
+    d_max = std::max(d_max, PlaneAt(outline.plane.abc, u, outline.line.At(u)));
+  }
+  const int margin = static_cast<int>(std::ceil(d_max + shift_max)) + 3;
+  const std::vector<cv::Point> strip =
+      BandPixels(f, outline.line, -2.0 - o.outline_strip_px, -2.0, margin);
+  const int steps = static_cast<int>(std::floor(shift_max / kStepPx));
+  std::vector<double> agreement(static_cast<size_t>(steps + 1));
+  for (int k = 0; k <= steps; ++k) {
+    agreement[static_cast<size_t>(k)] = MedianPlaneZncc(
+        f, strip, outline.plane.abc + Eigen::Vector3d(0, 0, k * kStepPx), o.strip_segment_px);
+  }
+  int best = -1;
+  for (int k = static_cast<int>(std::ceil(shift_min / kStepPx)); k <= steps; ++k) {
+    if (best < 0 || agreement[static_cast<size_t>(k)] > agreement[static_cast<size_t>(best)]) {
+      best = k;
+    }
+  }
+  if (best < 0) return false;
+  const double peak = agreement[static_cast<size_t>(best)];
+  return peak >= o.hidden_min_zncc && agreement[0] <= o.peak_share * peak;
+}
+
+// The edge's columns where something nearer than the face lies just above it: measured by the
+// depth stage, or seen by both images (NearerAbove).
+int HiddenColumns(const BeamOptions& o, const BeamFrame& f, const Outline& outline) {
+  if (NearerAbove(o, f, outline)) return static_cast<int>(outline.points.size());
   int hidden = 0;
   for (const Eigen::Vector2d& p : outline.points) {
     const int x = static_cast<int>(p.x()) - f.roi.x;

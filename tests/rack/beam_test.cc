@@ -156,6 +156,31 @@ TEST(Beam, APalletStandingOnTheLongSidesBeamIsNotTakenForIt) {
   EXPECT_NE(r.message.find("cannot tell"), std::string::npos) << r.message;
 }
 
+TEST(Beam, ABoardGrainedAlongItsLengthOnTheBeamHidesItsEdge) {
+  // Frame 1 of a beam group of long_nominal pallets standing in the slot (appearance drawn at
+  // random): the bottom board, 50 mm nearer than the beam's face and grained along its length,
+  // gives the depth stage no pixel above the edge, and its lower edge was taken for the beam's:
+  // found, 7.8 mm low, with a 1-sigma of 0.5 mm. Both images show the board nearer.
+  Scene scene = ParseScene(
+      "base: long_nominal.yaml\n"
+      "appearance: {random: true, rack_random: true}\n"
+      "texture_seed: 718932562\n",
+      "beam_test.yaml", kScenes);
+  MoveRack({-6.621, -8.404, 7.082}, -0.4347, -0.2659, &scene);
+  const RenderedFrame f = RenderStereoFrame(scene, 1466025866);
+  ASSERT_TRUE(f.pallet_present);
+  BeamOptions options;
+  options.expected_edge_m = NominalBeamEdgeM(PalletSide::kLong);
+  const BeamResult r = BeamLocator(f.rig, options).Locate(f.left, f.right);
+  EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
+  EXPECT_NE(r.message.find("something nearer"), std::string::npos) << r.message;
+  // Without the images' test the board's edge passes for the beam's, millimetres low.
+  options.hidden_min_zncc = 0.99;
+  const BeamResult without = BeamLocator(f.rig, options).Locate(f.left, f.right);
+  ASSERT_EQ(without.status, Status::kFound) << without.message;
+  EXPECT_GT(without.edge_m.y() - TrueEdge(f).y(), 5e-3);
+}
+
 TEST(Beam, AFitThatRunsOffBeyondTheTurnsLookedForCannotTell) {
   // Frame 1 of scenes/suites/rack.yaml's short_beam group (its texture seed and placement): a
   // beam of faint paint (contrast 0.036) under a dimmed lamp, whose face fit ran off to a yaw of
@@ -247,6 +272,8 @@ TEST(Beam, OptionsCheckRejectsWhatCannotWork) {
   rejects([](BeamOptions* o) { o->tile_px = 0; });
   rejects([](BeamOptions* o) { o->plane_sigma_scale = 0.5; });
   rejects([](BeamOptions* o) { o->plane_sigma_scale = std::nan(""); });
+  rejects([](BeamOptions* o) { o->hidden_max_nearer_mm = o->hidden_min_nearer_mm; });
+  rejects([](BeamOptions* o) { o->hidden_min_zncc = 0; });
   BeamOptions fine;
   EXPECT_NO_THROW(fine.Check());
 }

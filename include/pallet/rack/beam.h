@@ -88,6 +88,18 @@ struct BeamOptions {
   double above_share = 0.5;
   int outline_strip_px = 8;
   int strip_segment_px = 32;
+  // Something nearer than the face lying on the edge (a pallet's bottom board, a load standing on
+  // the beam) hides it, and its own lower edge passes for the beam's: low_confidence where the
+  // depth stage measured something nearer just above the edge in more than a third of its
+  // columns, or where the rows above the edge (outline_strip_px, in runs of strip_segment_px
+  // columns, the median over the runs) agree best through a plane parallel to the face and
+  // hidden_min_nearer_mm to hidden_max_nearer_mm nearer, at least hidden_min_zncc, with the
+  // face's own agreement there at most peak_share of that. hidden_min_zncc: the empty beams of
+  // two draws (163 frames) reach at most 0.17 by chance, most bottom boards of pallets standing
+  // on the beam 0.2 to 0.9 (docs/RESULTS.md).
+  double hidden_min_nearer_mm = 10.0;
+  double hidden_min_zncc = 0.2;
+  double hidden_max_nearer_mm = 150.0;
   // The fit runs on both images smoothed by a Gaussian of this sigma, without the pixels at or
   // above saturated_grey (8-bit scale; 16-bit input on its window's maximum) and their
   // neighbours in the row, for at most max_align_iterations Gauss-Newton steps.
