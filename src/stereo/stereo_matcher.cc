@@ -13,6 +13,23 @@
 #include "../core/steady_clock.h"
 
 namespace pallet {
+namespace {
+
+// Rows beyond those the search reads that are set to the nearest of them (RepeatEdgeRows).
+constexpr int kRepeatedRows = 16;
+
+// Sets up to `count` rows above and below `rows` of `image` to its first and last row.
+void RepeatEdgeRows(cv::Range rows, int count, cv::Mat* image) {
+  if (rows.empty()) return;
+  for (int k = 1; k <= count; ++k) {
+    if (rows.start - k >= 0) image->row(rows.start).copyTo(image->row(rows.start - k));
+    if (rows.end - 1 + k < image->rows) {
+      image->row(rows.end - 1).copyTo(image->row(rows.end - 1 + k));
+    }
+  }
+}
+
+}  // namespace
 
 void StereoOptions::Check() const {
   window.Check();
@@ -162,6 +179,11 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   auto start = SteadyClock::now();
   const cv::Range rows = RowsRead(options_.disparity, result.window.roi_px, rig_.image_size.height);
   if (!Rectify(left, right, rows, &left_grey, &right_grey, &error)) return fail(error);
+  // A filter that reads a few rows beyond the filled ones (a Gaussian's or a Sobel's support, a
+  // block's half on a window at their edge) sees the nearest filled row repeated there, not
+  // whatever the unset rows hold: the beam's smoothed images read them, and a frame's result
+  // changed from one run to the next.
+  for (cv::Mat* grey : {&left_grey, &right_grey}) RepeatEdgeRows(rows, kRepeatedRows, grey);
   result.timings.Add("rectify", MsSince(start));
   // (Kept when the depth stage fails too: the caller still judges the window's exposure.)
   result.left_rectified = left_grey;

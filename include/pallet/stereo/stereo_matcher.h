@@ -29,8 +29,10 @@ struct StereoResult {
   DisparityMap disparity;
   OrganizedCloud cloud;
   // The rectified grey images (CV_32F, full size, in the input's grey units); only the rows in
-  // rows_read are filled. left_rectified_roi is the window of the left one. Set once the images
-  // are rectified, also when the depth stage then fails (a black or textureless window).
+  // rows_read are filled, and the 16 rows beyond each end of them repeat its row (a filter that
+  // reads a little beyond them reads no unset memory); the other rows are unset.
+  // left_rectified_roi is the window of the left one. Set once the images are rectified, also
+  // when the depth stage then fails (a black or textureless window).
   cv::Mat left_rectified;
   cv::Mat right_rectified;
   cv::Range rows_read;
