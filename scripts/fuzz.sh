@@ -48,6 +48,8 @@ cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_R
 build_targets=("${target}_fuzz")
 if [ "$target" = localize ] || [ "$target" = frame_input ]; then
   build_targets+=(pallet_cli fuzz_seeds)  # their seeds are frames that `pallet render` draws
+elif [ "$target" = config ]; then
+  build_targets+=(pallet_cli)  # its seeds are what `pallet config --defaults` prints
 fi
 cmake --build "$BUILD_DIR" -j"${JOBS:-2}" --target "${build_targets[@]}"
 
@@ -88,6 +90,12 @@ case $target in
     done
     ;;
   scene) cp scenes/*.yaml "$corpus/" ;;
+  config)
+    # The defaults files of both configurations and a file changing a few options.
+    "$BUILD_DIR/bin/pallet" config --defaults >"$corpus/seed_locate.yaml"
+    "$BUILD_DIR/bin/pallet" config --defaults --rack >"$corpus/seed_rack.yaml"
+    printf 'volume:\n  beam: {hidden_min_zncc: 0.3}\n  right_view_check: false\n' >"$corpus/seed_few.yaml"
+    printf 'localizer: {stereo: {disparity: {matcher: block_matching}}}\n' >"$corpus/seed_matcher.yaml" ;;
   suite) cp scenes/suites/*.yaml "$corpus/" ;;
   truck_from_camera)
     cp calib/*.yaml "$corpus/"

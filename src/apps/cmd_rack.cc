@@ -1,5 +1,5 @@
 // pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
-//             [--expect-mm X,Y,Z] [--json OUT] [--overlay OUT.png]
+//             [--expect-mm X,Y,Z] [--config FILE.yaml] [--json OUT] [--overlay OUT.png]
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -20,13 +20,15 @@
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/report.h"
 #include "pallet/rack/beam.h"
+#include "pallet/rack/config.h"
 
 namespace pallet::apps {
 namespace {
 
 const char kUsage[] =
     "usage: pallet rack --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence PATH)\n"
-    "                   [--expect-mm X,Y,Z] [--json OUT] [--overlay OUT.png]\n"
+    "                   [--expect-mm X,Y,Z] [--config FILE.yaml] [--json OUT]\n"
+    "                   [--overlay OUT.png]\n"
     "  finds the rack's front beam in one stereo frame: its top front edge (camera_from_beam,\n"
     "  x along the edge, z into the rack), its height and depth with 1-sigma, and its yaw\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
@@ -37,6 +39,8 @@ const char kUsage[] =
     "  --expect-mm  where the top front edge is expected in the camera frame, millimetres\n"
     "               (default 0,72,1000: the beam under a pallet at the short side's nominal\n"
     "               950 mm)\n"
+    "  --config     a YAML file setting options of the beam (volume.beam) by name (start from\n"
+    "               `pallet config --defaults --rack`); the JSON records it under `config`\n"
     "  --json       writes the result as JSON; --overlay writes the overlay picture\n"
     "exit status: 0 found, 3 no_rack or low_confidence (the message says why), 1 bad input,\n"
     "  2 usage\n";
@@ -48,13 +52,14 @@ struct RackArgs {
   std::string sequence;  // --sequence: a folder or a video
   bool has_expected = false;
   Eigen::Vector3d expected_m = Eigen::Vector3d::Zero();
+  std::string config_path;
   std::string json_path;
   std::string overlay_path;
 };
 
 RackArgs ParseArgs(const Args& args) {
   const ArgParser parser(
-      args, {"rig", "left", "right", "sbs", "sequence", "expect-mm", "json", "overlay"});
+      args, {"rig", "left", "right", "sbs", "sequence", "expect-mm", "config", "json", "overlay"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
   }
@@ -69,6 +74,7 @@ RackArgs ParseArgs(const Args& args) {
     parsed.has_expected = true;
     parsed.expected_m = ParseExpectMm(parser.Get("expect-mm"));
   }
+  parsed.config_path = parser.Get("config", "");
   if (parser.Has("json")) parsed.json_path = parser.Get("json");
   if (parser.Has("overlay")) parsed.overlay_path = parser.Get("overlay");
   return parsed;
@@ -145,7 +151,8 @@ cv::Mat BeamOverlay(const cv::Mat& rectified_left, const BeamResult& r) {
 }
 
 // One JSON line per frame of the sequence.
-int RunSequence(const RackArgs& args, const StereoRig& rig, const BeamOptions& options) {
+int RunSequence(const RackArgs& args, const StereoRig& rig, const BeamOptions& options,
+                const std::string& config_json) {
   std::unique_ptr<BeamLocator> locator;
   try {
     locator = std::make_unique<BeamLocator>(rig, options);
@@ -154,7 +161,8 @@ int RunSequence(const RackArgs& args, const StereoRig& rig, const BeamOptions& o
   }
   SequenceLines lines(args.json_path);
   auto emit = [&](const BeamResult& r, const std::string& source) {
-    lines.Emit(BeamJson(r, options.expected_edge_m), ToString(r.status), source);
+    lines.Emit(WithKey(BeamJson(r, options.expected_edge_m), "config", config_json),
+               ToString(r.status), source);
   };
   const bool complete = ForEachFrame(
       args.sequence, rig, args.input.rig_path,
@@ -176,9 +184,12 @@ int Run(const RackArgs& args) {
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
     std::cerr << "pallet rack: warning: " << warning << "\n";
   }
-  BeamOptions options;
+  const RackConfig config =
+      args.config_path.empty() ? RackConfig() : ReadRackConfig(args.config_path);
+  const std::string config_json = ConfigJson(config, args.config_path);
+  BeamOptions options = config.volume.beam;
   if (args.has_expected) options.expected_edge_m = args.expected_m;
-  if (!args.sequence.empty()) return RunSequence(args, rig, options);
+  if (!args.sequence.empty()) return RunSequence(args, rig, options, config_json);
   BeamResult result;
   const Eigen::Vector3d expected = options.expected_edge_m;
   cv::Mat left, right;
@@ -191,7 +202,9 @@ int Run(const RackArgs& args) {
     result.status = Status::kBadInput;
     result.message = e.what();
   }
-  if (!args.json_path.empty()) WriteText(args.json_path, BeamJson(result, expected));
+  if (!args.json_path.empty()) {
+    WriteText(args.json_path, WithKey(BeamJson(result, expected), "config", config_json));
+  }
   if (!args.overlay_path.empty()) {
     WriteImage(args.overlay_path, BeamOverlay(RectifiedLeftImage(rig, left), result));
   }

@@ -1,7 +1,7 @@
 // pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME | --sequence DIR|VIDEO)
 //                     --volume-mm W,H,D
 //                     (--above-beam [--expect-mm X,Y,Z] | --center-mm X,Y,Z)
-//                     [--json OUT] [--overlay OUT.png]
+//                     [--config FILE.yaml] [--json OUT] [--overlay OUT.png]
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -18,6 +18,7 @@
 #include "pallet/core/error.h"
 #include "pallet/core/stereo_rig.h"
 #include "pallet/locate/report.h"
+#include "pallet/rack/config.h"
 #include "pallet/rack/volume.h"
 
 #include "pallet/core/rectified_camera.h"
@@ -29,7 +30,8 @@ const char kUsage[] =
     "usage: pallet check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME |\n"
     "                           --sequence PATH)\n"
     "                           --volume-mm W,H,D (--above-beam [--expect-mm X,Y,Z] |\n"
-    "                           --center-mm X,Y,Z) [--json OUT] [--overlay OUT.png]\n"
+    "                           --center-mm X,Y,Z) [--config FILE.yaml] [--json OUT]\n"
+    "                           [--overlay OUT.png]\n"
     "  is a box of the slot free? from one stereo frame: free, occupied (with what occupies\n"
     "  it: its size and position) or cannot_tell (with the reason: too little of it seen)\n"
     "  --rig        the rig the images come from (raw images for a raw rig)\n"
@@ -42,6 +44,8 @@ const char kUsage[] =
     "               beam's top front edge (a pallet's overhang); the beam is found first, its\n"
     "               edge expected at --expect-mm (camera frame, mm; default 0,72,1000)\n"
     "  --center-mm  or the box's centre in the camera frame (mm), its axes the camera's\n"
+    "  --config     a YAML file setting options of the check and the beam by name (start from\n"
+    "               `pallet config --defaults --rack`); the JSON records it under `config`\n"
     "  --json       writes the result as JSON; --overlay writes the overlay picture (the box,\n"
     "               what was seen through it in green, in it in red, hidden in orange,\n"
     "               unmeasured in blue; where a smallest object could stand unseen in\n"
@@ -58,6 +62,7 @@ struct VolumeArgs {
   bool above_beam = false;
   Eigen::Vector3d expected_edge_m{0.0, 0.072, 1.0};
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
+  std::string config_path;
   std::string json_path;
   std::string overlay_path;
 };
@@ -65,7 +70,7 @@ struct VolumeArgs {
 VolumeArgs ParseArgs(const Args& args) {
   const ArgParser parser(args,
                          {"rig", "left", "right", "sbs", "sequence", "volume-mm", "expect-mm",
-                          "center-mm", "json", "overlay"},
+                          "center-mm", "config", "json", "overlay"},
                          {"above-beam"});
   if (!parser.Positional().empty()) {
     throw UsageError("unexpected argument '" + parser.Positional()[0] + "'");
@@ -90,6 +95,7 @@ VolumeArgs ParseArgs(const Args& args) {
   if (parser.Has("center-mm")) {
     parsed.center_m = ParseMillimetres3(parser.Get("center-mm"), "--center-mm", "X,Y,Z");
   }
+  parsed.config_path = parser.Get("config", "");
   if (parser.Has("json")) parsed.json_path = parser.Get("json");
   if (parser.Has("overlay")) parsed.overlay_path = parser.Get("overlay");
   return parsed;
@@ -236,10 +242,11 @@ VolumeResult CheckFrame(const VolumeArgs& args, const VolumeChecker& checker, co
 }
 
 // One JSON line per frame of the sequence.
-int RunSequence(const VolumeArgs& args, const StereoRig& rig, const VolumeChecker& checker) {
+int RunSequence(const VolumeArgs& args, const StereoRig& rig, const VolumeChecker& checker,
+                const std::string& config_json) {
   SequenceLines lines(args.json_path);
   auto emit = [&](const VolumeResult& r, const std::string& source) {
-    lines.Emit(VolumeJson(r), ToString(r.status), source);
+    lines.Emit(WithKey(VolumeJson(r), "config", config_json), ToString(r.status), source);
   };
   const bool complete = ForEachFrame(
       args.sequence, rig, args.input.rig_path,
@@ -260,8 +267,11 @@ int Run(const VolumeArgs& args) {
   for (const std::string& warning : CheckRigUnits(rig).warnings) {
     std::cerr << "pallet check-volume: warning: " << warning << "\n";
   }
-  const VolumeChecker checker(rig);
-  if (!args.sequence.empty()) return RunSequence(args, rig, checker);
+  const RackConfig config =
+      args.config_path.empty() ? RackConfig() : ReadRackConfig(args.config_path);
+  const std::string config_json = ConfigJson(config, args.config_path);
+  const VolumeChecker checker(rig, config.volume);
+  if (!args.sequence.empty()) return RunSequence(args, rig, checker, config_json);
   cv::Mat left, right;
   ReadStereoInput(args.input, rig, &left, &right);
   const VolumeResult result = CheckFrame(args, checker, left, right);
@@ -269,7 +279,9 @@ int Run(const VolumeArgs& args) {
     WriteImage(args.overlay_path,
                VolumeOverlay(checker.RectifiedLeft(left), result, checker.rectification()));
   }
-  if (!args.json_path.empty()) WriteText(args.json_path, VolumeJson(result));
+  if (!args.json_path.empty()) {
+    WriteText(args.json_path, WithKey(VolumeJson(result), "config", config_json));
+  }
   if (result.status == VolumeStatus::kBadInput) {
     std::cerr << "pallet check-volume: bad input: " << result.message << "\n";
     return 1;

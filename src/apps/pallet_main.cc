@@ -16,11 +16,11 @@ void PrintUsage() {
          "         [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
          "      find the pallet: pose, pockets, 1-sigma, status (the product's main job)\n"
          "  rack --rig RIG.yaml (--left L --right R | --sbs FRAME) [--expect-mm X,Y,Z]\n"
-         "       [--json OUT] [--overlay OUT.png]\n"
+         "       [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
          "      find the rack's front beam: its top front edge, height, depth, yaw, 1-sigma\n"
          "  check-volume --rig RIG.yaml (--left L --right R | --sbs FRAME) --volume-mm W,H,D\n"
          "               (--above-beam [--expect-mm X,Y,Z] | --center-mm X,Y,Z)\n"
-         "               [--json OUT] [--overlay OUT.png]\n"
+         "               [--config FILE.yaml] [--json OUT] [--overlay OUT.png]\n"
          "      is a box of the slot free: free, occupied (by what) or cannot_tell (why)\n"
          "  render SCENE.yaml (--out DIR | --video DIR) [--seed N] [--frames N]\n"
          "      render a synthetic stereo scene with its ground truth\n"
@@ -40,8 +40,9 @@ void PrintUsage() {
          "      run evaluation suites on rendered scenes: per-frame results, summary, plots\n"
          "  model --json [--side short|long]\n"
          "      the EPAL model's parts and faces as JSON, for tools outside the product\n"
-         "  config --defaults | --show FILE.yaml\n"
-         "      every option `locate --config` takes, with its default and unit\n";
+         "  config (--defaults | --show FILE.yaml) [--rack]\n"
+         "      every option `locate --config` (or with --rack, `rack` and `check-volume\n"
+         "      --config`) takes, with its default and unit\n";
 }
 
 }  // namespace

@@ -2,182 +2,19 @@
 // (options_table.inc, generated from the headers by scripts/gen_options_table.py).
 #include "pallet/locate/config.h"
 
-#include <cstdio>
-#include <cstdlib>
-#include <map>
-#include <set>
-#include <sstream>
 #include <stdexcept>
 
-#include "../core/json_writer.h"
-#include "../core/yaml_reader.h"
 #include "pallet/core/error.h"
 
 namespace pallet {
 namespace {
 
-using Matcher = DisparityOptions::Matcher;
-
-struct MatcherName {
-  Matcher matcher;
-  const char* name;
-};
-constexpr MatcherName kMatchers[] = {{Matcher::kGradientSad, "gradient_sad"},
-                                     {Matcher::kBlockMatching, "block_matching"},
-                                     {Matcher::kSemiGlobal, "semi_global"}};
-
-// Calls v(name, field, help) for every option of `c`.
-template <typename Config, typename Visitor>
-void VisitOptions(Config& c, Visitor&& v) {
-#define OPTION(path, help) v(#path, c.path, help);
+OptionFields FieldsOf(LocateConfig& c) {
+  OptionFields fields;
+#define OPTION(path, help) fields.push_back({#path, help, &c.path});
 #include "options_table.inc"
 #undef OPTION
-}
-
-// The unit an option's name ends in; empty for counts, shares, ratios and switches.
-std::string UnitOf(const std::string& name) {
-  static const std::pair<const char*, const char*> kSuffixes[] = {
-      {"_grey_per_px", "grey levels (8-bit) per px"},
-      {"_sobel_per_px", "3x3 Sobel response (8 per grey level) per px"},
-      {"_per_block_px", "per pixel of the block"},
-      {"_mm", "mm"},
-      {"_px", "px"},
-      {"_deg", "deg"},
-      {"_percent", "%"},
-      {"_grey", "grey levels (8-bit)"},
-      {"_sigmas", "standard deviations"},
-      {"_chi_square", "chi-square (6 degrees of freedom)"},
-  };
-  for (const auto& [suffix, unit] : kSuffixes) {
-    const std::string s(suffix);
-    if (name.size() > s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0) {
-      return unit;
-    }
-  }
-  return "";
-}
-
-// The shortest text that reads back as the same double.
-std::string NumberText(double value) {
-  char text[64];
-  for (int precision = 6; precision <= 17; ++precision) {
-    std::snprintf(text, sizeof(text), "%.*g", precision, value);
-    if (std::strtod(text, nullptr) == value) break;
-  }
-  return text;
-}
-
-std::string ValueText(double v) { return NumberText(v); }
-std::string ValueText(int v) { return std::to_string(v); }
-std::string ValueText(bool v) { return v ? "true" : "false"; }
-std::string ValueText(Matcher v) {
-  for (const MatcherName& m : kMatchers) {
-    if (m.matcher == v) return m.name;
-  }
-  return "unknown";
-}
-std::string ValueText(const cv::Rect& r) {
-  return "[" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.width) +
-         ", " + std::to_string(r.height) + "]";
-}
-
-std::string KindOf(double) { return "number"; }
-std::string KindOf(int) { return "integer"; }
-std::string KindOf(bool) { return "bool"; }
-std::string KindOf(Matcher) {
-  std::string kind;
-  for (const MatcherName& m : kMatchers) kind += (kind.empty() ? "" : " | ") + std::string(m.name);
-  return kind;
-}
-std::string KindOf(const cv::Rect&) { return "rect [x, y, width, height]"; }
-
-struct Lister {
-  std::vector<OptionInfo>* out;
-  template <typename T>
-  void operator()(const char* name, const T& field, const char* help) const {
-    out->push_back({name, KindOf(field), UnitOf(name), ValueText(field), help});
-  }
-};
-
-// Writes the options named in `names` as JSON keys with typed values.
-struct JsonValues {
-  const std::set<std::string>& names;
-  JsonWriter* json;
-  template <typename T>
-  void operator()(const char* name, const T& field, const char*) const {
-    if (!names.count(name)) return;
-    json->Key(name);
-    Write(field);
-  }
-  void Write(double v) const { json->Value(v); }
-  void Write(int v) const { json->Value(v); }
-  void Write(bool v) const { json->Value(v); }
-  void Write(Matcher v) const { json->Value(ValueText(v)); }
-  void Write(const cv::Rect& r) const {
-    json->Numbers({static_cast<double>(r.x), static_cast<double>(r.y), static_cast<double>(r.width),
-                   static_cast<double>(r.height)});
-  }
-};
-
-// Sets the options the file names.
-struct Setter {
-  const internal::YamlReader& reader;
-  std::map<std::string, YAML::Node>* leaves;  // by dotted name; what is set is taken out
-
-  template <typename T>
-  void operator()(const char* name, T& field, const char*) const {
-    const auto it = leaves->find(name);
-    if (it == leaves->end()) return;
-    Set(it->second, name, &field);
-    leaves->erase(it);
-  }
-  void Set(const YAML::Node& n, const std::string& key, double* v) const {
-    *v = reader.Number(n, key);
-  }
-  void Set(const YAML::Node& n, const std::string& key, int* v) const {
-    *v = reader.Integer(n, key);
-  }
-  void Set(const YAML::Node& n, const std::string& key, bool* v) const { *v = reader.Bool(n, key); }
-  void Set(const YAML::Node& n, const std::string& key, Matcher* v) const {
-    const std::string word = reader.String(n, key);
-    for (const MatcherName& m : kMatchers) {
-      if (word == m.name) {
-        *v = m.matcher;
-        return;
-      }
-    }
-    reader.Fail(n, key, "expected one of " + KindOf(*v) + ", got '" + word + "'");
-  }
-  void Set(const YAML::Node& n, const std::string& key, cv::Rect* v) const {
-    const std::vector<double> xywh = reader.Numbers(n, key);
-    if (xywh.size() != 4) reader.Fail(n, key, "expected [x, y, width, height]");
-    int values[4];
-    for (int i = 0; i < 4; ++i) {
-      if (xywh[i] != std::floor(xywh[i]) || std::abs(xywh[i]) > 1e6) {
-        reader.Fail(n, key, "expected whole pixels");
-      }
-      values[i] = static_cast<int>(xywh[i]);
-    }
-    *v = cv::Rect(values[0], values[1], values[2], values[3]);
-  }
-};
-
-// The file's scalars and lists by dotted name (maps are nesting).
-void Flatten(const internal::YamlReader& reader, const YAML::Node& node, const std::string& path,
-             std::map<std::string, YAML::Node>* leaves) {
-  if (node.IsMap()) {
-    std::set<std::string> seen;
-    for (const auto& entry : node) {
-      const std::string key = entry.first.Scalar();
-      const std::string name = internal::YamlReader::Join(path, key);
-      if (!seen.insert(key).second) reader.Fail(entry.first, name, "the key appears twice");
-      if (entry.second.IsNull()) reader.Fail(entry.first, name, "has no value");
-      Flatten(reader, entry.second, name, leaves);
-    }
-    return;
-  }
-  if (path.empty()) reader.Fail(node, "(top level)", "expected a map of keys");
-  (*leaves)[path] = node;
+  return fields;
 }
 
 }  // namespace
@@ -188,119 +25,32 @@ void LocateConfig::Check() const {
 }
 
 std::vector<OptionInfo> ListOptions(const LocateConfig& config) {
-  std::vector<OptionInfo> out;
-  VisitOptions(config, Lister{&out});
-  return out;
+  LocateConfig copy = config;
+  return ListFields(FieldsOf(copy));
 }
 
 std::vector<OptionInfo> ChangedOptions(const LocateConfig& config) {
-  const std::vector<OptionInfo> now = ListOptions(config);
-  const std::vector<OptionInfo> defaults = ListOptions(LocateConfig());
-  std::vector<OptionInfo> changed;
-  for (size_t i = 0; i < now.size(); ++i) {
-    if (now[i].value != defaults[i].value) changed.push_back(now[i]);
-  }
-  return changed;
+  LocateConfig copy = config, defaults;
+  return ChangedFields(FieldsOf(copy), FieldsOf(defaults));
 }
 
 std::string ConfigJson(const LocateConfig& config, const std::string& file) {
-  std::set<std::string> names;
-  for (const OptionInfo& o : ChangedOptions(config)) names.insert(o.name);
-  JsonWriter json;
-  json.BeginObject().Key("file");
-  if (file.empty()) {
-    json.Null();
-  } else {
-    json.Value(file);
-  }
-  json.Key("changed").BeginObject();
-  VisitOptions(config, JsonValues{names, &json});
-  json.EndObject().EndObject();
-  return json.str();
+  LocateConfig copy = config, defaults;
+  return FieldsJson(FieldsOf(copy), FieldsOf(defaults), file);
 }
 
 std::string ConfigYaml(const LocateConfig& config) {
-  std::ostringstream out;
-  out << "# pallet locate --config: every option with its value, unit and meaning (the comments\n"
-         "# above each key come from the options' headers). Keep only the keys you change.\n";
-  std::vector<std::string> open;  // the nesting of the previous key
-  for (const OptionInfo& o : ListOptions(config)) {
-    std::vector<std::string> parts;
-    std::stringstream name(o.name);
-    for (std::string part; std::getline(name, part, '.');) parts.push_back(part);
-    size_t common = 0;
-    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) {
-      ++common;
-    }
-    for (size_t level = common; level + 1 < parts.size(); ++level) {
-      out << std::string(2 * level, ' ') << parts[level] << ":\n";
-    }
-    open.assign(parts.begin(), parts.end() - 1);
-    const std::string indent(2 * (parts.size() - 1), ' ');
-    if (!o.help.empty()) {
-      // The comment wrapped at about 96 columns.
-      std::stringstream words(o.help);
-      std::string line, word;
-      while (words >> word) {
-        if (!line.empty() && indent.size() + 2 + line.size() + 1 + word.size() > 96) {
-          out << indent << "# " << line << "\n";
-          line.clear();
-        }
-        line += (line.empty() ? "" : " ") + word;
-      }
-      if (!line.empty()) out << indent << "# " << line << "\n";
-    }
-    out << indent << parts.back() << ": " << o.value << "  # " << o.kind
-        << (o.unit.empty() ? "" : ", " + o.unit) << "\n";
-  }
-  return out.str();
+  LocateConfig copy = config;
+  return FieldsYaml(FieldsOf(copy),
+                    "# pallet locate --config: every option with its value, unit and meaning (the "
+                    "comments\n# above each key come from the options' headers). Keep only the "
+                    "keys you change.\n");
 }
 
 LocateConfig ParseLocateConfig(const std::string& text, const std::string& source,
                                const LocateConfig& base) {
-  const YAML::Node root = internal::ParseYamlText(text, source);
-  const internal::YamlReader reader(source, "");
   LocateConfig config = base;
-  if (!root || root.IsNull()) return config;  // an empty file changes nothing
-  std::map<std::string, YAML::Node> leaves;
-  Flatten(reader, root, "", &leaves);
-  VisitOptions(config, Setter{reader, &leaves});
-  if (!leaves.empty()) {
-    // The first unknown key in the file; the options known where it went astray.
-    auto first = leaves.begin();
-    for (auto it = leaves.begin(); it != leaves.end(); ++it) {
-      if (it->second.Mark().line < first->second.Mark().line) first = it;
-    }
-    const std::string& name = first->first;
-    std::set<std::string> known;
-    std::string prefix;
-    for (const OptionInfo& o : ListOptions()) {
-      if (o.name.compare(0, name.size() + 1, name + ".") == 0) {
-        reader.Fail(first->second, name, "holds options: expected a map of keys");
-      }
-    }
-    // The longest dotted prefix of the key that options share.
-    for (size_t dot = name.find('.'); dot != std::string::npos; dot = name.find('.', dot + 1)) {
-      const std::string candidate = name.substr(0, dot + 1);
-      bool any = false;
-      for (const OptionInfo& o : ListOptions())
-        any |= o.name.compare(0, candidate.size(), candidate) == 0;
-      if (!any) break;
-      prefix = candidate;
-    }
-    for (const OptionInfo& o : ListOptions()) {
-      if (o.name.compare(0, prefix.size(), prefix) != 0) continue;
-      const std::string rest = o.name.substr(prefix.size());
-      known.insert(rest.substr(0, rest.find('.')));
-    }
-    std::string list;
-    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-    reader.Fail(first->second, name,
-                "not an option (known " +
-                    (prefix.empty() ? std::string("at the top level")
-                                    : "under '" + prefix.substr(0, prefix.size() - 1) + "'") +
-                    ": " + list + ")");
-  }
+  ParseFields(text, source, FieldsOf(config));
   try {
     config.Check();
   } catch (const std::invalid_argument& e) {
@@ -310,7 +60,7 @@ LocateConfig ParseLocateConfig(const std::string& text, const std::string& sourc
 }
 
 LocateConfig ReadLocateConfig(const std::string& path, const LocateConfig& base) {
-  return ParseLocateConfig(internal::ReadTextFile(path, "configuration file"), path, base);
+  return ParseLocateConfig(ReadOptionsFile(path), path, base);
 }
 
 }  // namespace pallet

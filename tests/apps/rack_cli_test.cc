@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,40 @@ TEST_F(RackCliTest, BeamWithoutTextureExitsWithThreeAndSaysItCannotTell) {
   const auto r = RunPallet("rack " + PairArgs());
   EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("low_confidence: cannot tell"), std::string::npos) << r.output;
+}
+
+// A configuration file sets the beam's options (volume.beam, as `pallet config --defaults
+// --rack` lists them): a 1-sigma limit of 0.01 mm makes the beam found above too uncertain to
+// act on; the JSON records the file and what it changed; `config --show --rack` reads the
+// defaults back unchanged.
+TEST_F(RackCliTest, AConfigFileSetsTheBeamsOptionsAndTheJsonRecordsIt) {
+  Write("{type: rack_paint, albedo: 0.35, texture_contrast: 0.1, feature_size_mm: 3}");
+  const std::string strict = (dir_ / "strict.yaml").string();
+  std::ofstream(strict) << "volume:\n  beam: {max_height_sigma_mm: 0.01}\n";
+  const std::string json = (dir_ / "strict.json").string();
+  auto r = RunPallet("rack " + PairArgs() + " --config " + strict + " --json " + json);
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("too uncertain"), std::string::npos) << r.output;
+  const std::string text = ReadText(json);
+  EXPECT_NE(text.find("\"config\": {\"file\": \"" + strict +
+                      "\", \"changed\": {\"volume.beam.max_height_sigma_mm\": 0.01}}"),
+            std::string::npos)
+      << text;
+  r = RunPallet("rack " + PairArgs() + " --json " + json);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(ReadText(json).find("\"config\": {\"file\": null, \"changed\": {}}"),
+            std::string::npos);
+
+  r = RunPallet("config --defaults --rack");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("hidden_min_zncc: 0.2"), std::string::npos);
+  const std::string defaults = (dir_ / "defaults.yaml").string();
+  std::ofstream(defaults) << r.output;
+  r = RunPallet("config --show " + defaults + " --rack");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("changes 0 options"), std::string::npos) << r.output.substr(0, 200);
+  r = RunPallet("rack " + PairArgs() + " --config " + (dir_ / "missing.yaml").string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
 }
 
 TEST_F(RackCliTest, BadInputExitsWithOne) {

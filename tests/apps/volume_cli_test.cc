@@ -3,6 +3,7 @@
 // (exit 0); a flat back is cannot_tell (exit 4); bad input exits 1, usage errors 2.
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,31 @@ TEST_F(VolumeCliTest, VolumeBeforeATexturedWallIsFreeAndAFlatOneCannotTell) {
   r = RunPallet("check-volume " + PairArgs() + " --volume-mm 500,250,600 --center-mm 0,-150,1500");
   EXPECT_EQ(r.exit_code, 4) << r.output;
   EXPECT_EQ(r.output.rfind("cannot_tell: ", 0), 0u) << r.output;
+}
+
+// A configuration file sets the check's options (`pallet config --defaults --rack`): asking for
+// every pixel of the volume measured makes the free slot cannot_tell; the JSON records the file
+// and what it changed; a key that is not an option is bad input naming its line.
+TEST_F(VolumeCliTest, AConfigFileSetsTheChecksOptionsAndTheJsonRecordsIt) {
+  Write("");
+  const std::string args = PairArgs() + " --volume-mm 500,250,600 --center-mm 0,-150,1500";
+  const std::string strict = (dir_ / "strict.yaml").string();
+  std::ofstream(strict) << "volume:\n  min_measured_share: 1.0\n";
+  const std::string json = (dir_ / "strict.json").string();
+  auto r = RunPallet("check-volume " + args + " --config " + strict + " --json " + json);
+  EXPECT_EQ(r.exit_code, 4) << r.output;
+  EXPECT_EQ(r.output.rfind("cannot_tell: ", 0), 0u) << r.output;
+  const std::string text = ReadText(json);
+  EXPECT_NE(text.find("\"config\": {\"file\": \"" + strict +
+                      "\", \"changed\": {\"volume.min_measured_share\": 1}}"),
+            std::string::npos)
+      << text;
+  const std::string typo = (dir_ / "typo.yaml").string();
+  std::ofstream(typo) << "volume:\n  min_measured_shares: 1.0\n";
+  r = RunPallet("check-volume " + args + " --config " + typo);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("typo.yaml:2:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not an option"), std::string::npos) << r.output;
 }
 
 TEST_F(VolumeCliTest, ASequenceGivesOneLinePerFrame) {

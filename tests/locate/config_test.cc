@@ -1,6 +1,6 @@
-// The configuration file of `pallet locate`: every option round-trips by its name, the defaults
-// file reads back as the defaults, and unknown keys, bad values and options that do not hold
-// together are errors naming the file's line and the key.
+// The configuration files of `pallet locate` and of `pallet rack` / `check-volume`: every option
+// round-trips by its name, the defaults file reads back as the defaults, and unknown keys, bad
+// values and options that do not hold together are errors naming the file's line and the key.
 #include <map>
 #include <set>
 #include <string>
@@ -10,6 +10,7 @@
 
 #include "pallet/core/error.h"
 #include "pallet/locate/config.h"
+#include "pallet/rack/config.h"
 
 namespace {
 
@@ -115,11 +116,12 @@ TEST(ConfigTest, DefaultsFileReadsBackAsTheDefaults) {
 // Each option set by its dotted name changes that option and no other (beside the one option an
 // option may need with it, e.g. a matcher for a setting only it accepts), and the whole
 // configuration written out reads back the same.
-TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
-  const std::vector<std::map<std::string, std::string>> companions = {
-      {}, {{"localizer.stereo.disparity.matcher", "block_matching"}}};
+template <typename Config, typename Parse>
+void EveryOptionRoundTrips(Parse parse,
+                           const std::vector<std::map<std::string, std::string>>& companions) {
   int set = 0;
-  for (const OptionInfo& o : ListOptions()) {
+  const std::vector<OptionInfo> options = ListOptions(Config());
+  for (const OptionInfo& o : options) {
     bool accepted = false;
     std::string last_error;
     for (const auto& companion : companions) {
@@ -127,9 +129,9 @@ TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
         if (accepted || companion.count(o.name)) break;
         std::map<std::string, std::string> values = companion;
         values[o.name] = value;
-        LocateConfig config;
+        Config config;
         try {
-          config = ParseLocateConfig(Yaml(values), "one.yaml");
+          config = parse(Yaml(values), "one.yaml");
         } catch (const InputError& e) {
           last_error = e.what();
           // Only Check() may refuse a well-formed value of the right kind.
@@ -141,7 +143,7 @@ TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
         bool named = false;
         for (const OptionInfo& c : changed) named |= c.name == o.name;
         EXPECT_TRUE(named) << o.name;
-        const LocateConfig again = ParseLocateConfig(ConfigYaml(config), "again.yaml");
+        const Config again = parse(ConfigYaml(config), "again.yaml");
         EXPECT_EQ(Values(ListOptions(again)), Values(ListOptions(config))) << o.name;
         accepted = true;
       }
@@ -149,7 +151,66 @@ TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
     EXPECT_TRUE(accepted) << o.name << ": no other value accepted; last: " << last_error;
     set += accepted ? 1 : 0;
   }
-  EXPECT_EQ(set, static_cast<int>(ListOptions().size()));
+  EXPECT_EQ(set, static_cast<int>(options.size()));
+}
+
+TEST(ConfigTest, EveryOptionRoundTripsByItsName) {
+  EveryOptionRoundTrips<LocateConfig>(
+      [](const std::string& text, const std::string& source) {
+        return ParseLocateConfig(text, source);
+      },
+      {{}, {{"localizer.stereo.disparity.matcher", "block_matching"}}});
+}
+
+TEST(ConfigTest, EveryRackOptionRoundTripsByItsName) {
+  EveryOptionRoundTrips<RackConfig>(
+      [](const std::string& text, const std::string& source) {
+        return ParseRackConfig(text, source);
+      },
+      {{},
+       {{"volume.beam.stereo.disparity.matcher", "block_matching"}},
+       {{"volume.disparity.matcher", "block_matching"}}});
+}
+
+// The rack's file holds the volume check's options and the beam's within them; the beam's
+// expected edge is the command line's (--expect-mm), not an option.
+TEST(ConfigTest, RackFileSetsTheBeamAndTheCheck) {
+  const std::vector<OptionInfo> options = ListOptions(RackConfig());
+  ASSERT_GT(options.size(), 150u);
+  std::set<std::string> names;
+  for (const OptionInfo& o : options) {
+    EXPECT_TRUE(names.insert(o.name).second) << o.name;
+    EXPECT_EQ(o.name.rfind("volume.", 0), 0u) << o.name;
+  }
+  EXPECT_TRUE(names.count("volume.beam.hidden_min_zncc"));
+  EXPECT_TRUE(names.count("volume.right_view_check"));
+  EXPECT_FALSE(names.count("volume.beam.expected_edge_m"));
+  EXPECT_EQ(ListOptions(RackConfig())[0].name.rfind("volume.beam.", 0), 0u);
+
+  const RackConfig config = ParseRackConfig(
+      "volume:\n"
+      "  beam: {hidden_min_zncc: 0.3, stereo: {disparity: {block_size_px: 11}}}\n"
+      "  right_view_check: false\n",
+      "rack.yaml");
+  EXPECT_EQ(config.volume.beam.hidden_min_zncc, 0.3);
+  EXPECT_EQ(config.volume.beam.stereo.disparity.block_size_px, 11);
+  EXPECT_FALSE(config.volume.right_view_check);
+  EXPECT_EQ(ChangedOptions(config).size(), 3u);
+  const std::string json = ConfigJson(config, "rack.yaml");
+  EXPECT_NE(json.find("\"volume.beam.hidden_min_zncc\": 0.3"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"volume.right_view_check\": false"), std::string::npos) << json;
+
+  EXPECT_TRUE(ChangedOptions(ParseRackConfig(ConfigYaml(RackConfig()), "d.yaml")).empty());
+  try {
+    ParseRackConfig("volume:\n  beam:\n    hiden_min_zncc: 0.3\n", "typo.yaml");
+    ADD_FAILURE() << "an unknown key was taken";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("typo.yaml:3:"), std::string::npos) << what;
+    EXPECT_NE(what.find("under 'volume.beam'"), std::string::npos) << what;
+  }
+  EXPECT_THROW(ParseRackConfig("volume: {beam: {hidden_min_zncc: 2}}\n", "bad.yaml"), InputError);
+  EXPECT_THROW(ReadRackConfig("/nonexistent/rack.yaml"), InputError);
 }
 
 TEST(ConfigTest, SeveralOptionsInOneFile) {

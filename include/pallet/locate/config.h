@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "pallet/locate/localizer.h"
+#include "pallet/locate/options_file.h"
 #include "pallet/locate/pose_filter.h"
 
 namespace pallet {
@@ -24,18 +25,6 @@ struct LocateConfig {
   LocalizerOptions localizer;
   PoseFilterOptions pose_filter;
   void Check() const;  // throws std::invalid_argument
-};
-
-// One option: its dotted name ("localizer.stereo.disparity.block_size_px"), its kind ("number",
-// "integer", "bool", one of the words of an enumeration, "rect" [x, y, width, height]), the
-// unit its name carries (mm, px, deg, ...; empty for a count, a share or a switch), its value as
-// the file writes it, and the header's comment on it.
-struct OptionInfo {
-  std::string name;
-  std::string kind;
-  std::string unit;
-  std::string value;
-  std::string help;
 };
 
 // Every option of `config`, in the order of the structs.
