@@ -145,6 +145,11 @@ bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range
         cv::Mat grey_band = grey(band);  // written in place
         ToGreyFloat(image(band), &grey_band);
       }
+      // A filter that reads a few rows beyond the filled ones (a Gaussian's or a Sobel's support,
+      // a block's half at their edge) sees the nearest filled row repeated there, not whatever
+      // the unset rows hold: the beam's smoothed images and the volume's gradients read them, and
+      // a frame's result changed from one run to the next.
+      RepeatEdgeRows(rows, kRepeatedRows, &grey);
     };
     SideBySide([&] { one(left, map_left_x_, map_left_y_, source_left_, *left_grey); },
                [&] { one(right, map_right_x_, map_right_y_, source_right_, *right_grey); });
@@ -179,11 +184,6 @@ StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, Palle
   auto start = SteadyClock::now();
   const cv::Range rows = RowsRead(options_.disparity, result.window.roi_px, rig_.image_size.height);
   if (!Rectify(left, right, rows, &left_grey, &right_grey, &error)) return fail(error);
-  // A filter that reads a few rows beyond the filled ones (a Gaussian's or a Sobel's support, a
-  // block's half on a window at their edge) sees the nearest filled row repeated there, not
-  // whatever the unset rows hold: the beam's smoothed images read them, and a frame's result
-  // changed from one run to the next.
-  for (cv::Mat* grey : {&left_grey, &right_grey}) RepeatEdgeRows(rows, kRepeatedRows, grey);
   result.timings.Add("rectify", MsSince(start));
   // (Kept when the depth stage fails too: the caller still judges the window's exposure.)
   result.left_rectified = left_grey;

@@ -64,9 +64,10 @@ class StereoMatcher {
                    const EnvelopeOptions& envelope) const;
 
   // The grey float images (CV_32F, full size) of `rows` of the rectified frame, rectified where
-  // the rig needs it; the other rows are left unset. Returns false with a sentence in `*error`
-  // for frames it cannot use (empty, sizes other than the rig's, a rig in the wrong units, an
-  // unsupported pixel type).
+  // the rig needs it; the 16 rows beyond each end of `rows` repeat its row (a filter reading a
+  // little past them reads no unset memory), the other rows are left unset. Returns false with a
+  // sentence in `*error` for frames it cannot use (empty, sizes other than the rig's, a rig in the
+  // wrong units, an unsupported pixel type).
   bool Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows, cv::Mat* left_grey,
                cv::Mat* right_grey, std::string* error) const;
 
