@@ -2,10 +2,6 @@
 // (options_table.inc, generated from the headers by scripts/gen_options_table.py).
 #include "pallet/locate/config.h"
 
-#include <stdexcept>
-
-#include "pallet/core/error.h"
-
 namespace pallet {
 namespace {
 
@@ -25,38 +21,29 @@ void LocateConfig::Check() const {
 }
 
 std::vector<OptionInfo> ListOptions(const LocateConfig& config) {
-  LocateConfig copy = config;
-  return ListFields(FieldsOf(copy));
+  return options_file::List(config, FieldsOf);
 }
 
 std::vector<OptionInfo> ChangedOptions(const LocateConfig& config) {
-  LocateConfig copy = config, defaults;
-  return ChangedFields(FieldsOf(copy), FieldsOf(defaults));
+  return options_file::Changed(config, FieldsOf);
 }
 
 std::string ConfigJson(const LocateConfig& config, const std::string& file) {
-  LocateConfig copy = config, defaults;
-  return FieldsJson(FieldsOf(copy), FieldsOf(defaults), file);
+  return options_file::Json(config, file, FieldsOf);
 }
 
 std::string ConfigYaml(const LocateConfig& config) {
-  LocateConfig copy = config;
-  return FieldsYaml(FieldsOf(copy),
-                    "# pallet locate --config: every option with its value, unit and meaning (the "
-                    "comments\n# above each key come from the options' headers). Keep only the "
-                    "keys you change.\n");
+  return options_file::Yaml(
+      config,
+      "# pallet locate --config: every option with its value, unit and meaning (the "
+      "comments\n# above each key come from the options' headers). Keep only the "
+      "keys you change.\n",
+      FieldsOf);
 }
 
 LocateConfig ParseLocateConfig(const std::string& text, const std::string& source,
                                const LocateConfig& base) {
-  LocateConfig config = base;
-  ParseFields(text, source, FieldsOf(config));
-  try {
-    config.Check();
-  } catch (const std::invalid_argument& e) {
-    throw InputError(source + ": the options do not hold together: " + e.what());
-  }
-  return config;
+  return options_file::Parse(text, source, base, FieldsOf);
 }
 
 LocateConfig ReadLocateConfig(const std::string& path, const LocateConfig& base) {

@@ -3,10 +3,6 @@
 // scripts/gen_options_table.py --rack).
 #include "pallet/rack/config.h"
 
-#include <stdexcept>
-
-#include "pallet/core/error.h"
-
 namespace pallet {
 namespace {
 
@@ -23,39 +19,30 @@ OptionFields FieldsOf(RackConfig& c) {
 void RackConfig::Check() const { volume.Check(); }
 
 std::vector<OptionInfo> ListOptions(const RackConfig& config) {
-  RackConfig copy = config;
-  return ListFields(FieldsOf(copy));
+  return options_file::List(config, FieldsOf);
 }
 
 std::vector<OptionInfo> ChangedOptions(const RackConfig& config) {
-  RackConfig copy = config, defaults;
-  return ChangedFields(FieldsOf(copy), FieldsOf(defaults));
+  return options_file::Changed(config, FieldsOf);
 }
 
 std::string ConfigJson(const RackConfig& config, const std::string& file) {
-  RackConfig copy = config, defaults;
-  return FieldsJson(FieldsOf(copy), FieldsOf(defaults), file);
+  return options_file::Json(config, file, FieldsOf);
 }
 
 std::string ConfigYaml(const RackConfig& config) {
-  RackConfig copy = config;
-  return FieldsYaml(FieldsOf(copy),
-                    "# pallet rack --config / pallet check-volume --config: every option with its "
-                    "value, unit\n# and meaning (the comments above each key come from the "
-                    "options' headers); `rack`\n# reads volume.beam. Keep only the keys you "
-                    "change.\n");
+  return options_file::Yaml(
+      config,
+      "# pallet rack --config / pallet check-volume --config: every option with its "
+      "value, unit\n# and meaning (the comments above each key come from the "
+      "options' headers); `rack`\n# reads volume.beam. Keep only the keys you "
+      "change.\n",
+      FieldsOf);
 }
 
 RackConfig ParseRackConfig(const std::string& text, const std::string& source,
                            const RackConfig& base) {
-  RackConfig config = base;
-  ParseFields(text, source, FieldsOf(config));
-  try {
-    config.Check();
-  } catch (const std::invalid_argument& e) {
-    throw InputError(source + ": the options do not hold together: " + e.what());
-  }
-  return config;
+  return options_file::Parse(text, source, base, FieldsOf);
 }
 
 RackConfig ReadRackConfig(const std::string& path, const RackConfig& base) {

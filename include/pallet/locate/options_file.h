@@ -5,12 +5,14 @@
 // written as a commented YAML file, recorded as JSON and read back. Each configuration lists
 // its fields (a table generated from its options' headers by scripts/gen_options_table.py);
 // the rest is the same for all of them.
+#include <stdexcept>
 #include <string>
 #include <variant>
 #include <vector>
 
 #include <opencv2/core/types.hpp>
 
+#include "pallet/core/error.h"
 #include "pallet/stereo/disparity.h"
 
 namespace pallet {
@@ -60,4 +62,47 @@ void ParseFields(const std::string& text, const std::string& source, const Optio
 // is too large for a hand-edited one).
 std::string ReadOptionsFile(const std::string& path);
 
+// A configuration's functions from its table, `fields_of(Config&)` (what config.h and
+// rack/config.h declare for theirs).
+namespace options_file {
+
+template <typename Config, typename FieldsOf>
+std::vector<OptionInfo> List(const Config& config, FieldsOf fields_of) {
+  Config copy = config;
+  return ListFields(fields_of(copy));
+}
+
+template <typename Config, typename FieldsOf>
+std::vector<OptionInfo> Changed(const Config& config, FieldsOf fields_of) {
+  Config copy = config, defaults;
+  return ChangedFields(fields_of(copy), fields_of(defaults));
+}
+
+template <typename Config, typename FieldsOf>
+std::string Json(const Config& config, const std::string& file, FieldsOf fields_of) {
+  Config copy = config, defaults;
+  return FieldsJson(fields_of(copy), fields_of(defaults), file);
+}
+
+template <typename Config, typename FieldsOf>
+std::string Yaml(const Config& config, const std::string& title, FieldsOf fields_of) {
+  Config copy = config;
+  return FieldsYaml(fields_of(copy), title);
+}
+
+// Reads `text` over `base`; options that Check() rejects are an InputError naming `source`.
+template <typename Config, typename FieldsOf>
+Config Parse(const std::string& text, const std::string& source, const Config& base,
+             FieldsOf fields_of) {
+  Config config = base;
+  ParseFields(text, source, fields_of(config));
+  try {
+    config.Check();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(source + ": the options do not hold together: " + e.what());
+  }
+  return config;
+}
+
+}  // namespace options_file
 }  // namespace pallet
