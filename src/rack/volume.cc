@@ -102,6 +102,12 @@ void VolumeOptions::Check() const {
           kVolume, "rim_block_px must be odd, 3..21, and rim_reach_px in [0, match_reach_px]");
   Require(right_view_behind_px >= 0 && right_view_behind_px <= 10, kVolume,
           "right_view_behind_px must be in [0, 10]");
+  Require(photo_edge_px >= 0 && photo_edge_px <= 50 && photo_sigmas >= 0 && photo_sigmas <= 100 &&
+              photo_depth_extent >= 0 && photo_depth_extent <= 10 && photo_min_pixels >= 4 &&
+              photo_max_tests >= 0,
+          kVolume,
+          "photo_edge_px must be in [0, 50], photo_sigmas in [0, 100], photo_depth_extent in "
+          "[0, 10], photo_min_pixels >= 4 and photo_max_tests >= 0");
   Require(min_in_view_share > 0 && min_in_view_share <= 1 && min_measured_share > 0 &&
               min_measured_share <= 1 && smallest_object_mm > 0 && flat_object_width_mm > 0 &&
               flat_object_height_mm > 0,
@@ -1091,6 +1097,21 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   std::optional<RightView> right_image;
   if (o.right_view_check) {
     right_image.emplace(cam, box, disparity, s, o.match_reach_px, o.right_view_behind_px);
+  }
+  volume_internal::PhotoTest photo;
+  if (right_image && o.photo_check) {
+    photo.left = left_grey;
+    photo.right = right_grey;
+    photo.rows = w.full_rows;
+    photo.edge_px = o.photo_edge_px;
+    photo.min_pixels = o.photo_min_pixels;
+    photo.sigmas = o.photo_sigmas;
+    photo.depth_extent = o.photo_depth_extent;
+    photo.margin_px = o.behind_margin_px;
+    photo.min_disparity_px = w.window.min_disparity_px * s;
+    photo.max_disparity_px = w.window.max_disparity_px * s;
+    photo.max_tests = o.photo_max_tests;
+    right_image->SetPhotoTest(&photo);
   }
   const RightView* right_view = right_image ? &*right_image : nullptr;
   FindHidingPlace(o, cam, box, unseen, right_view, distance, map.roi, s, &result);

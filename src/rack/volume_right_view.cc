@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 namespace pallet::volume_internal {
 
@@ -44,14 +46,27 @@ void RightView::MakeLanded() const {
   }
 }
 
-bool RightView::RulesOut(double t, const Eigen::Vector2d& centre_px,
-                         const Eigen::Vector2d& face_m) const {
-  // The face's centre: where the line of sight through centre_px meets the cross-section.
+bool RightView::FaceCentre(double t, const Eigen::Vector2d& centre_px,
+                           Eigen::Vector3d* centre) const {
+  // Where the line of sight through centre_px meets the cross-section.
   const Eigen::Vector3d direction = box_from_camera_ * cam_.Ray(centre_px.x(), centre_px.y());
   if (!(std::abs(direction.z()) > 1e-12)) return false;
   const double along = (t - origin_.z()) / direction.z();
   if (!(along > 0)) return false;
-  const Eigen::Vector3d centre = origin_ + along * direction;
+  *centre = origin_ + along * direction;
+  return true;
+}
+
+bool RightView::RulesOut(double t, const Eigen::Vector2d& centre_px,
+                         const Eigen::Vector2d& face_m) const {
+  Eigen::Vector3d centre;
+  if (!FaceCentre(t, centre_px, &centre)) return false;
+  if (LandedRulesOut(t, centre, face_m)) return true;
+  return photo_ && PhotoRulesOut(t, centre, face_m);
+}
+
+bool RightView::LandedRulesOut(double t, const Eigen::Vector3d& centre,
+                               const Eigen::Vector2d& face_m) const {
   // Its corners in the right image (full size) and their disparities: a, b the corners at -x,
   // +x of the face; top, bottom those at -y, +y.
   std::array<double, 4> u{}, v{};
@@ -101,6 +116,153 @@ bool RightView::RulesOut(double t, const Eigen::Vector2d& centre_px,
     }
   }
   return false;
+}
+
+namespace {
+
+// The mean squared difference of `a` over `ra` and `b` over the rectangle of ra's size at column
+// bx (a multiple of 0.5: between two columns, their mean) on ra's rows, each less its mean, over
+// every `stride`-th pixel of every `stride`-th row; infinity where b's rectangle leaves the image.
+double PatchCost(const cv::Mat& a, const cv::Rect& ra, const cv::Mat& b, double bx, int stride) {
+  const int x0 = static_cast<int>(std::floor(bx));
+  const bool between = bx - x0 > 0.25;
+  if (x0 < 0 || x0 + ra.width + (between ? 1 : 0) > b.cols) {
+    return std::numeric_limits<double>::infinity();
+  }
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (int y = ra.y; y < ra.br().y; y += stride) {
+    const float* pa = a.ptr<float>(y) + ra.x;
+    const float* pb = b.ptr<float>(y) + x0;
+    for (int x = 0; x < ra.width; x += stride) {
+      const double other = between ? 0.5 * (pb[x] + pb[x + 1]) : pb[x];
+      const double d = pa[x] - other;
+      sum += d;
+      sum2 += d * d;
+      ++n;
+    }
+  }
+  return (sum2 - sum * sum / n) / n;
+}
+
+// The noise's variance over `r` of `img`: from the median response of the kernel [1 -2 1] x
+// [1 -2 1] (36 times the variance for white noise) at the pixels whose 3 x 3 neighbourhood lies
+// in r (texture raises it: an upper bound). Zero for a patch smaller than 3 x 3.
+double PatchNoiseVariance(const cv::Mat& img, const cv::Rect& r) {
+  std::vector<float> response;
+  response.reserve(static_cast<size_t>(std::max(0, (r.width - 2) * (r.height - 2))));
+  for (int y = r.y + 1; y + 1 < r.br().y; ++y) {
+    const float* up = img.ptr<float>(y - 1);
+    const float* mid = img.ptr<float>(y);
+    const float* down = img.ptr<float>(y + 1);
+    for (int x = r.x + 1; x + 1 < r.br().x; ++x) {
+      response.push_back(std::abs((up[x - 1] - 2 * up[x] + up[x + 1]) -
+                                  2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
+                                  (down[x - 1] - 2 * down[x] + down[x + 1])));
+    }
+  }
+  if (response.empty()) return 0.0;
+  const auto middle = response.begin() + static_cast<std::ptrdiff_t>(response.size() / 2);
+  std::nth_element(response.begin(), middle, response.end());
+  const double sigma = *middle / (0.6745 * 6.0);
+  return sigma * sigma;
+}
+
+}  // namespace
+
+bool RightView::PhotoRulesOut(double t, const Eigen::Vector3d& centre,
+                              const Eigen::Vector2d& face_m) const {
+  const PhotoTest& p = *photo_;
+  // The face's left image (the inner sides of its quad, less the edge) and the disparities its
+  // points may have, from its front to depth_extent times its largest side behind it.
+  std::array<double, 4> u{}, v{};
+  double d_near = 0, d_far = std::numeric_limits<double>::infinity();
+  const double extent = p.depth_extent * face_m.maxCoeff();
+  for (int c = 0; c < 4; ++c) {
+    const Eigen::Vector3d corner(centre.x() + (c & 1 ? 0.5 : -0.5) * face_m.x(),
+                                 centre.y() + (c & 2 ? 0.5 : -0.5) * face_m.y(), t);
+    const Eigen::Vector3d front = box_.camera_from_volume * corner;
+    const Eigen::Vector3d back = box_.camera_from_volume * (corner + Eigen::Vector3d(0, 0, extent));
+    if (!(front.z() > 0) || !(back.z() > 0)) return false;
+    const Eigen::Vector2d uv = cam_.Project(front);
+    u[c] = uv.x();
+    v[c] = uv.y();
+    d_near = std::max({d_near, cam_.fb / front.z(), cam_.fb / back.z()});
+    d_far = std::min({d_far, cam_.fb / front.z(), cam_.fb / back.z()});
+  }
+  // (The inner sides of the quad, whichever way round its corners lie.)
+  const double x_lo = std::max(std::min(u[0], u[1]), std::min(u[2], u[3])) + p.edge_px;
+  const double x_hi = std::min(std::max(u[0], u[1]), std::max(u[2], u[3])) - p.edge_px;
+  const double y_lo = std::max(std::min(v[0], v[2]), std::min(v[1], v[3])) + p.edge_px;
+  const double y_hi = std::min(std::max(v[0], v[2]), std::max(v[1], v[3])) - p.edge_px;
+  // The pixels whose centres lie inside.
+  const int c0 = static_cast<int>(std::ceil(x_lo));
+  const int c1 = static_cast<int>(std::floor(x_hi));
+  const int r0 = std::max(p.rows.start, static_cast<int>(std::ceil(y_lo)));
+  const int r1 = std::min(p.rows.end - 1, static_cast<int>(std::floor(y_hi)));
+  if (c0 < 0 || c1 >= p.left.cols || c1 < c0 || r1 < r0) return false;
+  const cv::Rect patch(c0, r0, c1 - c0 + 1, r1 - r0 + 1);
+  if (patch.area() < p.min_pixels) return false;
+  // Disparities in half pixels.
+  const int face_lo = static_cast<int>(std::floor(2 * (d_far - p.margin_px)));
+  const int face_hi = static_cast<int>(std::ceil(2 * (d_near + p.margin_px)));
+  // Neighbouring places at one depth often give the same patch (remembered where the key holds
+  // it whole).
+  const bool keyed = patch.x < 4096 && patch.y < 4096 && patch.width < 1024 &&
+                     patch.height < 1024 && face_lo >= 0 && face_hi < 1024;
+  if (!keyed) return photo_tests_++ < p.max_tests && PhotoJudge(patch, face_lo, face_hi);
+  const uint64_t key =
+      (static_cast<uint64_t>(patch.x) << 52) | (static_cast<uint64_t>(patch.y) << 40) |
+      (static_cast<uint64_t>(patch.width) << 30) | (static_cast<uint64_t>(patch.height) << 20) |
+      (static_cast<uint64_t>(face_lo) << 10) | static_cast<uint64_t>(face_hi);
+  const auto known = photo_judged_.find(key);
+  if (known != photo_judged_.end()) return known->second;
+  if (photo_tests_ >= p.max_tests) return false;  // out of time: the place stands
+  ++photo_tests_;
+  const bool out = PhotoJudge(patch, face_lo, face_hi);
+  photo_judged_.emplace(key, out);
+  return out;
+}
+
+bool RightView::PhotoJudge(const cv::Rect& patch, int face_lo, int face_hi) const {
+  const PhotoTest& p = *photo_;
+  // Patches of kSampledFromPx or more each way are sampled every other pixel of every other row
+  // (a quarter of the work; the ratio's spread follows the samples). A board's thin patch keeps
+  // all its rows.
+  constexpr int kSampledFromPx = 12;
+  const int stride = std::min(patch.width, patch.height) >= kSampledFromPx ? 2 : 1;
+  const int samples =
+      ((patch.width + stride - 1) / stride) * ((patch.height + stride - 1) / stride);
+  const double markedly = 1.0 + p.sigmas * std::sqrt(8.0 / samples);
+  auto cost = [&](const cv::Mat& a, const cv::Rect& ra, const cv::Mat& b, int half_steps) {
+    return PatchCost(a, ra, b, ra.x + half_steps / 2.0, stride);
+  };
+  // The best agreement at the face's disparities.
+  double face = std::numeric_limits<double>::infinity();
+  for (int h = face_lo; h <= face_hi; ++h) face = std::min(face, cost(p.left, patch, p.right, -h));
+  // What agreement is: the best match behind the face (the surface the line of sight lands on),
+  // or the noise of both patches where nothing there matches better (measured on the left one:
+  // texture raises it, never lowers it), whichever is less.
+  const double noise = 2.0 * PatchNoiseVariance(p.left, patch);
+  double floor = noise;
+  const int least = std::max(0, static_cast<int>(std::floor(2 * p.min_disparity_px)));
+  for (int h = least; h < face_lo; h += 2)
+    floor = std::min(floor, cost(p.left, patch, p.right, -h));
+  if (!(floor > 0)) return false;
+  const double bar = markedly * floor;
+  if (!(face > bar)) return false;
+  // The right image where the face would be: no surface nearer than the face may match itself
+  // there (its own image in the left lies further right) as well as the left patch matches its
+  // surface, or it could hide the object from the right camera.
+  const int most = static_cast<int>(std::ceil(2 * p.max_disparity_px));
+  for (int h = face_lo & ~1; h <= face_hi; h += 2) {
+    const cv::Rect right_patch = patch - cv::Point(h / 2, 0);
+    if (right_patch.x < 0) return false;
+    for (int g = face_hi + 1; g <= most; g += 2) {
+      if (!(cost(p.right, right_patch, p.left, g) > bar)) return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace pallet::volume_internal

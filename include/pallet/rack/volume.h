@@ -185,6 +185,31 @@ struct VolumeOptions {
   // surface right behind the object moves with it and rules out little.)
   bool right_view_check = true;
   double right_view_behind_px = 1.0;
+  // The photometric test (with the right view check): an object in the box shows the same face
+  // to both cameras, so over its face the left image and the right image shifted by its
+  // disparity agree up to the noise, whatever its texture. A place the searches find is also
+  // ruled out where the left image over the face's image (less photo_edge_px at each side)
+  // agrees with the right image markedly better at some disparity behind the face (down to the
+  // depth stage's smallest; at least behind_margin_px beyond the face's) than at every disparity
+  // the face could have (from its front to photo_depth_extent times its largest side behind it:
+  // a cube turned about its vertical axis), and no surface nearer than the face (up to the depth
+  // stage's largest disparity) matches itself where the face's right image would be (such a
+  // surface could hide the object from the right camera). Costs: the mean squared difference of
+  // the two patches less their means; "markedly": by more than 1 + photo_sigmas * sqrt(8 / N),
+  // N the pixels compared (at least photo_min_pixels; every other one each way in a patch of 12
+  // px or more each way), the spread of the ratio of two such costs of pure noise; where nothing
+  // behind agrees better than the patch's own noise (both images'), the noise is the measure.
+  // A dim wall whose texture the depth stage's blocks cannot hold above the noise shows it
+  // summed over a whole face; a surface without texture agrees with anything and rules out
+  // nothing (a plain rear beam's face seen over the front beam). At most photo_max_tests places
+  // are judged so per check; the rest stand (a slot whose image is mostly unseen, dim or plain,
+  // has many).
+  bool photo_check = true;
+  double photo_edge_px = 2.0;
+  double photo_sigmas = 4.0;
+  double photo_depth_extent = 1.5;
+  int photo_min_pixels = 16;
+  int photo_max_tests = 2000;
   // A box that is cannot_tell for too little of its image measured gets a camera hint
   // (VolumeResult::camera_hint) when more than max_saturated_share of its image is saturated, or
   // when its image's mean grey level is below half of target_mean_grey (the exposure's factor
