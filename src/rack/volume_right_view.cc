@@ -8,6 +8,8 @@
 #include <limits>
 #include <vector>
 
+#include "pallet/stereo/image_noise.h"
+
 namespace pallet::volume_internal {
 
 RightView::RightView(const RectifiedCamera& cam, const VolumeBox& box,
@@ -61,21 +63,25 @@ bool RightView::RulesOut(double t, const Eigen::Vector2d& centre_px,
                          const Eigen::Vector2d& face_m) const {
   Eigen::Vector3d centre;
   if (!FaceCentre(t, centre_px, &centre)) return false;
-  if (LandedRulesOut(t, centre, face_m)) return true;
-  return photo_ && PhotoRulesOut(t, centre, face_m);
+  // The face's corners in the camera frame (bit 0: +x, bit 1: +y of the face), in front of it.
+  FaceCorners corners;
+  for (int c = 0; c < 4; ++c) {
+    const Eigen::Vector3d corner(centre.x() + (c & 1 ? 0.5 : -0.5) * face_m.x(),
+                                 centre.y() + (c & 2 ? 0.5 : -0.5) * face_m.y(), t);
+    corners[c] = box_.camera_from_volume * corner;
+    if (!(corners[c].z() > 0)) return false;
+  }
+  if (LandedRulesOut(corners)) return true;
+  return photo_ && PhotoRulesOut(corners, face_m);
 }
 
-bool RightView::LandedRulesOut(double t, const Eigen::Vector3d& centre,
-                               const Eigen::Vector2d& face_m) const {
+bool RightView::LandedRulesOut(const FaceCorners& corners) const {
   // Its corners in the right image (full size) and their disparities: a, b the corners at -x,
   // +x of the face; top, bottom those at -y, +y.
   std::array<double, 4> u{}, v{};
   double least_disparity = std::numeric_limits<double>::infinity();
   for (int c = 0; c < 4; ++c) {
-    const Eigen::Vector3d corner(centre.x() + (c & 1 ? 0.5 : -0.5) * face_m.x(),
-                                 centre.y() + (c & 2 ? 0.5 : -0.5) * face_m.y(), t);
-    const Eigen::Vector3d p = box_.camera_from_volume * corner;
-    if (!(p.z() > 0)) return false;
+    const Eigen::Vector3d& p = corners[c];
     const Eigen::Vector2d uv = cam_.Project(p);
     const double disparity = cam_.fb / p.z();
     least_disparity = std::min(least_disparity, disparity);
@@ -145,9 +151,10 @@ double PatchCost(const cv::Mat& a, const cv::Rect& ra, const cv::Mat& b, double 
   return (sum2 - sum * sum / n) / n;
 }
 
-// The noise's variance over `r` of `img`: from the median response of the kernel [1 -2 1] x
-// [1 -2 1] (36 times the variance for white noise) at the pixels whose 3 x 3 neighbourhood lies
-// in r (texture raises it: an upper bound). Zero for a patch smaller than 3 x 3.
+// The noise's variance over `r` of `img`: from the median response of EstimateNoise's mask
+// (NoiseMaskResponse) at the pixels whose 3 x 3 neighbourhood lies in r (texture raises it: an
+// upper bound). Zero for a patch smaller than 3 x 3. (EstimateNoise itself bins its samples by
+// 64 at least: a patch's few would sit at its quantisation floor.)
 double PatchNoiseVariance(const cv::Mat& img, const cv::Rect& r) {
   std::vector<float> response;
   response.reserve(static_cast<size_t>(std::max(0, (r.width - 2) * (r.height - 2))));
@@ -156,34 +163,30 @@ double PatchNoiseVariance(const cv::Mat& img, const cv::Rect& r) {
     const float* mid = img.ptr<float>(y);
     const float* down = img.ptr<float>(y + 1);
     for (int x = r.x + 1; x + 1 < r.br().x; ++x) {
-      response.push_back(std::abs((up[x - 1] - 2 * up[x] + up[x + 1]) -
-                                  2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
-                                  (down[x - 1] - 2 * down[x] + down[x + 1])));
+      response.push_back(std::abs(NoiseMaskResponse(up, mid, down, x)));
     }
   }
   if (response.empty()) return 0.0;
   const auto middle = response.begin() + static_cast<std::ptrdiff_t>(response.size() / 2);
   std::nth_element(response.begin(), middle, response.end());
-  const double sigma = *middle / (0.6745 * 6.0);
+  const double sigma = *middle / kNoiseMaskMedianPerSigma;
   return sigma * sigma;
 }
 
 }  // namespace
 
-bool RightView::PhotoRulesOut(double t, const Eigen::Vector3d& centre,
-                              const Eigen::Vector2d& face_m) const {
+bool RightView::PhotoRulesOut(const FaceCorners& corners, const Eigen::Vector2d& face_m) const {
   const PhotoTest& p = *photo_;
   // The face's left image (the inner sides of its quad, less the edge) and the disparities its
   // points may have, from its front to depth_extent times its largest side behind it.
   std::array<double, 4> u{}, v{};
   double d_near = 0, d_far = std::numeric_limits<double>::infinity();
-  const double extent = p.depth_extent * face_m.maxCoeff();
+  const Eigen::Vector3d behind =
+      box_.camera_from_volume.linear() * Eigen::Vector3d(0, 0, p.depth_extent * face_m.maxCoeff());
   for (int c = 0; c < 4; ++c) {
-    const Eigen::Vector3d corner(centre.x() + (c & 1 ? 0.5 : -0.5) * face_m.x(),
-                                 centre.y() + (c & 2 ? 0.5 : -0.5) * face_m.y(), t);
-    const Eigen::Vector3d front = box_.camera_from_volume * corner;
-    const Eigen::Vector3d back = box_.camera_from_volume * (corner + Eigen::Vector3d(0, 0, extent));
-    if (!(front.z() > 0) || !(back.z() > 0)) return false;
+    const Eigen::Vector3d& front = corners[c];
+    const Eigen::Vector3d back = front + behind;
+    if (!(back.z() > 0)) return false;
     const Eigen::Vector2d uv = cam_.Project(front);
     u[c] = uv.x();
     v[c] = uv.y();

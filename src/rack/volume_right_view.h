@@ -13,6 +13,7 @@
 // is not there, however unseen its left image is. A surface behind it but near (the neighbour's
 // side seen through the box's side) moves little between the two images and rules out little;
 // a far one rules out more.
+#include <array>
 #include <cstdint>
 #include <unordered_map>
 
@@ -81,8 +82,11 @@ class RightView {
   void MakeLanded() const;
   // The face's centre in the box frame; false when the line of sight misses the cross-section.
   bool FaceCentre(double t, const Eigen::Vector2d& centre_px, Eigen::Vector3d* centre) const;
-  bool LandedRulesOut(double t, const Eigen::Vector3d& centre, const Eigen::Vector2d& face_m) const;
-  bool PhotoRulesOut(double t, const Eigen::Vector3d& centre, const Eigen::Vector2d& face_m) const;
+  // The face's corners in the camera frame (bit 0 of the index: +x, bit 1: +y of the face), all
+  // in front of the camera.
+  using FaceCorners = std::array<Eigen::Vector3d, 4>;
+  bool LandedRulesOut(const FaceCorners& corners) const;
+  bool PhotoRulesOut(const FaceCorners& corners, const Eigen::Vector2d& face_m) const;
   // The photometric test of the left image's `patch` for a face whose disparities lie in
   // [face_lo, face_hi] half pixels.
   bool PhotoJudge(const cv::Rect& patch, int face_lo, int face_hi) const;

@@ -18,9 +18,7 @@ NoiseModel EstimateNoise(const cv::Mat& left) {
     const float* mid = left.ptr<float>(y);
     const float* down = left.ptr<float>(y + 1);
     for (int x = 1; x + 1 < left.cols; x += 2) {
-      const float r = (up[x - 1] - 2 * up[x] + up[x + 1]) -
-                      2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
-                      (down[x - 1] - 2 * down[x] + down[x + 1]);
+      const float r = NoiseMaskResponse(up, mid, down, x);
       if (!std::isfinite(r)) continue;  // (a NaN in the image: no sample)
       const int bin =
           std::min(static_cast<int>(std::clamp(mid[x], 0.0f, 255.0f)) >> 4, NoiseModel::kBins - 1);
@@ -39,12 +37,12 @@ NoiseModel EstimateNoise(const cv::Mat& left) {
     uint32_t below = 0;
     int l = 0;
     while (l < kLevels - 1 && 2 * (below + h[l]) < count) below += h[l++];
-    // The median inside its level, linearly; |N(0, 36 s^2)| has its median at 0.6745 * 6 s.
+    // The median inside its level, linearly.
     const float median =
         (static_cast<float>(l) + (0.5f * static_cast<float>(count) - static_cast<float>(below)) /
                                      static_cast<float>(std::max(h[l], 1U))) *
         kStep;
-    const float sigma = median / (0.6745f * 6.0f);
+    const float sigma = median / kNoiseMaskMedianPerSigma;
     model.variance[static_cast<size_t>(b)] = std::max(sigma * sigma, kQuantisationVariance);
     known[static_cast<size_t>(b)] = true;
   }

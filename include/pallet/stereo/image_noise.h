@@ -30,4 +30,15 @@ struct NoiseModel {
 // `left` is CV_32F on the 8-bit scale.
 NoiseModel EstimateNoise(const cv::Mat& left);
 
+// Immerkaer's mask at column x of a CV_32F image's row `mid` between rows `up` and `down` (x at
+// least 1 from the row's ends): the response whose median magnitude measures the noise.
+inline float NoiseMaskResponse(const float* up, const float* mid, const float* down, int x) {
+  return (up[x - 1] - 2 * up[x] + up[x + 1]) - 2 * (mid[x - 1] - 2 * mid[x] + mid[x + 1]) +
+         (down[x - 1] - 2 * down[x] + down[x + 1]);
+}
+
+// The median magnitude of the mask's response per unit of the noise's standard deviation (for
+// white noise the response is N(0, 36 s^2), whose magnitude has its median at 0.6745 * 6 s).
+constexpr float kNoiseMaskMedianPerSigma = 0.6745f * 6.0f;
+
 }  // namespace pallet
