@@ -308,13 +308,18 @@ void NoOutline(const BeamOptions& o, const OutlineSearch& search, size_t candida
 }
 
 // A window the beam could not be told in: when it is dim or saturated, the camera hint and its
-// advice in the message (BeamOptions::target_mean_grey).
-void HintExposure(const BeamOptions& o, BeamResult* r) {
+// advice in the message (BeamOptions::target_mean_grey); `depth`: the input's OpenCV depth.
+void HintExposure(const BeamOptions& o, const StereoResult& stereo, int depth, BeamResult* r) {
   if (r->status != Status::kLowConfidence || r->left_rectified_roi.empty()) return;
   CameraHint& hint = r->camera_hint;
+  // On the sensor's full scale, not the window's brightest level (a dim 16-bit window would
+  // otherwise look bright and its brightest pixels saturated): FullScale of the brightest level
+  // of the rows rectified, whole rows (more likely to hold a level near the top than the window).
   double lo = 0, hi = 0;
-  cv::minMaxLoc(r->left_rectified_roi, &lo, &hi);
-  const double scale = EightBitScale(hi);
+  const bool rows = !stereo.left_rectified.empty() && !stereo.rows_read.empty();
+  cv::minMaxLoc(rows ? stereo.left_rectified.rowRange(stereo.rows_read) : r->left_rectified_roi,
+                &lo, &hi);
+  const double scale = 255.0 / FullScale(depth, hi);
   hint.exposure_region_px = r->window.roi_px;
   hint.mean_grey = cv::mean(r->left_rectified_roi)[0] * scale;
   hint.saturated_share =
@@ -405,7 +410,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
     result.status = rectified ? Status::kLowConfidence : Status::kBadInput;
     result.message =
         rectified ? "cannot tell whether a beam is there: " + stereo.message : stereo.message;
-    HintExposure(o, &result);
+    HintExposure(o, stereo, left.depth(), &result);
     return result;
   }
   auto start = SteadyClock::now();
@@ -442,7 +447,7 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   start = SteadyClock::now();
   if (!search.outline) {
     NoOutline(o, search, candidates.size(), measured, seed.has_value(), roi.width, &result);
-    HintExposure(o, &result);
+    HintExposure(o, stereo, left.depth(), &result);
     return result;
   }
   const Outline& outline = *search.outline;

@@ -1041,11 +1041,17 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   hint.exposure_region_px =
       result.window_px & cv::Rect(0, w.full_rows.start, image.width, w.full_rows.size());
   if (hint.exposure_region_px.area() > 0) {
+    // On the 8-bit scale of the sensor's full scale (a 16-bit frame's levels are not 8-bit's):
+    // FullScale of the brightest level of the rows rectified, whole rows (more likely to hold a
+    // level near the top than the window).
     const cv::Mat region = left_grey(hint.exposure_region_px);
-    hint.mean_grey = cv::mean(region)[0];
-    hint.saturated_share =
-        static_cast<double>(cv::countNonZero(region >= o.saturation_share_of_full_scale * 255.0)) /
-        region.total();
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(left_grey.rowRange(w.full_rows), &lo, &hi);
+    const double full_scale = FullScale(left.depth(), hi);
+    hint.mean_grey = cv::mean(region)[0] * 255.0 / full_scale;
+    hint.saturated_share = static_cast<double>(cv::countNonZero(
+                               region >= o.saturation_share_of_full_scale * full_scale)) /
+                           region.total();
   }
   if (!Measure(o, cam, box, left_grey, right_grey, w, &map, &disparity, &error)) {
     result.status = VolumeStatus::kCannotTell;

@@ -213,6 +213,25 @@ TEST(Beam, ADarkSlotCannotTellRatherThanBadInput) {
   EXPECT_NE(r.message.find("cannot tell whether a beam is there"), std::string::npos) << r.message;
 }
 
+TEST(Beam, ADarkSlotIn16BitWordsAsksForMoreLight) {
+  // The dark slot as a 12-bit sensor delivers it in 16-bit words (levels times 16): the hint's
+  // figures are on the sensor's full scale, so it says dim and asks for more exposure (on the
+  // window's own brightest level, that level read as saturated).
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
+  cv::Mat left, right;
+  f.left.convertTo(left, CV_16U, 16.0);
+  f.right.convertTo(right, CV_16U, 16.0);
+  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(left, right);
+  ASSERT_EQ(r.status, Status::kLowConfidence) << r.message;
+  ASSERT_TRUE(r.camera_hint.present) << r.message;
+  EXPECT_GT(r.camera_hint.exposure_factor, 2.0) << r.message;
+  EXPECT_EQ(r.camera_hint.saturated_share, 0.0);
+  EXPECT_LT(r.camera_hint.mean_grey, 30.0);
+  EXPECT_NE(r.message.find("dim"), std::string::npos) << r.message;
+}
+
 TEST(Beam, ADimSlotSaysHowToExposeItAndTheFrameTakenSoFindsTheBeam) {
   // The empty slot under its lamps dimmed to a twentieth: the beam cannot be told; the result
   // says what the camera should do, and the frame taken with that exposure finds the beam.

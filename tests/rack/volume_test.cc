@@ -352,6 +352,37 @@ TEST(Volume, ADimSlotSaysHowToExposeItAndTheHintHelps) {
   EXPECT_FALSE(again.camera_hint.present) << again.message;
 }
 
+// A frame as a 12-bit sensor delivers it in 16-bit words (levels times 16).
+cv::Mat SixteenBit(const cv::Mat& image) {
+  cv::Mat out;
+  image.convertTo(out, CV_16U, 16.0);
+  return out;
+}
+
+TEST(Volume, A16BitFrameIsExposedOnItsSensorsScale) {
+  // The exposure figures are on the 8-bit scale of the sensor's full scale: the same frame in
+  // 16-bit words has the same mean grey and nothing saturated (read on the 8-bit scale's 255,
+  // every level above it looked saturated); a dim frame's hint asks for more light, never less.
+  const RenderedFrame f = Render("base: short_empty_slot.yaml\n");
+  const VolumeChecker checker(f.rig);
+  const VolumeResult eight = checker.Check(f.left, f.right, BoxOfAir());
+  const VolumeResult deep = checker.Check(SixteenBit(f.left), SixteenBit(f.right), BoxOfAir());
+  ASSERT_GT(eight.camera_hint.mean_grey, 20.0);
+  EXPECT_NEAR(deep.camera_hint.mean_grey, eight.camera_hint.mean_grey, 1.0);
+  EXPECT_EQ(eight.camera_hint.saturated_share, 0.0);
+  EXPECT_EQ(deep.camera_hint.saturated_share, 0.0);
+  const RenderedFrame dim = Render(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 250},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 1400}]\n");
+  const VolumeResult dim_deep =
+      checker.Check(SixteenBit(dim.left), SixteenBit(dim.right), BoxOfAir());
+  ASSERT_EQ(dim_deep.status, VolumeStatus::kCannotTell) << dim_deep.message;
+  ASSERT_TRUE(dim_deep.camera_hint.present) << dim_deep.message;
+  EXPECT_GT(dim_deep.camera_hint.exposure_factor, 1.0) << dim_deep.message;
+  EXPECT_EQ(dim_deep.camera_hint.saturated_share, 0.0);
+}
+
 TEST(Volume, TheHintKeepsTheBeamTheVolumeStandsOnUnsaturated) {
   // Frame 4 of tests/bench/volume_table (--seed 2; its scene printed by --only 4 --verbose): a
   // dim empty slot whose beam is painted bright. Metered on the volume's image alone, the hint
