@@ -215,8 +215,8 @@ TEST(Beam, ADarkSlotCannotTellRatherThanBadInput) {
 
 TEST(Beam, ADarkSlotIn16BitWordsAsksForMoreLight) {
   // The dark slot as a 12-bit sensor delivers it in 16-bit words (levels times 16): the hint's
-  // figures are on the sensor's full scale, so it says dim and asks for more exposure (on the
-  // window's own brightest level, that level read as saturated).
+  // figures are on the sensor's full scale, so it says dim and asks for more exposure (read on
+  // the window's own brightest level, the window's mean grey came out at 30 or more).
   const RenderedFrame f = Render(
       "base: short_empty_slot.yaml\n"
       "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
