@@ -23,7 +23,8 @@
 // occlusion_test, rim_check, right_view_check off.)
 // (--only I: frame I alone, the draws of the others made but not rendered; --write DIR: its
 // frame as `pallet render` writes one, for `pallet check-volume --overlay`, and with
-// --follow-hint the frame taken at its hint in DIR/after_hint; with --verbose its scene's text.)
+// --follow-hint the frame taken at its hint in DIR/after_hint; with --verbose its scene's text.
+// --write without --only writes every frame I to DIR/frame_I, the same way.)
 // (--block, --min-measured: the volume's depth stage's block size and the share of the volume's
 // image that must be seen, for comparisons; default VolumeOptions').
 #include <algorithm>
@@ -196,7 +197,7 @@ int main(int argc, char** argv) {
           "usage: volume_table [--empty N] [--occupied N] [--seed S] [--block PX] "
           "[--min-measured SHARE] [--no-behind] [--no-occlusion] [--no-rim] [--no-right-view] "
           "[--follow-hint] [--verbose] "
-          "[--only I [--write DIR]]\n");
+          "[--only I] [--write DIR]\n");
       return 2;
     }
   }
@@ -260,7 +261,11 @@ int main(int argc, char** argv) {
     const Scene scene = ParseScene(std::string(text) + extra, "volume.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     const RenderedFrame frame = RenderStereoFrame(scene, seed * 1000 + i);
-    if (!write_to.empty()) WriteRenderedFrame(frame, write_to);
+    // With --only, DIR itself; otherwise each frame in DIR/frame_I (one directory would keep only
+    // the last frame).
+    const std::string frame_dir =
+        write_to.empty() || only >= 0 ? write_to : write_to + "/frame_" + std::to_string(i);
+    if (!frame_dir.empty()) WriteRenderedFrame(frame, frame_dir);
     const VolumeChecker checker(frame.rig, options);
     const Eigen::Vector3d expected = NominalBeamEdgeM(side);
     const Eigen::Vector3d size(width / 1000.0, height / 1000.0, depth / 1000.0);
@@ -292,7 +297,7 @@ int main(int argc, char** argv) {
       Scene again = scene;
       again.sensor.exposure_ms *= r.camera_hint.exposure_factor;
       const RenderedFrame next = RenderStereoFrame(again, seed * 1000 + i);
-      if (!write_to.empty()) WriteRenderedFrame(next, write_to + "/after_hint");
+      if (!frame_dir.empty()) WriteRenderedFrame(next, frame_dir + "/after_hint");
       const VolumeResult r2 = checker.CheckOnBeam(next.left, next.right, size, expected);
       ++t.hinted;
       ++t.after_hint[ToString(r2.status)];
