@@ -1104,19 +1104,13 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
   if (o.right_view_check) {
     right_image.emplace(cam, box, disparity, s, o.match_reach_px, o.right_view_behind_px);
   }
-  volume_internal::PhotoTest photo;
+  volume_internal::PhotoTest photo = volume_internal::PhotoTestFor(o);
   if (right_image && o.photo_check) {
     photo.left = left_grey;
     photo.right = right_grey;
     photo.rows = w.full_rows;
-    photo.edge_px = o.photo_edge_px;
-    photo.min_pixels = o.photo_min_pixels;
-    photo.sigmas = o.photo_sigmas;
-    photo.depth_extent = o.photo_depth_extent;
-    photo.margin_px = o.behind_margin_px;
     photo.min_disparity_px = w.window.min_disparity_px * s;
     photo.max_disparity_px = w.window.max_disparity_px * s;
-    photo.max_tests = o.photo_max_tests;
     right_image->SetPhotoTest(&photo);
   }
   const RightView* right_view = right_image ? &*right_image : nullptr;

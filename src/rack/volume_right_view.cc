@@ -240,9 +240,11 @@ bool RightView::PhotoJudge(const cv::Rect& patch, int face_lo, int face_hi) cons
   auto cost = [&](const cv::Mat& a, const cv::Rect& ra, const cv::Mat& b, int half_steps) {
     return PatchCost(a, ra, b, ra.x + half_steps / 2.0, stride);
   };
-  // The best agreement at the face's disparities.
+  // The best agreement at the face's disparities; where the face's right image leaves the image
+  // at all of them, nothing is known of it.
   double face = std::numeric_limits<double>::infinity();
   for (int h = face_lo; h <= face_hi; ++h) face = std::min(face, cost(p.left, patch, p.right, -h));
+  if (!std::isfinite(face)) return false;
   // What agreement is: the best match behind the face (the surface the line of sight lands on),
   // or the noise of both patches where nothing there matches better (measured on the left one:
   // texture raises it, never lowers it), whichever is less.

@@ -47,19 +47,31 @@ struct PhotoTest {
   // The face's image is taken edge_px smaller at each side; a patch of fewer than min_pixels is
   // not judged. The object's face may reach depth_extent times its largest side behind its front
   // (a cube turned about its vertical axis), and its disparities margin_px beyond that at either
-  // end.
-  double edge_px = 2.0;
-  int min_pixels = 16;
-  double sigmas = 4.0;
-  double depth_extent = 1.5;
-  double margin_px = 1.0;
+  // end. (VolumeOptions' photo_* and behind_margin_px: PhotoTestFor.)
+  double edge_px = 0.0;
+  int min_pixels = 0;
+  double sigmas = 0.0;
+  double depth_extent = 0.0;
+  double margin_px = 0.0;
   // The disparities the depth stage searched (full size): behind the object down to the
   // smallest; a surface nearer than the object up to the largest.
   double min_disparity_px = 0.0, max_disparity_px = 0.0;
   // At most this many patches are judged per check (the rest stand: the work is bounded where
   // the unseen image is large, a dim or plain slot).
-  int max_tests = 2000;
+  int max_tests = 0;
 };
+
+// The test's settings from the options (the images, rows and disparities left to the caller).
+inline PhotoTest PhotoTestFor(const VolumeOptions& o) {
+  PhotoTest p;
+  p.edge_px = o.photo_edge_px;
+  p.min_pixels = o.photo_min_pixels;
+  p.sigmas = o.photo_sigmas;
+  p.depth_extent = o.photo_depth_extent;
+  p.margin_px = o.behind_margin_px;
+  p.max_tests = o.photo_max_tests;
+  return p;
+}
 
 class RightView {
  public:

@@ -131,7 +131,7 @@ struct PhotoScene {
   bool RulesOutTheCube(int max_tests = 2000) {
     Setting s;
     s.Fill(28.0f, 400, 900);  // rows 320-400 unmatched: the matches rule nothing out
-    PhotoTest photo;
+    PhotoTest photo = PhotoTestFor(VolumeOptions());  // the shipped settings
     photo.left = left;
     photo.right = right;
     photo.rows = cv::Range(0, 720);
