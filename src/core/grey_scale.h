@@ -14,11 +14,13 @@ inline double EightBitScale(double max_grey) { return max_grey > 255.5 ? 255.0 /
 
 // The full scale of an image of OpenCV depth `depth` whose largest level is `max_grey`: 255 for 8
 // bit; for 16 bit, the smallest 2^n - 1 (n = 10 ... 16) that holds max_grey, as a 10-, 12- or
-// 14-bit sensor's levels arrive in 16-bit words. The exposure check needs it (how bright
-// "saturated" is and what a window's mean is on the 8-bit scale): the window's own maximum would
-// make every window look saturated.
-inline double FullScale(int depth, double max_grey) {
+// 14-bit sensor's levels arrive in 16-bit words; `declared_full_scale` instead where it is more
+// than 0 (StereoOptions::input_full_scale_grey: the guess takes a dim 12-bit frame for a 10-bit
+// one's). The exposure check needs it (how bright "saturated" is and what a window's mean is on
+// the 8-bit scale): the window's own maximum would make every window look saturated.
+inline double FullScale(int depth, double max_grey, double declared_full_scale) {
   if (depth != CV_16U) return 255.0;
+  if (declared_full_scale > 0.0) return declared_full_scale;
   for (int bits = 10; bits <= 16; ++bits) {
     if (max_grey <= (1 << bits) - 1) return (1 << bits) - 1;
   }

@@ -16,7 +16,7 @@ ExposureCheck CheckExposure(const LocalizerOptions& o, const cv::Mat& window, in
   if (window.empty()) return check;
   double max_value = 0.0;
   cv::minMaxLoc(window, nullptr, &max_value);
-  const double full_scale = FullScale(depth, max_value);
+  const double full_scale = FullScale(depth, max_value, o.stereo.input_full_scale_grey);
   check.full_scale = full_scale;
   const double mean = cv::mean(window)[0] * 255.0 / full_scale;
   const double saturated = static_cast<double>(cv::countNonZero(

@@ -141,6 +141,8 @@ OPTION(localizer.stereo.disparity.completion.consistency_window_px,
        "Photo-consistency at the plane's disparity: over the window of consistency_window_px around the pixel (its candidate pixels), the variance of left minus warped right at most max_residual_ratio times the pair's noise variance (twice the image noise).")
 OPTION(localizer.stereo.disparity.completion.max_residual_ratio,
        "")
+OPTION(localizer.stereo.input_full_scale_grey,
+       "The full scale of 16-bit input in grey levels: a 12-bit sensor's levels in 16-bit words, 4095; one that shifts them to the word's top, 65535. What \"saturated\" is and the exposure's figures on the 8-bit scale (the camera hints of locate, the beam and the volume) are read on it. 0: inferred per frame as the smallest 2^n - 1 (n = 10 ... 16) that holds the brightest level read, which takes a dim frame of a 12-bit sensor for a 10- or 11-bit one's (its hint then asks for too little light). Else 255 to 65535; a 16-bit frame with a level above it, or 8-bit input with it other than 255, is bad input.")
 OPTION(localizer.plane.sample_step_px,
        "every n-th pixel along rows and columns goes into RANSAC")
 OPTION(localizer.plane.ransac_distance_mm,

@@ -319,7 +319,7 @@ void HintExposure(const BeamOptions& o, const StereoResult& stereo, int depth, B
   const bool rows = !stereo.left_rectified.empty() && !stereo.rows_read.empty();
   cv::minMaxLoc(rows ? stereo.left_rectified.rowRange(stereo.rows_read) : r->left_rectified_roi,
                 &lo, &hi);
-  const double scale = 255.0 / FullScale(depth, hi);
+  const double scale = 255.0 / FullScale(depth, hi, o.stereo.input_full_scale_grey);
   hint.exposure_region_px = r->window.roi_px;
   hint.mean_grey = cv::mean(r->left_rectified_roi)[0] * scale;
   hint.saturated_share =

@@ -881,7 +881,7 @@ double BeamHeadroom(const BeamOptions& o, const BeamResult& beam, int depth) {
   if (roi.empty()) return std::numeric_limits<double>::infinity();
   double lo = 0, hi = 0;
   cv::minMaxLoc(roi, &lo, &hi);
-  const double to_eight_bit = 255.0 / FullScale(depth, hi);
+  const double to_eight_bit = 255.0 / FullScale(depth, hi, o.stereo.input_full_scale_grey);
   std::vector<float> grey(roi.begin<float>(), roi.end<float>());
   const size_t k =
       std::min(grey.size() - 1,
@@ -1047,7 +1047,7 @@ VolumeResult VolumeChecker::CheckBox(const cv::Mat& left, const cv::Mat& right,
     const cv::Mat region = left_grey(hint.exposure_region_px);
     double lo = 0, hi = 0;
     cv::minMaxLoc(left_grey.rowRange(w.full_rows), &lo, &hi);
-    const double full_scale = FullScale(left.depth(), hi);
+    const double full_scale = FullScale(left.depth(), hi, o.beam.stereo.input_full_scale_grey);
     hint.mean_grey = cv::mean(region)[0] * 255.0 / full_scale;
     hint.saturated_share = static_cast<double>(cv::countNonZero(
                                region >= o.saturation_share_of_full_scale * full_scale)) /

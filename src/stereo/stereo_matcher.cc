@@ -1,5 +1,6 @@
 #include "pallet/stereo/stereo_matcher.h"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -9,6 +10,7 @@
 #include "pallet/core/error.h"
 #include "pallet/core/image_io.h"
 
+#include "../core/require.h"
 #include "../core/side_by_side.h"
 #include "../core/steady_clock.h"
 
@@ -34,6 +36,9 @@ void RepeatEdgeRows(cv::Range rows, int count, cv::Mat* image) {
 void StereoOptions::Check() const {
   window.Check();
   disparity.Check();
+  Require(input_full_scale_grey == 0.0 ||
+              (input_full_scale_grey >= 255.0 && input_full_scale_grey <= 65535.0),
+          "stereo: input_full_scale_grey must be 0 (inferred) or in [255, 65535]");
 }
 
 StereoMatcher::StereoMatcher(const StereoRig& rig, const StereoOptions& options,
@@ -120,6 +125,7 @@ bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range
     *error = m.str();
     return false;
   }
+  if (!CheckFullScale(left, error)) return false;
   rows = rows & cv::Range(0, rig_.image_size.height);
   const cv::Rect band(0, rows.start, rig_.image_size.width, std::max(0, rows.size()));
   left_grey->create(rig_.image_size, CV_32F);
@@ -157,7 +163,35 @@ bool StereoMatcher::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range
     *error = e.what();
     return false;
   }
-  return true;
+  return CheckLevels(*left_grey, *right_grey, rows, error);
+}
+
+bool StereoMatcher::CheckFullScale(const cv::Mat& image, std::string* error) const {
+  const double declared = options_.input_full_scale_grey;
+  if (declared == 0.0 || image.depth() == CV_16U || declared == 255.0) return true;
+  std::ostringstream m;
+  m << "the images are 8-bit but the input's full scale is set to " << declared
+    << " grey levels (stereo.input_full_scale_grey: 255 or 0 for 8-bit input)";
+  *error = m.str();
+  return false;
+}
+
+bool StereoMatcher::CheckLevels(const cv::Mat& left_grey, const cv::Mat& right_grey, cv::Range rows,
+                                std::string* error) const {
+  const double declared = options_.input_full_scale_grey;
+  if (declared == 0.0 || rows.empty()) return true;
+  double lo = 0, left_hi = 0, right_hi = 0;
+  cv::minMaxLoc(left_grey.rowRange(rows), &lo, &left_hi);
+  cv::minMaxLoc(right_grey.rowRange(rows), &lo, &right_hi);
+  const double hi = std::max(left_hi, right_hi);
+  // (Half a level of slack: the grey conversion of colour rounds.)
+  if (hi <= declared + 0.5) return true;
+  std::ostringstream m;
+  m << "the " << (left_hi >= right_hi ? "left" : "right") << " image has a grey level of " << hi
+    << ", above the input's full scale of " << declared
+    << " (stereo.input_full_scale_grey: a sensor whose levels fill the 16-bit word is 65535)";
+  *error = m.str();
+  return false;
 }
 
 StereoResult StereoMatcher::Run(const cv::Mat& left, const cv::Mat& right, PalletSide side,

@@ -3,6 +3,7 @@
 // window to the target grey level, and the window as the metering region; a well exposed frame
 // has none.
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "pallet/locate/localizer.h"
 #include "pallet/locate/report.h"
@@ -66,6 +67,65 @@ TEST(CameraHint, DarkFrameAsksForTheFactorToTheTarget) {
   // 1 ms to several ms, where the nominal scene (8 ms) is well exposed.
   EXPECT_GT(r.camera_hint.exposure_factor, 4.0);
   EXPECT_LT(r.camera_hint.exposure_factor, 16.0);
+}
+
+TEST(CameraHint, A12BitSensorsDeclaredFullScaleGivesThe8BitFramesHint) {
+  // The dark frame as a 12-bit sensor delivers it in 16-bit words (levels times 16, which
+  // quantises it no finer than the 8-bit frame). Its brightest level is below 1023, so the
+  // inferred full scale is a 10-bit sensor's and the window reads 4 times too bright; declared
+  // (stereo.input_full_scale_grey 4095), the hint is the 8-bit frame's.
+  const RenderedFrame frame = RenderStereoFrame(
+      ParseScene("base: short_nominal.yaml\nname: dark\nsensor: {exposure_ms: 1.0}\n",
+                 "hint_test.yaml", kScenes),
+      5);
+  cv::Mat left, right;
+  frame.left.convertTo(left, CV_16U, 16.0);
+  frame.right.convertTo(right, CV_16U, 16.0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(left, &lo, &hi);
+  ASSERT_LT(hi, 1023.0);  // else the inference is right by chance and the test shows nothing
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult eight =
+      Localizer(frame.rig).Localize(frame.left, frame.right, PalletSide::kShort, expected);
+  LocalizerOptions o;
+  const LocalizeResult inferred =
+      Localizer(frame.rig, o).Localize(left, right, PalletSide::kShort, expected);
+  o.stereo.input_full_scale_grey = 4095;
+  const LocalizeResult declared =
+      Localizer(frame.rig, o).Localize(left, right, PalletSide::kShort, expected);
+  ASSERT_TRUE(eight.camera_hint.present) << eight.message;
+  ASSERT_TRUE(declared.camera_hint.present) << declared.message;
+  EXPECT_NEAR(declared.camera_hint.mean_grey, eight.camera_hint.mean_grey,
+              0.02 * eight.camera_hint.mean_grey);
+  EXPECT_NEAR(declared.camera_hint.exposure_factor, eight.camera_hint.exposure_factor,
+              0.02 * eight.camera_hint.exposure_factor);
+  EXPECT_GT(inferred.camera_hint.mean_grey, 3.0 * eight.camera_hint.mean_grey);
+}
+
+TEST(CameraHint, ALevelAboveTheDeclaredFullScaleIsBadInput) {
+  // A sensor that fills the 16-bit word, configured as a 12-bit one: bad input naming the
+  // option, not a window read as saturated.
+  const RenderedFrame frame =
+      RenderStereoFrame(ParseScene("base: short_nominal.yaml\n", "hint_test.yaml", kScenes), 5);
+  cv::Mat left, right;
+  frame.left.convertTo(left, CV_16U, 256.0);
+  frame.right.convertTo(right, CV_16U, 256.0);
+  LocalizerOptions o;
+  o.stereo.input_full_scale_grey = 4095;
+  const Eigen::Vector3d expected = DefaultExpectedFaceCenter(EnvelopeOptions(), PalletSide::kShort);
+  const LocalizeResult r =
+      Localizer(frame.rig, o).Localize(left, right, PalletSide::kShort, expected);
+  EXPECT_EQ(r.status, Status::kBadInput) << r.message;
+  EXPECT_TRUE(r.pallets.empty());
+  EXPECT_NE(r.message.find("input_full_scale_grey"), std::string::npos) << r.message;
+  // 8-bit frames with a 12-bit full scale set: the same.
+  const LocalizeResult eight =
+      Localizer(frame.rig, o).Localize(frame.left, frame.right, PalletSide::kShort, expected);
+  EXPECT_EQ(eight.status, Status::kBadInput) << eight.message;
+  EXPECT_NE(eight.message.find("8-bit"), std::string::npos) << eight.message;
+  // And an option out of its range is refused where the localizer is made.
+  o.stereo.input_full_scale_grey = 100;
+  EXPECT_THROW(Localizer(frame.rig, o), std::invalid_argument);
 }
 
 TEST(CameraHint, WellExposedFrameHasNone) {

@@ -55,7 +55,7 @@ std::vector<std::string> OtherValues(const OptionInfo& o) {
     for (const double f : {0.9, 1.1, 0.5, 2.0}) {
       if (v != 0) values.push_back(std::to_string(v * f));
     }
-    for (const double d : {0.25, -0.25, 1.0}) values.push_back(std::to_string(v + d));
+    for (const double d : {0.25, -0.25, 1.0, 1000.0}) values.push_back(std::to_string(v + d));
     return values;
   }
   if (o.kind.rfind("rect", 0) == 0) return {"[2, 3, 40, 50]"};

@@ -232,6 +232,39 @@ TEST(Beam, ADarkSlotIn16BitWordsAsksForMoreLight) {
   EXPECT_NE(r.message.find("dim"), std::string::npos) << r.message;
 }
 
+TEST(Beam, TheDeclaredFullScaleOfA12BitSensorGivesThe8BitFramesHint) {
+  // The same dark slot: its brightest level times 16 is below 2047, so the inferred full scale
+  // is an 11-bit sensor's or less and the hint asks for too little light; with the sensor's 4095
+  // declared (stereo.input_full_scale_grey), the hint is the 8-bit frame's.
+  const RenderedFrame f = Render(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
+  cv::Mat left, right;
+  f.left.convertTo(left, CV_16U, 16.0);
+  f.right.convertTo(right, CV_16U, 16.0);
+  BeamOptions o = OptionsFor(f);
+  const BeamResult eight = BeamLocator(f.rig, o).Locate(f.left, f.right);
+  const BeamResult inferred = BeamLocator(f.rig, o).Locate(left, right);
+  o.stereo.input_full_scale_grey = 4095;
+  const BeamResult declared = BeamLocator(f.rig, o).Locate(left, right);
+  ASSERT_TRUE(eight.camera_hint.present) << eight.message;
+  ASSERT_TRUE(declared.camera_hint.present) << declared.message;
+  EXPECT_NEAR(declared.camera_hint.mean_grey, eight.camera_hint.mean_grey,
+              0.02 * eight.camera_hint.mean_grey);
+  EXPECT_NEAR(declared.camera_hint.exposure_factor, eight.camera_hint.exposure_factor,
+              0.02 * eight.camera_hint.exposure_factor);
+  ASSERT_TRUE(inferred.camera_hint.present) << inferred.message;
+  EXPECT_GT(inferred.camera_hint.mean_grey, 1.5 * eight.camera_hint.mean_grey);
+  EXPECT_LT(inferred.camera_hint.exposure_factor, eight.camera_hint.exposure_factor);
+  // A level above the declared full scale is bad input, naming the option (the dark frame's
+  // levels plus an offset past 4095: a sensor that fills the 16-bit word).
+  f.left.convertTo(left, CV_16U, 16.0, 5000.0);
+  f.right.convertTo(right, CV_16U, 16.0, 5000.0);
+  const BeamResult above = BeamLocator(f.rig, o).Locate(left, right);
+  EXPECT_EQ(above.status, Status::kBadInput) << above.message;
+  EXPECT_NE(above.message.find("input_full_scale_grey"), std::string::npos) << above.message;
+}
+
 TEST(Beam, ADimSlotSaysHowToExposeItAndTheFrameTakenSoFindsTheBeam) {
   // The empty slot under its lamps dimmed to a twentieth: the beam cannot be told; the result
   // says what the camera should do, and the frame taken with that exposure finds the beam.

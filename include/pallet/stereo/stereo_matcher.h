@@ -19,6 +19,14 @@ namespace pallet {
 struct StereoOptions {
   SearchWindowOptions window;
   DisparityOptions disparity;
+  // The full scale of 16-bit input in grey levels: a 12-bit sensor's levels in 16-bit words,
+  // 4095; one that shifts them to the word's top, 65535. What "saturated" is and the exposure's
+  // figures on the 8-bit scale (the camera hints of locate, the beam and the volume) are read
+  // on it. 0: inferred per frame as the smallest 2^n - 1 (n = 10 ... 16) that holds the
+  // brightest level read, which takes a dim frame of a 12-bit sensor for a 10- or 11-bit one's
+  // (its hint then asks for too little light). Else 255 to 65535; a 16-bit frame with a level
+  // above it, or 8-bit input with it other than 255, is bad input.
+  double input_full_scale_grey = 0.0;
   void Check() const;
 };
 
@@ -67,7 +75,8 @@ class StereoMatcher {
   // the rig needs it; the 16 rows beyond each end of `rows` repeat its row (a filter reading a
   // little past them reads no unset memory), the other rows are left unset. Returns false with a
   // sentence in `*error` for frames it cannot use (empty, sizes other than the rig's, a rig in the
-  // wrong units, an unsupported pixel type).
+  // wrong units, an unsupported pixel type, levels that do not fit
+  // StereoOptions::input_full_scale_grey).
   bool Rectify(const cv::Mat& left, const cv::Mat& right, cv::Range rows, cv::Mat* left_grey,
                cv::Mat* right_grey, std::string* error) const;
 
@@ -76,6 +85,12 @@ class StereoMatcher {
   cv::Mat RectifiedLeft(const cv::Mat& left) const;
 
  private:
+  // Against StereoOptions::input_full_scale_grey (where it is set): the input's pixel depth, and
+  // the levels of the rows rectified (a level above it is bad input).
+  bool CheckFullScale(const cv::Mat& image, std::string* error) const;
+  bool CheckLevels(const cv::Mat& left_grey, const cv::Mat& right_grey, cv::Range rows,
+                   std::string* error) const;
+
   StereoRig rig_;
   StereoOptions options_;
   EnvelopeOptions envelope_;
