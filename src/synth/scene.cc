@@ -125,6 +125,12 @@ Material MaterialPreset(MaterialKind kind) {
   return m;
 }
 
+Material UprightPreset() {
+  Material m = MaterialPreset(MaterialKind::kRackPaint);
+  m.hole_pitch_mm = 50.0;
+  return m;
+}
+
 namespace {
 
 // A small generator of its own (SplitMix64), so that a draw depends on the seed alone. The seed is
@@ -181,6 +187,17 @@ std::string DrawRackAppearance(const Scene& scene, Scene* out) {
   char text[256];
   out->rack.beam_material = DrawRackPaint(draw);
   out->rack.upright_material = DrawRackPaint(draw);
+  {
+    // The uprights' slots, from a stream of their own (the draws after this one stay as they
+    // were before the slots were drawn): 50 mm or 3 inches apart, 8-14 x 20-40 mm, 8-20 mm in
+    // from the face's edges.
+    Draw holes(scene.texture_seed, 0x1f83d9abfb41bd6bULL);
+    Material& m = out->rack.upright_material;
+    m.hole_pitch_mm = holes.Unit() < 0.5 ? 50.0 : 76.2;
+    m.hole_width_mm = holes.Uniform(8.0, 14.0);
+    m.hole_height_mm = holes.Uniform(20.0, 40.0);
+    m.hole_inset_mm = holes.Uniform(8.0, 20.0);
+  }
   out->rack.beam_depth_m = draw.Uniform(0.04, 0.06);
   std::snprintf(text, sizeof(text), "beam paint %.2f contrast %.3f depth %.0f mm",
                 out->rack.beam_material.albedo, out->rack.beam_material.texture_contrast,

@@ -54,7 +54,8 @@ void ReadMaterial(const Reader& r, const YAML::Node& node, const std::string& ke
   r.CheckKeys(node, key,
               {"type", "albedo", "texture_contrast", "feature_size_mm", "slat_period_mm",
                "grain_contrast", "grain_stretch", "pore_contrast", "knots_per_m2", "block_face",
-               "weathering", "dirt", "wet", "stamps"});
+               "weathering", "dirt", "wet", "stamps", "hole_pitch_mm", "hole_width_mm",
+               "hole_height_mm", "hole_inset_mm", "hole_inside_share"});
   if (const YAML::Node n = node["type"]) *m = MaterialPreset(kind_of(n, key + ".type"));
   if (const YAML::Node n = node["albedo"]) {
     m->albedo = r.Number(n, key + ".albedo");
@@ -98,6 +99,21 @@ void ReadMaterial(const Reader& r, const YAML::Node& node, const std::string& ke
     }
   }
   if (const YAML::Node n = node["stamps"]) m->stamps = r.Bool(n, key + ".stamps");
+  if (const YAML::Node n = node["hole_pitch_mm"])
+    m->hole_pitch_mm = r.NonNegative(n, key + ".hole_pitch_mm");
+  if (const YAML::Node n = node["hole_width_mm"])
+    m->hole_width_mm = r.Positive(n, key + ".hole_width_mm");
+  if (const YAML::Node n = node["hole_height_mm"])
+    m->hole_height_mm = r.Positive(n, key + ".hole_height_mm");
+  if (const YAML::Node n = node["hole_inset_mm"])
+    m->hole_inset_mm = r.NonNegative(n, key + ".hole_inset_mm");
+  if (const YAML::Node n = node["hole_inside_share"]) {
+    m->hole_inside_share = r.Number(n, key + ".hole_inside_share");
+    if (m->hole_inside_share < 0 || m->hole_inside_share > 1)
+      r.Fail(n, key + ".hole_inside_share", "must be in [0, 1]");
+  }
+  if (m->hole_pitch_mm > 0 && m->hole_height_mm >= m->hole_pitch_mm)
+    r.Fail(node, key + ".hole_height_mm", "must be less than hole_pitch_mm");
 }
 
 // position_mm and yaw/pitch/roll_deg of a map, applied onto `*pose`.

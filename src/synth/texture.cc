@@ -260,8 +260,23 @@ float ValueNoise(const Eigen::Vector3f& p, uint32_t seed) {
   return y0 + w * (y1 - y0);
 }
 
-float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local,
-             int face_axis, float footprint_m) {
+namespace {
+
+// Whether a point of a box's front face lies in one of its punched slots (Material::hole_*):
+// two columns, from the face's top every hole_pitch_mm.
+bool InHole(const Material& m, const Primitive& prim, const Eigen::Vector3f& local) {
+  const float pitch = static_cast<float>(m.hole_pitch_mm) * 1e-3f;
+  const float width = static_cast<float>(m.hole_width_mm) * 1e-3f;
+  const float height = static_cast<float>(m.hole_height_mm) * 1e-3f;
+  const float inset = static_cast<float>(m.hole_inset_mm) * 1e-3f;
+  const float from_edge = prim.half.x() - std::abs(local.x());
+  if (from_edge < inset || from_edge > inset + width) return false;
+  const float along = local.y() + prim.half.y();
+  return along - pitch * std::floor(along / pitch) < height;
+}
+
+float SurfaceAlbedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local,
+                    int face_axis, float footprint_m) {
   if (shader.chessboard) return Chessboard(shader, local, prim);
   const Material& m = shader.material;
   const float albedo = static_cast<float>(m.albedo);
@@ -299,6 +314,18 @@ float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f&
     case MaterialKind::kCardboard:
     case MaterialKind::kSteel:
       return albedo * (1.0f + contrast * Fractal(p, feature, footprint_m, prim.seed));
+  }
+  return albedo;
+}
+
+}  // namespace
+
+float Albedo(const Shader& shader, const Primitive& prim, const Eigen::Vector3f& local,
+             int face_axis, float footprint_m) {
+  const float albedo = SurfaceAlbedo(shader, prim, local, face_axis, footprint_m);
+  const Material& m = shader.material;
+  if (m.hole_pitch_mm > 0.0 && face_axis == 2 && local.z() < 0.0f && InHole(m, prim, local)) {
+    return albedo * static_cast<float>(m.hole_inside_share);
   }
   return albedo;
 }

@@ -67,7 +67,19 @@ struct Material {
   double wet = 0.0;
   // The EPAL / EUR marks burnt into the faces of the outer and middle blocks.
   bool stamps = false;
+  // Slots punched through a box's front face (its z-min face: a rack upright's face, whose
+  // slots the beams' connectors hook into, every 50 mm or so): two columns of them, each
+  // hole_inset_mm from a vertical edge of the face, hole_width_mm x hole_height_mm, every
+  // hole_pitch_mm along the face's height (0: none). A hole shows the profile's dark inside
+  // (hole_inside_share of the albedo), drawn on the face's plane.
+  double hole_pitch_mm = 0.0;
+  double hole_width_mm = 10.0;
+  double hole_height_mm = 25.0;
+  double hole_inset_mm = 12.0;
+  double hole_inside_share = 0.15;
 };
+// An upright's painted steel, with its slots (every 50 mm).
+Material UprightPreset();
 // The default material of a kind.
 Material MaterialPreset(MaterialKind kind);
 
@@ -152,7 +164,7 @@ struct RackSpec {
   enum class Back { kNone, kWall, kPallet } back = Back::kWall;
   double back_distance_m = 1.6;  // from the face plane to the wall or the pallet behind
   Material beam_material = MaterialPreset(MaterialKind::kRackPaint);
-  Material upright_material = MaterialPreset(MaterialKind::kRackPaint);
+  Material upright_material = UprightPreset();
   Material wall_material = MaterialPreset(MaterialKind::kConcrete);
   Material floor_material = MaterialPreset(MaterialKind::kConcrete);
 };
