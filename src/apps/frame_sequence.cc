@@ -7,6 +7,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <stdexcept>
 
 #include "../core/json_writer.h"
 #include "frame_input.h"
@@ -141,8 +142,18 @@ bool ForEachFrame(
 }
 
 std::string WithKey(std::string json, const std::string& key, const std::string& value_json) {
-  json.pop_back();  // the closing brace
-  return json + ", \"" + key + "\": " + value_json + "}";
+  // The closing brace is the last character but for a line's end after it (BeamJson and
+  // VolumeJson end with one: taking it for the brace wrote the key after the object's end).
+  std::string tail;
+  while (!json.empty() && std::isspace(static_cast<unsigned char>(json.back()))) {
+    tail.insert(tail.begin(), json.back());
+    json.pop_back();
+  }
+  if (json.empty() || json.back() != '}') {
+    throw std::logic_error("WithKey: not a JSON object");
+  }
+  json.pop_back();
+  return json + ", \"" + key + "\": " + value_json + "}" + tail;
 }
 
 std::string WithSource(const std::string& json, int index, const std::string& source) {

@@ -53,7 +53,8 @@ class SequenceLines {
   int index_ = 0;
 };
 
-// `json` (an object) with one more key at its end.
+// `json` (an object, perhaps followed by white space, which is kept) with one more key at its
+// end.
 std::string WithKey(std::string json, const std::string& key, const std::string& value_json);
 // {"frame": index, "source": "...", ...the keys of `json`}.
 std::string WithSource(const std::string& json, int index, const std::string& source);

@@ -21,6 +21,8 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSource = PALLET_SOURCE_DIR;
 
+using pallet::testing::IsJsonLines;
+using pallet::testing::IsOneJsonObject;
 using pallet::testing::JsonNumbers;
 using pallet::testing::ReadText;
 using pallet::testing::RunPallet;
@@ -67,6 +69,7 @@ TEST_F(RackCliTest, FindsTheBeamOfARenderedEmptySlot) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("found"), std::string::npos) << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsOneJsonObject(text)) << text;
   EXPECT_NE(text.find("\"status\": \"found\""), std::string::npos) << text;
   const std::vector<double> edge_mm = JsonNumbers(text, "edge_mm");
   ASSERT_EQ(edge_mm.size(), 3u) << text;
@@ -100,6 +103,7 @@ TEST_F(RackCliTest, AConfigFileSetsTheBeamsOptionsAndTheJsonRecordsIt) {
   EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("too uncertain"), std::string::npos) << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsOneJsonObject(text)) << text;
   EXPECT_NE(text.find("\"config\": {\"file\": \"" + strict +
                       "\", \"changed\": {\"volume.beam.max_height_sigma_mm\": 0.01}}"),
             std::string::npos)
@@ -149,6 +153,7 @@ TEST_F(RackCliTest, ASequenceGivesOneLinePerFrameAndGoesOnPastABadOne) {
   EXPECT_NE(r.output.find("pallet rack: 2 frames: bad_input 1 found 1"), std::string::npos)
       << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsJsonLines(text)) << text;
   ASSERT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
   EXPECT_EQ(text.rfind("{\"frame\": 0, \"source\": \"000_left.png\", \"status\": \"found\"", 0), 0u)
       << text;

@@ -51,4 +51,46 @@ inline std::vector<double> JsonNumbers(const std::string& json, const std::strin
   return numbers;
 }
 
+// Whether `text` is one JSON object and nothing after it but white space, by its structure:
+// brackets balanced outside strings, the object closed at the end (a key written after the
+// object's closing brace is not).
+inline bool IsOneJsonObject(const std::string& text) {
+  size_t i = text.find_first_not_of(" \t\r\n");
+  if (i == std::string::npos || text[i] != '{') return false;
+  std::vector<char> open;
+  bool in_string = false;
+  for (; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_string = false;
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      open.push_back(c);
+    } else if (c == '}' || c == ']') {
+      if (open.empty() || open.back() != (c == '}' ? '{' : '[')) return false;
+      open.pop_back();
+      if (open.empty()) return text.find_first_not_of(" \t\r\n", i + 1) == std::string::npos;
+    }
+  }
+  return false;
+}
+
+// Each line of a JSON Lines text is one object.
+inline bool IsJsonLines(const std::string& text) {
+  std::stringstream lines(text);
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    if (!IsOneJsonObject(line)) return false;
+    ++n;
+  }
+  return n > 0;
+}
+
 }  // namespace pallet::testing

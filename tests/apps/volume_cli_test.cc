@@ -21,6 +21,8 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSource = PALLET_SOURCE_DIR;
 
+using pallet::testing::IsJsonLines;
+using pallet::testing::IsOneJsonObject;
 using pallet::testing::JsonNumbers;
 using pallet::testing::ReadText;
 using pallet::testing::RunPallet;
@@ -63,6 +65,7 @@ TEST_F(VolumeCliTest, BoxOnTheBeamsIsOccupiedWithItsPlace) {
   ASSERT_EQ(r.exit_code, 3) << r.output;
   EXPECT_EQ(r.output.rfind("occupied: ", 0), 0u) << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsOneJsonObject(text)) << text;
   EXPECT_NE(text.find("\"status\": \"occupied\""), std::string::npos) << text;
   const std::vector<double> centre = JsonNumbers(text, "center_mm");
   ASSERT_EQ(centre.size(), 3u) << text;
@@ -95,6 +98,7 @@ TEST_F(VolumeCliTest, AConfigFileSetsTheChecksOptionsAndTheJsonRecordsIt) {
   EXPECT_EQ(r.exit_code, 4) << r.output;
   EXPECT_EQ(r.output.rfind("cannot_tell: ", 0), 0u) << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsOneJsonObject(text)) << text;
   EXPECT_NE(text.find("\"config\": {\"file\": \"" + strict +
                       "\", \"changed\": {\"volume.min_measured_share\": 1}}"),
             std::string::npos)
@@ -128,6 +132,7 @@ TEST_F(VolumeCliTest, ASequenceGivesOneLinePerFrame) {
   EXPECT_NE(r.output.find("pallet check-volume: 2 frames: free 1 occupied 1"), std::string::npos)
       << r.output;
   const std::string text = ReadText(json);
+  EXPECT_TRUE(IsJsonLines(text)) << text;
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
   EXPECT_NE(text.find("\"frame\": 0, \"source\": \"000_left.png\", \"status\": \"free\""),
             std::string::npos)
