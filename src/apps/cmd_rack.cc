@@ -2,6 +2,7 @@
 //             [--expect-mm X,Y,Z] [--config FILE.yaml] [--json OUT] [--overlay OUT.png]
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
@@ -106,6 +107,31 @@ std::string BeamJson(const BeamResult& r, const Eigen::Vector3d& expected) {
       json.EndObject();
     }
   }
+  // The uprights beside the slot (BeamOptions::find_uprights): each one's inner edge along the
+  // beam (the beam frame's x, mm) with its 1-sigma, or why it was not found; the free width
+  // between them where both were.
+  if (r.status == Status::kFound) {
+    json.Key("uprights").BeginArray();
+    for (int s = 0; s < 2; ++s) {
+      const UprightEdge& u = r.uprights[s];
+      json.BeginObject();
+      json.Key("side").Value(s == 0 ? "left" : "right");
+      json.Key("found").Value(u.found);
+      if (u.found) {
+        json.Key("x_mm").Value(u.x_m * 1e3);
+        json.Key("sigma_mm").Value(u.x_sigma_mm);
+        json.Key("face_behind_beam_mm").Value(u.depth_behind_face_mm);
+      } else {
+        json.Key("message").Value(u.message);
+      }
+      json.EndObject();
+    }
+    json.EndArray();
+    if (std::isfinite(r.free_width_m)) {
+      json.Key("free_width_mm").Value(r.free_width_m * 1e3);
+      json.Key("free_width_sigma_mm").Value(r.free_width_sigma_mm);
+    }
+  }
   json.Key("face_share").Value(r.face_share);
   json.Key("edge_columns").Value(r.edge_columns);
   // Whether the outline was taken for the top's front edge (else its rear edge, the front edge
@@ -139,10 +165,20 @@ cv::Mat BeamOverlay(const cv::Mat& rectified_left, const BeamResult& r) {
   if (r.edge_px.size() >= 2) {
     cv::line(picture, r.edge_px.front(), r.edge_px.back(), colour, 1, cv::LINE_AA);
   }
+  // The uprights' inner edges found (cyan).
+  for (const UprightEdge& u : r.uprights) {
+    if (u.found && u.line_px.size() >= 2) {
+      cv::line(picture, u.line_px[0], u.line_px[1], cv::Scalar(255, 255, 0), 2, cv::LINE_AA);
+    }
+  }
   char text[256];
   if (r.status == Status::kFound) {
     std::snprintf(text, sizeof(text), "beam edge y %.1f z %.1f mm yaw %.2f deg", r.edge_m.y() * 1e3,
                   r.edge_m.z() * 1e3, r.angles.yaw_deg);
+    if (std::isfinite(r.free_width_m)) {
+      const size_t n = std::strlen(text);
+      std::snprintf(text + n, sizeof(text) - n, ", free width %.1f mm", r.free_width_m * 1e3);
+    }
   } else {
     std::snprintf(text, sizeof(text), "%s", ToString(r.status));
   }
@@ -222,6 +258,22 @@ int Run(const RackArgs& args) {
                   result.height_sigma_mm, result.depth_sigma_mm, result.angles.yaw_deg,
                   result.yaw_sigma_deg);
     std::cout << line;
+    for (int s = 0; s < 2; ++s) {
+      const UprightEdge& u = result.uprights[s];
+      if (u.found) {
+        std::snprintf(line, sizeof(line), "%s upright's inner edge at x %.1f mm (1-sigma %.2f)\n",
+                      s == 0 ? "left" : "right", u.x_m * 1e3, u.x_sigma_mm);
+      } else {
+        std::snprintf(line, sizeof(line), "%s upright not found: %s\n", s == 0 ? "left" : "right",
+                      u.message.c_str());
+      }
+      std::cout << line;
+    }
+    if (std::isfinite(result.free_width_m)) {
+      std::snprintf(line, sizeof(line), "free width %.1f mm (1-sigma %.2f)\n",
+                    result.free_width_m * 1e3, result.free_width_sigma_mm);
+      std::cout << line;
+    }
   }
   return result.status == Status::kFound ? 0 : kExitNotFound;
 }

@@ -91,6 +91,42 @@ void BeamOptions::Check() const {
           "smoothing_sigma_px must be in (0, 5]");
   Require(max_height_sigma_mm > 0 && max_depth_sigma_mm > 0 && max_yaw_sigma_deg > 0, kBeam,
           "the sigma limits must be > 0");
+  Require(upright_inner_mm >= 0 && upright_outer_mm > upright_inner_mm && upright_outer_mm <= 10000,
+          kBeam, "upright_inner_mm must be >= 0 and upright_outer_mm above it, at most 10000");
+  Require(upright_above_from_mm >= 0 && upright_above_to_mm > upright_above_from_mm &&
+              upright_above_to_mm <= 5000 && upright_below_from_mm >= 0 &&
+              upright_below_to_mm > upright_below_from_mm && upright_below_to_mm <= 5000 &&
+              upright_band_tolerance_mm >= 0 && upright_band_tolerance_mm <= 1000 &&
+              upright_min_disparity_sigma_px > 0 && upright_min_disparity_sigma_px <= 10,
+          kBeam,
+          "the upright bands must be 0 <= from < to <= 5000 mm (upright_above_*, upright_below_*) "
+          "upright_band_tolerance_mm in [0, 1000], upright_min_disparity_sigma_px in (0, 10]");
+  Require(upright_face_max_mm > upright_face_min_mm && std::abs(upright_face_min_mm) <= 1000 &&
+              std::abs(upright_face_max_mm) <= 1000,
+          kBeam, "upright_face_min_mm must be below upright_face_max_mm, both within +-1000");
+  Require(upright_strip_px >= 3 && upright_strip_px <= 64 && upright_min_rows >= 8 &&
+              upright_min_rows <= 4096,
+          kBeam, "upright_strip_px must be in [3, 64] and upright_min_rows in [8, 4096]");
+  Require(upright_min_contrast_grey > 0 && upright_min_zncc > 0 && upright_min_zncc <= 1 &&
+              upright_min_periodicity > 0 && upright_min_periodicity <= 1,
+          kBeam,
+          "upright_min_contrast_grey must be > 0, upright_min_zncc and upright_min_periodicity "
+          "in (0, 1]");
+  Require(upright_pitch_min_mm > 0 && upright_pitch_max_mm > upright_pitch_min_mm &&
+              upright_pitch_max_mm <= 1000 && upright_max_inset_mm > 0 &&
+              upright_max_inset_mm <= 1000,
+          kBeam,
+          "upright_pitch_min_mm must be > 0, upright_pitch_max_mm above it (at most 1000), "
+          "upright_max_inset_mm in (0, 1000]");
+  Require(upright_min_step_grey > 0 && upright_min_run_share > 0 && upright_min_run_share <= 1 &&
+              upright_run_rows >= 2 && upright_run_rows <= 256,
+          kBeam,
+          "upright_min_step_grey must be > 0, upright_min_run_share in (0, 1], upright_run_rows "
+          "in [2, 256]");
+  Require(upright_max_corner_offset_px > 0 && upright_max_corner_offset_px <= 10 &&
+              upright_edge_sigma_px >= 0 && upright_edge_sigma_px < 10,
+          kBeam,
+          "upright_max_corner_offset_px must be in (0, 10] and upright_edge_sigma_px in [0, 10)");
   stereo.Check();
 }
 
@@ -491,6 +527,11 @@ BeamResult BeamLocator::Locate(const cv::Mat& left, const cv::Mat& right,
   }
   SetPose(o, pose, &result);
   result.timings.Add("beam_pose", MsSince(start));
+  if (result.status == Status::kFound && o.find_uprights) {
+    start = SteadyClock::now();
+    FindUprights(o, stereo_, left, right, f.scale, &result);
+    result.timings.Add("beam_uprights", MsSince(start));
+  }
   return result;
 }
 

@@ -179,4 +179,12 @@ bool FrontEdgeSeen(const BeamOptions& o, const BeamFrame& f,
 std::optional<double> FaceStartPx(const BeamOptions& o, const BeamFrame& f, const Outline& outline,
                                   int margin_px);
 
+// --- beam_uprights.cc
+
+// The uprights beside the slot of a beam found (result->camera_from_beam set), and the free
+// width between them (BeamOptions::find_uprights); `scale` takes the images' grey levels to
+// the 8-bit scale.
+void FindUprights(const BeamOptions& o, const StereoMatcher& stereo, const cv::Mat& left,
+                  const cv::Mat& right, double scale, BeamResult* result);
+
 }  // namespace pallet::beam_internal

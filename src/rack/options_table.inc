@@ -215,6 +215,54 @@ OPTION(volume.beam.max_depth_sigma_mm,
        "Beyond these the frame is low_confidence. (The depth's was 3 mm while the plane's 1-sigma was the linearised one, 1.1-3.1 times too small; 5 mm still puts a pallet's front on the beam within 15 mm at 3 sigma.)")
 OPTION(volume.beam.max_yaw_sigma_deg,
        "Beyond these the frame is low_confidence. (The depth's was 3 mm while the plane's 1-sigma was the linearised one, 1.1-3.1 times too small; 5 mm still puts a pallet's front on the beam within 15 mm at 3 sigma.)")
+OPTION(volume.beam.find_uprights,
+       "The uprights beside the slot, where they are in view (BeamResult::uprights), once the beam is found; each upright's front face is found by the slots punched in it (the beams' connectors hook into them, every 50 to 76 mm up the upright), and its inner edge is the face's corner beside them. In a band above the beam's top edge (upright_above_from_mm to upright_above_to_mm above it, the slot's height) the scan goes from upright_inner_mm to upright_outer_mm either side of the expected edge's x along the beam's face plane, one pixel at a time. A strip of upright_strip_px columns over the band's rows (at least upright_min_rows of them in the image) whose grey levels spread by at least upright_min_contrast_grey (8-bit scale, standard deviation) is matched in the right image over the depths an upright's face can have (upright_face_min_mm to upright_face_max_mm behind the beam's face plane: negative in front of it); it is a column of slots where its best match reaches upright_min_zncc, no disparity from 0.3 m nearer to 3 m further matches it better, and its profile up the band repeats (autocorrelation at least upright_min_periodicity) at a pitch of upright_pitch_min_mm to upright_pitch_max_mm. The first half-strip of such columns (from the slot outwards) gives the face's plane (the median of their disparities, a parabola through each strip's best; their 1-sigma their spread, at least upright_min_disparity_sigma_px). An upright runs on below the beam, a load standing on it does not: the same column must be found in a band below the beam's top edge (upright_below_from_mm to upright_below_to_mm, past the beam's face) within two strips' widths along the beam, its plane within 3 sigma and upright_band_tolerance_mm of the one above. The corner: from there towards the slot, within upright_max_inset_mm, the first line of the face's plane along which the grey level steps by at least upright_min_step_grey (8-bit, over the band) and that shows the step in at least upright_min_run_share of its runs of upright_run_rows rows in both images (a slot's edge shows only beside its slots), the right image's within upright_max_corner_offset_px of the plane's. Its 1-sigma: the fits' standard errors, upright_edge_sigma_px (the blur and the corner's shading, the same in both images) and the plane's depth. An upright whose face has no slots, or whose corner shows no step (its side lit as its face), is not found: never a guess. The free width between the uprights is their distance along the beam. (`pallet rack` and BeamLocator; the volume check, which needs the beam alone, does not look for them.)")
+OPTION(volume.beam.upright_inner_mm,
+       "")
+OPTION(volume.beam.upright_outer_mm,
+       "")
+OPTION(volume.beam.upright_above_from_mm,
+       "")
+OPTION(volume.beam.upright_above_to_mm,
+       "")
+OPTION(volume.beam.upright_below_from_mm,
+       "")
+OPTION(volume.beam.upright_below_to_mm,
+       "")
+OPTION(volume.beam.upright_band_tolerance_mm,
+       "")
+OPTION(volume.beam.upright_min_disparity_sigma_px,
+       "")
+OPTION(volume.beam.upright_face_min_mm,
+       "")
+OPTION(volume.beam.upright_face_max_mm,
+       "")
+OPTION(volume.beam.upright_strip_px,
+       "")
+OPTION(volume.beam.upright_min_rows,
+       "")
+OPTION(volume.beam.upright_min_contrast_grey,
+       "")
+OPTION(volume.beam.upright_min_zncc,
+       "")
+OPTION(volume.beam.upright_min_periodicity,
+       "")
+OPTION(volume.beam.upright_pitch_min_mm,
+       "")
+OPTION(volume.beam.upright_pitch_max_mm,
+       "")
+OPTION(volume.beam.upright_max_inset_mm,
+       "")
+OPTION(volume.beam.upright_min_step_grey,
+       "")
+OPTION(volume.beam.upright_min_run_share,
+       "")
+OPTION(volume.beam.upright_run_rows,
+       "")
+OPTION(volume.beam.upright_max_corner_offset_px,
+       "")
+OPTION(volume.beam.upright_edge_sigma_px,
+       "")
 OPTION(volume.front_overhang_mm,
        "A box standing on the beam: its front face this far in front of the beam's top front edge (a pallet put down overhangs the beam's face: SPEC's slot has it 50 mm), its bottom this far above the beam's top, its centre this far along the beam from the beam frame's origin.")
 OPTION(volume.floor_clearance_mm,

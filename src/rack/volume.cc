@@ -910,10 +910,18 @@ void HintExposure(const VolumeOptions& o, const BeamResult* beam, int depth, Vol
   r->message += m.str();
 }
 
+// The beam's options for the check: it needs the beam alone, not the uprights beside the slot.
+BeamOptions WithoutUprights(BeamOptions o) {
+  o.find_uprights = false;
+  return o;
+}
+
 }  // namespace
 
 VolumeChecker::VolumeChecker(const StereoRig& rig, const VolumeOptions& options)
-    : options_(options), beam_(rig, options.beam), stereo_(rig, options.beam.stereo) {
+    : options_(options),
+      beam_(rig, WithoutUprights(options.beam)),
+      stereo_(rig, options.beam.stereo) {
   options_.Check();
 }
 

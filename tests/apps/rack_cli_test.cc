@@ -73,6 +73,10 @@ TEST_F(RackCliTest, FindsTheBeamOfARenderedEmptySlot) {
   EXPECT_NE(text.find("\"status\": \"found\""), std::string::npos) << text;
   const std::vector<double> edge_mm = JsonNumbers(text, "edge_mm");
   ASSERT_EQ(edge_mm.size(), 3u) << text;
+  // The uprights were looked for (out of view in this wide bay: not found, with why).
+  EXPECT_NE(text.find("\"uprights\": [{\"side\": \"left\", \"found\": false, \"message\""),
+            std::string::npos)
+      << text;
   // The truth at the reported edge's x.
   const Eigen::Vector3d axis = frame.camera_from_beam.linear().col(0);
   const Eigen::Vector3d origin = frame.camera_from_beam.translation();

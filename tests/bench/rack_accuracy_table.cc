@@ -7,6 +7,13 @@
 // RMS, mean and worst of the edge's height and depth and of the yaw, the share within 2 sigma,
 // and the median time of Locate.
 // With --lights the truck lamp and the ceiling light are drawn too (0.1-2 and 0.3-2 times).
+// With --bay-clearance-mm MIN,MAX the bay is as wide as the side's face and a clearance drawn
+// in [MIN, MAX] (the uprights in view), the uprights 80-120 mm wide with their own paint, the
+// neighbours' pallets in the next bays (one bay and one upright away), and
+// BeamOptions::find_uprights on: the
+// table adds the uprights' inner edges along the beam (BeamResult::uprights) and the free width
+// against the truth (the bay's width); --upright-min-step and --upright-strip set
+// BeamOptions::upright_min_step_grey and upright_strip_px.
 // With --noise-draws K the frames listed by --only (their indices) are each rendered K times with
 // other sensor noise alone: the spread of the errors against the mean 1-sigma (what the noise
 // does, against what the fit's covariance says). --plane-sigma-scale sets
@@ -41,7 +48,10 @@ using namespace pallet;
 struct Errors {
   std::vector<double> y, z, yaw;     // mm, deg
   std::vector<double> sy, sz, syaw;  // 1 sigma
-  std::vector<double> ms;
+  // The uprights' inner edges along the beam (left and right together) and the free width, mm.
+  std::vector<double> upright, width, s_upright, s_width;
+  int uprights_looked = 0, uprights_found = 0, widths_found = 0;
+  std::vector<double> ms, uprights_ms;
   int frames = 0, found = 0;
   std::vector<std::string> failures;
 };
@@ -52,7 +62,8 @@ using bench::Median;
 using bench::Rms;
 using bench::Within2Sigma;
 
-void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& base, Errors* errors) {
+void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& base, bool uprights,
+         Errors* errors) {
   const RenderedFrame frame = RenderStereoFrame(scene, seed);
   BeamOptions options = base;
   options.expected_edge_m = NominalBeamEdgeM(frame.side);
@@ -64,6 +75,9 @@ void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& bas
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   ++errors->frames;
   errors->ms.push_back(ms);
+  for (const auto& stage : r.timings.stages_ms) {
+    if (stage.first == "beam_uprights") errors->uprights_ms.push_back(stage.second);
+  }
   // The truth at the found edge's x: the true edge's point with the same camera x.
   const Pose& beam = frame.camera_from_beam;
   const Eigen::Vector3d axis = beam.linear().col(0);
@@ -90,6 +104,32 @@ void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& bas
   errors->sy.push_back(r.height_sigma_mm);
   errors->sz.push_back(r.depth_sigma_mm);
   errors->syaw.push_back(r.yaw_sigma_deg);
+  if (uprights) {
+    // The true inner faces at the rack's x = -+ bay / 2, in the found frame's x (its origin at
+    // the expected edge's x).
+    const double t = (options.expected_edge_m.x() - beam.translation().x()) / axis.x();
+    for (int s = 0; s < 2; ++s) {
+      ++errors->uprights_looked;
+      const UprightEdge& u = r.uprights[s];
+      const double truth_x = (s == 0 ? -0.5 : 0.5) * frame.bay_width_m - t;
+      if (u.found) {
+        ++errors->uprights_found;
+        errors->upright.push_back((u.x_m - truth_x) * 1000.0);
+        errors->s_upright.push_back(u.x_sigma_mm);
+      }
+      if (verbose) {
+        std::printf("  %s upright %s: %s err %+.2f mm sigma %.2f behind %.1f mm %s\n",
+                    scene.name.c_str(), s == 0 ? "left" : "right", u.found ? "found" : "not found",
+                    (u.x_m - truth_x) * 1000.0, u.x_sigma_mm, u.depth_behind_face_mm,
+                    u.message.c_str());
+      }
+    }
+    if (std::isfinite(r.free_width_m)) {
+      ++errors->widths_found;
+      errors->width.push_back((r.free_width_m - frame.bay_width_m) * 1000.0);
+      errors->s_width.push_back(r.free_width_sigma_mm);
+    }
+  }
   if (verbose) {
     std::printf(
         "  %s: truth (%7.2f %6.2f %7.2f) yaw %+5.2f  err y %+6.2f z %+6.2f mm yaw %+6.3f  "
@@ -105,7 +145,7 @@ void Run(const Scene& scene, uint64_t seed, bool verbose, const BeamOptions& bas
 void RunDraws(const Scene& scene, uint64_t seed, int draws, const BeamOptions& base) {
   Errors e;
   for (int k = 0; k < draws; ++k) {
-    Run(scene, seed * 1000 + static_cast<uint64_t>(k), false, base, &e);
+    Run(scene, seed * 1000 + static_cast<uint64_t>(k), false, base, false, &e);
   }
   auto spread = [](const std::vector<double>& v) {
     const double m = Mean(v);
@@ -136,6 +176,16 @@ void Report(const char* title, const Errors& e) {
               Within2Sigma(e.z, e.sz));
   std::printf("  yaw (deg)    %6.4f  %+7.4f   %7.4f   %6.1f%%\n", Rms(e.yaw), Mean(e.yaw),
               MaxAbs(e.yaw), Within2Sigma(e.yaw, e.syaw));
+  if (e.uprights_looked > 0) {
+    std::printf(
+        "  uprights found %d of %d, free width %d of %d frames, median uprights' stage %.1f ms\n",
+        e.uprights_found, e.uprights_looked, e.widths_found, e.uprights_looked / 2,
+        Median(e.uprights_ms));
+    std::printf("  upright (mm)  %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.upright),
+                Mean(e.upright), MaxAbs(e.upright), Within2Sigma(e.upright, e.s_upright));
+    std::printf("  width (mm)    %6.3f  %+7.3f   %7.3f   %6.1f%%\n", Rms(e.width), Mean(e.width),
+                MaxAbs(e.width), Within2Sigma(e.width, e.s_width));
+  }
   for (const std::string& f : e.failures) std::printf("  not found: %s\n", f.c_str());
   std::printf("\n");
 }
@@ -150,6 +200,8 @@ int main(int argc, char** argv) {
   std::string scene_path;
   std::set<int> only;
   int noise_draws = 0;
+  double bay_min_mm = 0, bay_max_mm = 0;
+  bool plain_uprights = false;
   BeamOptions beam_options;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
@@ -166,6 +218,18 @@ int main(int argc, char** argv) {
       std::stringstream list(argv[++i]);
       std::string item;
       while (std::getline(list, item, ',')) only.insert(std::atoi(item.c_str()));
+    } else if (!std::strcmp(argv[i], "--plain-uprights")) {
+      plain_uprights = true;
+    } else if (!std::strcmp(argv[i], "--upright-strip") && i + 1 < argc) {
+      beam_options.upright_strip_px = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--upright-min-step") && i + 1 < argc) {
+      beam_options.upright_min_step_grey = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--bay-clearance-mm") && i + 1 < argc) {
+      if (std::sscanf(argv[++i], "%lf,%lf", &bay_min_mm, &bay_max_mm) != 2 ||
+          !(bay_min_mm > 0 && bay_max_mm >= bay_min_mm)) {
+        std::fprintf(stderr, "--bay-clearance-mm takes MIN,MAX (mm, 0 < MIN <= MAX)\n");
+        return 2;
+      }
     } else if (!std::strcmp(argv[i], "--noise-draws") && i + 1 < argc) {
       noise_draws = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--plane-sigma-scale") && i + 1 < argc) {
@@ -176,17 +240,20 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--front-edge-max-face-start") && i + 1 < argc) {
       beam_options.front_edge_max_face_start_px = std::atof(argv[++i]);
     } else {
-      std::fprintf(stderr,
-                   "usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose] "
-                   "[--only I,J,... [--noise-draws K]] [--plane-sigma-scale S] "
-                   "[--plane-sigma-linear] [--front-edge-max-face-start PX] | --scene FILE "
-                   "[--verbose]\n");
+      std::fprintf(
+          stderr,
+          "usage: rack_accuracy_table [--frames N] [--seed S] [--lights] [--verbose] "
+          "[--only I,J,... [--noise-draws K]] [--plane-sigma-scale S] "
+          "[--plane-sigma-linear] [--front-edge-max-face-start PX] [--bay-clearance-mm MIN,MAX] "
+          "[--upright-min-step G] [--upright-strip PX] [--plain-uprights] | --scene FILE "
+          "[--verbose]\n");
       return 2;
     }
   }
+  if (bay_max_mm > 0) beam_options.find_uprights = true;
   if (!scene_path.empty()) {
     Errors errors;
-    Run(LoadScene(scene_path), seed, verbose, beam_options, &errors);
+    Run(LoadScene(scene_path), seed, verbose, beam_options, true, &errors);
     Report(scene_path.c_str(), errors);
     return 0;
   }
@@ -216,6 +283,33 @@ int main(int argc, char** argv) {
                     20000.0 * ceiling);
       lights = buffer;
     }
+    // With --bay-clearance-mm, a bay as wide as the side's face and the clearance (uniform), its
+    // uprights 80-120 mm wide and painted as
+    // the beams are (their own draw), drawn after the rest so that the other draws stay the same.
+    std::string bay;
+    if (bay_max_mm > 0) {
+      const FaceRect& face = StandardEurPallet().Face(side).bounds;
+      const double width =
+          (face.x_max - face.x_min) * 1000.0 + bay_min_mm + (bay_max_mm - bay_min_mm) * share(rng);
+      const double upright = 80 + 40 * share(rng);
+      const double u_albedo = 0.12 + 0.48 * share(rng), u_contrast = 0.03 + 0.12 * share(rng),
+                   u_feature = 1.5 + 4.5 * share(rng);
+      // The slots in the uprights' faces (as the renderer's rack_random draws them).
+      const double pitch = share(rng) < 0.5 ? (plain_uprights ? 0.0 : 50.0)
+                                            : (plain_uprights ? 0.0 : 76.2),
+                   hole_w = 8 + 6 * share(rng), hole_h = 20 + 20 * share(rng),
+                   inset = 8 + 12 * share(rng);
+      char buffer[512];
+      std::snprintf(buffer, sizeof(buffer),
+                    ", bay_width_mm: %.1f, upright_width_mm: %.1f, upright_material: {type: "
+                    "rack_paint, albedo: %.3f, texture_contrast: %.3f, feature_size_mm: %.2f, "
+                    "hole_pitch_mm: %.1f, hole_width_mm: %.1f, hole_height_mm: %.1f, "
+                    "hole_inset_mm: %.1f}}\n"
+                    "neighbours: {offsets_mm: [%.1f, %.1f]",
+                    width, upright, u_albedo, u_contrast, u_feature, pitch, hole_w, hole_h, inset,
+                    -(width + upright), width + upright);
+      bay = buffer;
+    }
     char text[1024];
     std::snprintf(text, sizeof(text),
                   "base: %s\nname: rack_%d\ntexture_seed: %d\n"
@@ -223,8 +317,9 @@ int main(int argc, char** argv) {
                   "rack: {position_mm: [%.3f, %.3f, %.3f], yaw_deg: %.4f, roll_deg: %.4f, "
                   "beam_depth_mm: %.1f, beam_material: {type: rack_paint, albedo: %.3f, "
                   "texture_contrast: %.3f, "
-                  "feature_size_mm: %.2f}}\n",
-                  base, i, 5000 + i, x, y, z, yaw, roll, beam_depth, albedo, contrast, feature);
+                  "feature_size_mm: %.2f}%s}\n",
+                  base, i, 5000 + i, x, y, z, yaw, roll, beam_depth, albedo, contrast, feature,
+                  bay.c_str());
     const Scene scene = ParseScene(std::string(text) + lights, "rack.yaml",
                                    std::string(PALLET_SOURCE_DIR) + "/scenes");
     if (!only.empty() && !only.count(i)) continue;
@@ -233,7 +328,8 @@ int main(int argc, char** argv) {
       RunDraws(scene, seed * 1000 + i, noise_draws, beam_options);
       continue;
     }
-    Run(scene, seed * 1000 + i, verbose, beam_options, &sides[side == PalletSide::kShort ? 0 : 1]);
+    Run(scene, seed * 1000 + i, verbose, beam_options, bay_max_mm > 0,
+        &sides[side == PalletSide::kShort ? 0 : 1]);
   }
   if (noise_draws > 0) return 0;
   Report("short side's slot, HD720", sides[0]);

@@ -2,6 +2,7 @@
 // some texture is found within millimetres, a beam the depth stage cannot measure or whose edge
 // a pallet hides "cannot tell", bad input is bad_input.
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -230,6 +231,75 @@ TEST(Beam, ADarkSlotIn16BitWordsAsksForMoreLight) {
   EXPECT_EQ(r.camera_hint.saturated_share, 0.0);
   EXPECT_LT(r.camera_hint.mean_grey, 30.0);
   EXPECT_NE(r.message.find("dim"), std::string::npos) << r.message;
+}
+
+// A bay as wide as the short side's face and 273 mm (frame 2 of rack_accuracy_table --seed 3
+// --bay-clearance-mm 100,300 --lights): the uprights in view, neighbours in the next bays.
+std::string NarrowBay(double hole_pitch_mm) {
+  char text[1024];
+  std::snprintf(
+      text, sizeof(text),
+      "base: short_nominal.yaml\npallet: {present: false}\n"
+      "rack: {position_mm: [28.251, 5.527, 959.072], yaw_deg: 0.5807, roll_deg: -0.1057,\n"
+      "       beam_depth_mm: 55.7, beam_material: {type: rack_paint, albedo: 0.4,\n"
+      "       texture_contrast: 0.142, feature_size_mm: 4.25}, bay_width_mm: 1072.7,\n"
+      "       upright_width_mm: 83.9, upright_material: {type: rack_paint, albedo: 0.557,\n"
+      "       texture_contrast: 0.085, feature_size_mm: 1.95, hole_pitch_mm: %.1f,\n"
+      "       hole_width_mm: 11.0, hole_height_mm: 29.2, hole_inset_mm: 13.2}}\n"
+      "neighbours: {offsets_mm: [-1156.6, 1156.6]}\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 4835.4},\n"
+      "         {name: ceiling, position_mm: [0, -3000, 500], intensity: 11277.7}]\n",
+      hole_pitch_mm);
+  return text;
+}
+
+TEST(Beam, TheUprightsBesideTheSlotAndTheFreeWidthBetweenThem) {
+  // Each upright's inner edge (its front face's corner beside its column of slots) along the
+  // beam against the truth (the bay's sides at -+ bay / 2 in the rack's frame), within 3 mm and
+  // 3 sigma; the free width within 4 mm.
+  const RenderedFrame f = Render(NarrowBay(50.0));
+  const BeamOptions o = OptionsFor(f);
+  const BeamResult r = BeamLocator(f.rig, o).Locate(f.left, f.right);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  // The found frame's x is measured from the expected edge's x along the beam.
+  const Pose& beam = f.camera_from_beam;
+  const double t = (o.expected_edge_m.x() - beam.translation().x()) / beam.linear()(0, 0);
+  for (int s = 0; s < 2; ++s) {
+    const UprightEdge& u = r.uprights[s];
+    ASSERT_TRUE(u.found) << s << ": " << u.message;
+    const double truth = (s == 0 ? -0.5 : 0.5) * f.bay_width_m - t;
+    EXPECT_NEAR(u.x_m, truth, 0.003) << s;
+    EXPECT_GT(u.x_sigma_mm, 0.0);
+    EXPECT_LT(std::abs(u.x_m - truth) * 1000.0, 3.0 * u.x_sigma_mm) << s;
+    EXPECT_EQ(u.line_px.size(), 2u);
+  }
+  EXPECT_NEAR(r.free_width_m, f.bay_width_m, 0.004);
+  EXPECT_GT(r.free_width_sigma_mm, 0.0);
+}
+
+TEST(Beam, UprightsWithoutSlotsOrOutOfViewAreNotFoundNeverGuessed) {
+  // The same bay with plain uprights: their faces carry nothing to match, so neither is found
+  // and no free width is given (the beam still is).
+  const RenderedFrame plain = Render(NarrowBay(0.0));
+  const BeamResult r = BeamLocator(plain.rig, OptionsFor(plain)).Locate(plain.left, plain.right);
+  ASSERT_EQ(r.status, Status::kFound) << r.message;
+  for (const UprightEdge& u : r.uprights) {
+    EXPECT_FALSE(u.found) << u.x_m;
+    EXPECT_FALSE(u.message.empty());
+  }
+  EXPECT_TRUE(std::isnan(r.free_width_m));
+  // A wide bay: its uprights out of view, the neighbours' pallets standing on the same beam
+  // (their faces at an upright's depth) and the rear uprights' slots in view: none is an
+  // upright's.
+  const RenderedFrame& wide = EmptySlot();
+  const BeamResult w = BeamLocator(wide.rig, OptionsFor(wide)).Locate(wide.left, wide.right);
+  ASSERT_EQ(w.status, Status::kFound) << w.message;
+  for (const UprightEdge& u : w.uprights) EXPECT_FALSE(u.found) << u.x_m;
+  // Off: not looked for.
+  BeamOptions off = OptionsFor(plain);
+  off.find_uprights = false;
+  const BeamResult n = BeamLocator(plain.rig, off).Locate(plain.left, plain.right);
+  for (const UprightEdge& u : n.uprights) EXPECT_FALSE(u.found);
 }
 
 TEST(Beam, TheDeclaredFullScaleOfA12BitSensorGivesThe8BitFramesHint) {

@@ -170,7 +170,76 @@ struct BeamOptions {
   double max_depth_sigma_mm = 5.0;
   double max_yaw_sigma_deg = 0.5;
 
+  // The uprights beside the slot, where they are in view (BeamResult::uprights), once the beam
+  // is found; each upright's front face is found by the slots punched in it (the beams'
+  // connectors hook into them, every 50 to 76 mm up the upright), and its inner edge is the
+  // face's corner beside them. In a band above the beam's top edge (upright_above_from_mm to
+  // upright_above_to_mm above it, the slot's height) the scan goes from upright_inner_mm to
+  // upright_outer_mm either side of the expected edge's x along the beam's face plane, one pixel
+  // at a time. A strip of upright_strip_px columns over the band's rows (at least
+  // upright_min_rows of them in the image) whose grey levels spread by at least
+  // upright_min_contrast_grey (8-bit scale, standard deviation) is matched in the right image
+  // over the depths an upright's face can have (upright_face_min_mm to upright_face_max_mm
+  // behind the beam's face plane: negative in front of it); it is a column of slots where its
+  // best match reaches upright_min_zncc, no disparity from 0.3 m nearer to 3 m further matches
+  // it better, and its profile up the band repeats (autocorrelation at least
+  // upright_min_periodicity) at a pitch of upright_pitch_min_mm to upright_pitch_max_mm. The
+  // first half-strip of such columns (from the slot outwards) gives the face's plane (the median
+  // of their disparities, a parabola through each strip's best; their 1-sigma their spread, at
+  // least upright_min_disparity_sigma_px). An upright runs on below the beam, a load standing on it
+  // does not: the same column must be found in a band below the beam's top edge
+  // (upright_below_from_mm to upright_below_to_mm, past the beam's face) within two strips' widths
+  // along the beam, its plane within 3 sigma and upright_band_tolerance_mm of the one above. The
+  // corner: from there towards the slot, within upright_max_inset_mm, the first line of the face's
+  // plane along which the grey level steps by at least upright_min_step_grey (8-bit, over the band)
+  // and that shows the step in at least upright_min_run_share of its runs of upright_run_rows rows
+  // in both images (a slot's edge shows only beside its slots), the right image's within
+  // upright_max_corner_offset_px of the plane's. Its 1-sigma: the fits' standard errors,
+  // upright_edge_sigma_px (the blur and the corner's shading, the same in both images) and the
+  // plane's depth. An upright whose face has no slots, or whose corner shows no step (its side lit
+  // as its face), is not found: never a guess. The free width between the uprights is their
+  // distance along the beam. (`pallet rack` and BeamLocator; the volume check, which needs the beam
+  // alone, does not look for them.)
+  bool find_uprights = true;
+  double upright_inner_mm = 300.0;
+  double upright_outer_mm = 1500.0;
+  double upright_above_from_mm = 40.0;
+  double upright_above_to_mm = 250.0;
+  double upright_below_from_mm = 200.0;
+  double upright_below_to_mm = 400.0;
+  double upright_band_tolerance_mm = 5.0;
+  double upright_min_disparity_sigma_px = 0.3;
+  double upright_face_min_mm = -80.0;
+  double upright_face_max_mm = 40.0;
+  int upright_strip_px = 9;
+  int upright_min_rows = 40;
+  double upright_min_contrast_grey = 4.0;
+  double upright_min_zncc = 0.8;
+  double upright_min_periodicity = 0.5;
+  double upright_pitch_min_mm = 40.0;
+  double upright_pitch_max_mm = 90.0;
+  double upright_max_inset_mm = 35.0;
+  double upright_min_step_grey = 2.5;
+  double upright_min_run_share = 0.9;
+  int upright_run_rows = 4;
+  double upright_max_corner_offset_px = 0.75;
+  double upright_edge_sigma_px = 0.3;
+
   void Check() const;  // throws std::invalid_argument
+};
+
+// One upright's inner edge (the side facing the slot), in the beam frame.
+struct UprightEdge {
+  bool found = false;
+  // Why it was not found (out of view, no edge, the bands disagree), for the record.
+  std::string message;
+  // Where the edge is along the beam (the beam frame's x, metres) and its 1-sigma; how far
+  // behind the beam's face plane the line seen lies (the upright's front or back corner).
+  double x_m = std::numeric_limits<double>::quiet_NaN();
+  double x_sigma_mm = std::numeric_limits<double>::quiet_NaN();
+  double depth_behind_face_mm = std::numeric_limits<double>::quiet_NaN();
+  // The line in the rectified left image: its ends in the band above and in the band below.
+  std::vector<cv::Point2f> line_px;
 };
 
 struct BeamResult {
@@ -208,6 +277,12 @@ struct BeamResult {
   // The window's exposure; present, with a factor and the advice, on a low_confidence window
   // that is dim or saturated (BeamOptions::target_mean_grey).
   CameraHint camera_hint;
+  // The uprights beside the slot (BeamOptions::find_uprights): [0] the left one (towards the
+  // beam frame's -x), [1] the right one; the free width between them and its 1-sigma where both
+  // were found (NaN otherwise).
+  UprightEdge uprights[2];
+  double free_width_m = std::numeric_limits<double>::quiet_NaN();
+  double free_width_sigma_mm = std::numeric_limits<double>::quiet_NaN();
   StageTimings timings;
 };
 
