@@ -34,6 +34,21 @@ const RenderedFrame& EmptySlot() {
 }
 
 // The true edge's point at camera x = 0.
+// The empty slot under a lamp dimmed to 60 and little ambient light: too dark to tell.
+const RenderedFrame& DarkSlot() {
+  static const RenderedFrame frame = Render(
+      "base: short_empty_slot.yaml\n"
+      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
+  return frame;
+}
+
+// An 8-bit image as a 12-bit sensor delivers it in 16-bit words (levels times 16), plus `offset`.
+cv::Mat InTwelveBitWords(const cv::Mat& image, double offset = 0.0) {
+  cv::Mat out;
+  image.convertTo(out, CV_16U, 16.0, offset);
+  return out;
+}
+
 Eigen::Vector3d TrueEdge(const RenderedFrame& f) {
   const Eigen::Vector3d axis = f.camera_from_beam.linear().col(0);
   const Eigen::Vector3d origin = f.camera_from_beam.translation();
@@ -206,9 +221,7 @@ TEST(Beam, AFitThatRunsOffBeyondTheTurnsLookedForCannotTell) {
 
 TEST(Beam, ADarkSlotCannotTellRatherThanBadInput) {
   // A faint lamp alone: the depth stage's window has no texture it can work on.
-  const RenderedFrame f = Render(
-      "base: short_empty_slot.yaml\n"
-      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
+  const RenderedFrame& f = DarkSlot();
   const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(f.left, f.right);
   EXPECT_EQ(r.status, Status::kLowConfidence) << r.message;
   EXPECT_NE(r.message.find("cannot tell whether a beam is there"), std::string::npos) << r.message;
@@ -218,13 +231,9 @@ TEST(Beam, ADarkSlotIn16BitWordsAsksForMoreLight) {
   // The dark slot as a 12-bit sensor delivers it in 16-bit words (levels times 16): the hint's
   // figures are on the sensor's full scale, so it says dim and asks for more exposure (read on
   // the window's own brightest level, the window's mean grey came out at 30 or more).
-  const RenderedFrame f = Render(
-      "base: short_empty_slot.yaml\n"
-      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
-  cv::Mat left, right;
-  f.left.convertTo(left, CV_16U, 16.0);
-  f.right.convertTo(right, CV_16U, 16.0);
-  const BeamResult r = BeamLocator(f.rig, OptionsFor(f)).Locate(left, right);
+  const RenderedFrame& f = DarkSlot();
+  const BeamResult r =
+      BeamLocator(f.rig, OptionsFor(f)).Locate(InTwelveBitWords(f.left), InTwelveBitWords(f.right));
   ASSERT_EQ(r.status, Status::kLowConfidence) << r.message;
   ASSERT_TRUE(r.camera_hint.present) << r.message;
   EXPECT_GT(r.camera_hint.exposure_factor, 2.0) << r.message;
@@ -306,12 +315,8 @@ TEST(Beam, TheDeclaredFullScaleOfA12BitSensorGivesThe8BitFramesHint) {
   // The same dark slot: its brightest level times 16 is below 2047, so the inferred full scale
   // is an 11-bit sensor's or less and the hint asks for too little light; with the sensor's 4095
   // declared (stereo.input_full_scale_grey), the hint is the 8-bit frame's.
-  const RenderedFrame f = Render(
-      "base: short_empty_slot.yaml\n"
-      "lights: [{name: truck_lamp, position_mm: [250, -150, 0], intensity: 60}]\nambient: 2\n");
-  cv::Mat left, right;
-  f.left.convertTo(left, CV_16U, 16.0);
-  f.right.convertTo(right, CV_16U, 16.0);
+  const RenderedFrame& f = DarkSlot();
+  const cv::Mat left = InTwelveBitWords(f.left), right = InTwelveBitWords(f.right);
   BeamOptions o = OptionsFor(f);
   const BeamResult eight = BeamLocator(f.rig, o).Locate(f.left, f.right);
   const BeamResult inferred = BeamLocator(f.rig, o).Locate(left, right);
@@ -328,9 +333,8 @@ TEST(Beam, TheDeclaredFullScaleOfA12BitSensorGivesThe8BitFramesHint) {
   EXPECT_LT(inferred.camera_hint.exposure_factor, eight.camera_hint.exposure_factor);
   // A level above the declared full scale is bad input, naming the option (the dark frame's
   // levels plus an offset past 4095: a sensor that fills the 16-bit word).
-  f.left.convertTo(left, CV_16U, 16.0, 5000.0);
-  f.right.convertTo(right, CV_16U, 16.0, 5000.0);
-  const BeamResult above = BeamLocator(f.rig, o).Locate(left, right);
+  const BeamResult above = BeamLocator(f.rig, o).Locate(InTwelveBitWords(f.left, 5000.0),
+                                                        InTwelveBitWords(f.right, 5000.0));
   EXPECT_EQ(above.status, Status::kBadInput) << above.message;
   EXPECT_NE(above.message.find("input_full_scale_grey"), std::string::npos) << above.message;
 }
