@@ -20,7 +20,6 @@ namespace {
 // / 2 on the 8-bit scale, on the rows rectified.
 struct StepImages {
   cv::Mat left, right;
-  cv::Range rows;
   const cv::Mat& left_grey;  // the rectified images themselves
   const cv::Mat& right_grey;
 };
@@ -90,14 +89,12 @@ double MeanStep(const cv::Mat& steps, const ImageLine& line, double offset, int 
 
 // Per run of rows, where the step of the line's sign peaks within 2 px of the line (sub-pixel,
 // a parabola through the peak and its neighbours); the runs that show it (at least half the
-// minimal step) in `*offsets`. Returns the share of runs that do.
-double RunOffsets(const BeamOptions& o, const cv::Mat& steps, const ImageLine& line, double sign,
-                  std::vector<double>* offsets) {
+// minimal step) in `*offsets`.
+void RunOffsets(const BeamOptions& o, const cv::Mat& steps, const ImageLine& line, double sign,
+                std::vector<double>* offsets) {
   offsets->clear();
   const int run = o.upright_run_rows;
-  int runs = 0;
   for (int v0 = line.v0; v0 + run - 1 <= line.v1; v0 += run) {
-    ++runs;
     double s[7];
     bool ok = true;
     for (int k = 0; k < 7 && ok; ++k) {
@@ -114,7 +111,6 @@ double RunOffsets(const BeamOptions& o, const cv::Mat& steps, const ImageLine& l
     const double t = den < 0 ? 0.5 * (s[best - 1] - s[best + 1]) / den : 0.0;
     offsets->push_back(best - 3 + std::clamp(t, -0.5, 0.5));
   }
-  return runs > 0 ? static_cast<double>(offsets->size()) / runs : 0.0;
 }
 
 // Whether a step runs along the whole line: per run of upright_run_rows rows, the step of the
@@ -305,7 +301,8 @@ struct SlotColumn {
   double pitch_px_min = 0, pitch_px_max = 0;  // the slots' pitches in rows, at the face's depth
 };
 
-// The scan from the slot outwards along the face plane, one pixel at a time.
+// The scan from the slot outwards along the face plane, every other pixel, for the first match in
+// [from_m, to_m] (|x| along the beam) that half the strips of two strips' widths from it share.
 std::optional<SlotColumn> FindSlotColumn(const BeamOptions& o, const Geometry& g,
                                          const cv::Mat& left, const cv::Mat& right, double scale,
                                          const Band& band, double side, double from_m, double to_m,
@@ -447,8 +444,7 @@ bool FindCorner(const BeamOptions& o, const Geometry& g, const StepImages& steps
   std::vector<double> offsets;
   for (size_t i = 0; i < lines.size(); ++i) {
     if (!lines[i]) continue;
-    const ImageLine& l = *lines[i];
-    const ImageLine* line = &l;
+    const ImageLine* line = &*lines[i];
     const double s = profile[i];
     if (!(std::abs(s) >= o.upright_min_step_grey)) continue;
     // A peak of the step along the scan (a pixel either side; the first of equals).
@@ -562,8 +558,7 @@ void FindUprights(const BeamOptions& o, const StereoMatcher& stereo, const cv::M
     return;
   }
   StepImages steps{Steps(left_grey, cv::Range(r0, r1), scale),
-                   Steps(right_grey, cv::Range(r0, r1), scale), cv::Range(r0, r1), left_grey,
-                   right_grey};
+                   Steps(right_grey, cv::Range(r0, r1), scale), left_grey, right_grey};
   const Geometry g{cam, camera_from_beam, cv::Range(r0, r1)};
   for (int s = 0; s < 2; ++s) {
     const double side = s == 0 ? -1.0 : 1.0;
